@@ -1,0 +1,39 @@
+cmake_minimum_required(VERSION 3.25)
+project(bnr VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+
+option(BNR_WARNINGS_AS_ERRORS "Treat compiler warnings as errors" ON)
+option(BNR_BUILD_TESTS "Build the test suite" ON)
+option(BNR_BUILD_EXAMPLES "Build the CLI and examples" ON)
+
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
+include(GNUInstallDirs)
+include(BnrWarnings)
+
+find_package(Vulkan REQUIRED)
+find_package(glm REQUIRED)
+find_program(GLSLANG_VALIDATOR glslangValidator REQUIRED)
+
+add_subdirectory(lib)
+
+if(BNR_BUILD_EXAMPLES OR BNR_BUILD_TESTS)
+  find_package(OpenEXR CONFIG REQUIRED)
+  foreach(dir lib/io lib/analysis)
+    if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)  # TEMP while parts land
+      add_subdirectory(${dir})
+    endif()
+  endforeach()
+endif()
+
+if(BNR_BUILD_EXAMPLES)
+  add_subdirectory(examples)
+endif()
+
+if(BNR_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

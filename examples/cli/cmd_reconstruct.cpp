@@ -1,0 +1,272 @@
+// bnr reconstruct: reads a renderer's first and second moments and G-buffer from EXR files, runs the
+// reconstruction and writes the result (docs/cli.md).
+#include <chrono>
+#include <cmath>
+#include <memory>
+#include <sstream>
+
+#include "bnr/context.hpp"
+#include "bnr/error.hpp"
+#include "bnr/io/exr.hpp"
+#include "bnr/io/layout.hpp"
+#include "bnr/io/png.hpp"
+#include "bnr/mask.hpp"
+#include "bnr/reconstructor.hpp"
+#include "common.hpp"
+
+namespace bnr::cli {
+
+namespace {
+
+struct Options {
+    std::vector<std::string> inputs, gbuffers, channels;
+    std::string output, preview, mask, device, nonfinite = "error";
+    double spp = 0.0;
+    float exposure = 0.0f;
+    bool debug_layers = false, quiet = false;
+    CLI::Option* o_spp = nullptr;
+    CLI::Option* o_exposure = nullptr;
+    SettingsOptions settings;
+};
+
+std::string pixel_text(int x, int y) { return "pixel (x=" + std::to_string(x) + ", y=" + std::to_string(y) + ")"; }
+
+std::string value_text(float v) {
+    std::ostringstream s;
+    s << v;
+    return s.str();
+}
+
+// Reads a user's mask from the EXR channels R,G,B,A (or the first of them present) or Y.
+Mask read_mask(const std::string& path) {
+    const io::ExrImage exr = io::read_exr(path);
+    std::vector<std::string> names;
+    for (const char* n : {"R", "G", "B", "A"}) {
+        if (!exr.has(n)) break;
+        names.push_back(n);
+    }
+    if (names.empty() && exr.has("Y")) names.push_back("Y");
+    if (names.empty()) {
+        std::string have;
+        for (const std::string& n : exr.channel_names()) have += (have.empty() ? "" : ", ") + n;
+        throw Error(ErrorCode::InvalidInput,
+                    path + ": a mask needs channels R[,G[,B[,A]]] or Y; the file has " + have);
+    }
+    ImageF im(exr.width, exr.height, static_cast<int>(names.size()));
+    for (std::size_t c = 0; c < names.size(); ++c) {
+        const std::vector<float>& plane = exr.channel(names[c]);
+        for (std::size_t i = 0; i < plane.size(); ++i) im.data[i * names.size() + c] = plane[i];
+    }
+    try {
+        return Mask::from_image(im);
+    } catch (const Error& e) {
+        throw Error(e.code(), path + ": " + e.what());
+    }
+}
+
+void run(const Options& o) {
+    // Everything about the command line first, before any file is read.
+    if (o.o_spp->count()) check_range("--spp", o.spp, 1.0, 1e9);
+    if (o.o_exposure->count()) check_range("--exposure", o.exposure, -100.0, 100.0);
+    if (o.preview.empty() && o.o_exposure->count()) warn("--exposure has no effect without --preview");
+    const Settings settings = make_settings(o.settings);
+    std::vector<io::ChannelOverride> overrides;
+    for (const std::string& c : o.channels) {
+        try {
+            overrides.push_back(io::parse_channel_override(c));
+        } catch (const Error& e) {
+            throw UsageError(e.what());
+        }
+    }
+    NamedPaths inputs;
+    for (const std::string& p : o.inputs) inputs.push_back({"--input", p});
+    for (const std::string& p : o.gbuffers) inputs.push_back({"--gbuffer", p});
+    if (!o.mask.empty()) inputs.push_back({"--mask", o.mask});
+    check_outputs({{"-o", o.output}, {"--preview", o.preview}}, inputs);
+
+    // Read and resolve.
+    std::vector<io::ExrImage> images;
+    images.reserve(o.inputs.size() + o.gbuffers.size());
+    std::vector<io::LayoutFile> files;
+    for (const std::string& p : o.inputs) images.push_back(io::read_exr(p));
+    for (const std::string& p : o.gbuffers) images.push_back(io::read_exr(p));
+    for (std::size_t i = 0; i < images.size(); ++i)
+        files.push_back({i < o.inputs.size() ? o.inputs[i] : o.gbuffers[i - o.inputs.size()],
+                         i < o.inputs.size() ? io::FileKind::Input : io::FileKind::GBuffer, &images[i]});
+    io::LayoutOptions lo;
+    lo.overrides = overrides;
+    if (!o.o_spp->count()) lo.required.push_back(io::Role::Spp);
+    const io::Layout layout = io::resolve_layout(files, lo);
+    const bool use_spp_image = !o.o_spp->count();
+    for (const std::string& n : layout.notes) warn(n);
+    if (o.o_spp->count() && layout.has(io::Role::Spp))
+        warn("--spp " + value_text(static_cast<float>(o.spp)) + " given: the per-pixel sample count channel '" +
+             layout.binding(io::Role::Spp).channels[0].name + "' is ignored");
+    if (layout.has(io::Role::Emission))
+        warn("an emission channel was found (" + layout.binding(io::Role::Emission).channels[0].name +
+             "); emission is not used by this version");
+    if (!o.quiet) std::cout << "channels:\n" << layout.describe(files);
+
+    // Non-finite values in any channel used.
+    std::vector<io::Role> used = {io::Role::Mean, io::Role::SecondMoment, io::Role::Normal, io::Role::Depth};
+    if (layout.has(io::Role::Albedo)) used.push_back(io::Role::Albedo);
+    if (use_spp_image) used.push_back(io::Role::Spp);
+    const io::NonFiniteReport nf = io::scan_nonfinite(files, layout, used);
+    if (nf.pixels > 0) {
+        const std::string what = std::to_string(nf.pixels) + " pixel" + (nf.pixels == 1 ? " has" : "s have") +
+                                 " NaN or Inf values (the first: " + nf.file + ", channel " + nf.channel + " at " +
+                                 pixel_text(nf.x, nf.y) + " = " + value_text(nf.value) + ")";
+        if (o.nonfinite == "error")
+            throw Error(ErrorCode::InvalidInput,
+                        what + "; fix the render, or pass --nonfinite repair to treat these pixels as holes");
+        warn(what + "; --nonfinite repair: they are treated as holes");
+    }
+
+    ImageF mean = io::gather(files, layout, io::Role::Mean, 4, 1.0f);
+    ImageF m2 = io::gather(files, layout, io::Role::SecondMoment, 4, 1.0f);
+    ImageF normal_depth(layout.width, layout.height, 4);
+    {
+        const ImageF n = io::gather(files, layout, io::Role::Normal, 3);
+        const ImageF d = io::gather(files, layout, io::Role::Depth, 1);
+        for (std::size_t i = 0; i < normal_depth.pixel_count(); ++i) {
+            for (int c = 0; c < 3; ++c) normal_depth.data[i * 4 + c] = n.data[i * 3 + c];
+            normal_depth.data[i * 4 + 3] = d.data[i];
+        }
+    }
+    ImageF albedo;
+    if (layout.has(io::Role::Albedo)) albedo = io::gather(files, layout, io::Role::Albedo, 4, 1.0f);
+    ImageF spp_image;
+    if (use_spp_image) {
+        spp_image = io::gather(files, layout, io::Role::Spp, 1);
+        std::size_t bad = 0;
+        int bx = -1, by = -1;
+        float bv = 0.0f;
+        for (std::size_t i = 0; i < spp_image.pixel_count(); ++i) {
+            const float v = spp_image.data[i];
+            if (std::isfinite(v) && v < 1.0f) {
+                if (bad++ == 0) {
+                    bx = static_cast<int>(i % static_cast<std::size_t>(layout.width));
+                    by = static_cast<int>(i / static_cast<std::size_t>(layout.width));
+                    bv = v;
+                }
+            }
+        }
+        if (bad > 0)
+            throw Error(ErrorCode::InvalidInput,
+                        layout.binding(io::Role::Spp).channels[0].name + ": " + std::to_string(bad) + " pixel" +
+                            (bad == 1 ? " has" : "s have") + " a sample count below 1 (the first: " +
+                            pixel_text(bx, by) + " = " + value_text(bv) +
+                            "); every pixel needs N >= 1, or give one count for the frame with --spp N");
+    }
+
+    // M2 < M1^2 beyond rounding: the variance there is clamped to 0 by the library.
+    {
+        std::size_t bad = 0;
+        int bx = -1, by = -1, bc = 0;
+        float b1 = 0, b2 = 0;
+        for (std::size_t i = 0; i < mean.pixel_count(); ++i) {
+            for (int c = 0; c < 3; ++c) {
+                const float a = mean.data[i * 4 + c], s = m2.data[i * 4 + c];
+                if (!std::isfinite(a) || !std::isfinite(s)) continue;
+                const double sq = static_cast<double>(a) * a;
+                // Rounding: float accumulation and half-float storage give ~1e-3 relative error.
+                if (static_cast<double>(s) < sq - 2e-3 * std::max(sq, std::fabs(static_cast<double>(s))) - 1e-30) {
+                    if (bad++ == 0) {
+                        bx = static_cast<int>(i % static_cast<std::size_t>(layout.width));
+                        by = static_cast<int>(i / static_cast<std::size_t>(layout.width));
+                        bc = c;
+                        b1 = a;
+                        b2 = s;
+                    }
+                    break;
+                }
+            }
+        }
+        if (bad > 0) {
+            const char* ch[] = {"R", "G", "B"};
+            std::string msg = std::to_string(bad) + " pixel" + (bad == 1 ? " has" : "s have") +
+                              " a second moment below the squared mean (the first: " + pixel_text(bx, by) + " " +
+                              ch[bc] + ": M1 = " + value_text(b1) + ", M2 = " + value_text(b2) +
+                              " < M1^2); their variance is clamped to 0";
+            if (bad * 10 > mean.pixel_count())
+                msg += ". That is " + std::to_string(100 * bad / mean.pixel_count()) +
+                       "% of the image: is the m2 channel really the mean of the squared samples (not a variance "
+                       "or a standard deviation)?";
+            warn(msg);
+        }
+    }
+
+    const Mask mask = o.mask.empty() ? Mask::builtin() : read_mask(o.mask);
+
+    ContextOptions co;
+    co.device = o.device;
+    std::shared_ptr<Context> ctx = Context::create(co);
+    info(o.quiet, "device: " + ctx->device_name());
+    const auto t0 = std::chrono::steady_clock::now();
+    Reconstructor rec(ctx, static_cast<std::uint32_t>(layout.width), static_cast<std::uint32_t>(layout.height), mask);
+    const auto t1 = std::chrono::steady_clock::now();
+    HostFrame frame;
+    frame.mean = &mean;
+    frame.second_moment = &m2;
+    frame.normal_depth = &normal_depth;
+    frame.albedo = albedo.empty() ? nullptr : &albedo;
+    frame.spp_image = use_spp_image ? &spp_image : nullptr;
+    frame.spp = use_spp_image ? 0.0f : static_cast<float>(o.spp);
+    const HostResult result = rec.run(frame, settings);
+    const auto t2 = std::chrono::steady_clock::now();
+    const double ms_setup = std::chrono::duration<double, std::milli>(t1 - t0).count();
+    const double ms_run = std::chrono::duration<double, std::milli>(t2 - t1).count();
+    info(o.quiet, "reconstruction: " + fixed(ms_run, 1) + " ms (" + std::to_string(layout.width) + " x " +
+                      std::to_string(layout.height) + ", upload + passes + download; setup " + fixed(ms_setup, 1) +
+                      " ms)");
+
+    const std::size_t out_bad = count_nonfinite(result.color, 3);
+    if (out_bad > 0) warn(std::to_string(out_bad) + " output pixels are NaN or Inf");
+
+    io::ExrImage out;
+    out.add(result.color, {"R", "G", "B"});
+    if (o.debug_layers) {
+        out.add(result.mean, {"mean.R", "mean.G", "mean.B"});
+        out.add(result.variance, {"variance.R", "variance.G", "variance.B"});
+    }
+    io::write_exr(o.output, out);
+    info(o.quiet, "wrote " + o.output);
+    if (!o.preview.empty()) {
+        io::write_png_preview(o.preview, result.color, o.exposure);
+        info(o.quiet, "wrote " + o.preview);
+    }
+}
+
+}  // namespace
+
+void add_reconstruct(CLI::App& app) {
+    auto o = std::make_shared<Options>();
+    CLI::App* sub = app.add_subcommand("reconstruct", "Reconstruct a render's MC noise as blue noise");
+    sub->add_option("--input,-i", o->inputs,
+                    "EXR file(s) with the first and second moments (and anything else; channels are found by name)")
+        ->required()
+        ->expected(1, 64);
+    sub->add_option("--gbuffer,-g", o->gbuffers, "EXR file(s) with the G-buffer (normal, depth, albedo, position)")
+        ->expected(1, 64);
+    sub->add_option("--output,-o", o->output, "Output EXR: the reconstruction in R,G,B")->required();
+    o->o_spp = sub->add_option("--spp,-n", o->spp,
+                               "The frame's sample count N (>= 1); required unless an 'spp' channel exists");
+    sub->add_option("--channels", o->channels,
+                    "Channel override ROLE=NAME[,NAME,NAME] or ROLE=none (roles: mean, m2, normal, depth, albedo, "
+                    "position, spp, emission); repeat for several roles")
+        ->expected(1, 16);
+    add_settings_options(*sub, o->settings);
+    sub->add_option("--mask", o->mask, "Blue-noise mask EXR (channels R,G,B,A or Y, values in [0,1])");
+    sub->add_flag("--debug-layers", o->debug_layers, "Also write mean.R/G/B (filtered mean) and variance.R/G/B");
+    sub->add_option("--nonfinite", o->nonfinite,
+                    "NaN/Inf in a used channel: 'error' (default: stop, naming the first pixel) or 'repair' (the "
+                    "library treats those pixels as holes)")
+        ->check(CLI::IsMember({"error", "repair"}));
+    sub->add_option("--preview", o->preview, "Also write a tone-mapped sRGB PNG of the result");
+    o->o_exposure = sub->add_option("--exposure", o->exposure, "Preview exposure in EV (the image is scaled by 2^EV)");
+    sub->add_option("--device", o->device, "Vulkan device: case-insensitive substring of its name");
+    sub->add_flag("--quiet,-q", o->quiet, "Print nothing but warnings and errors");
+    sub->callback([o] { run(*o); });
+}
+
+}  // namespace bnr::cli

@@ -1,0 +1,165 @@
+#include "common.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <sstream>
+
+#include "bnr/error.hpp"
+
+namespace bnr::cli {
+
+namespace fs = std::filesystem;
+
+void warn(const std::string& message) { std::cerr << "bnr: warning: " << message << "\n"; }
+
+void info(bool quiet, const std::string& message) {
+    if (!quiet) std::cout << message << std::endl;
+}
+
+void check_outputs(const NamedPaths& outputs, const NamedPaths& inputs) {
+    for (std::size_t i = 0; i < outputs.size(); ++i) {
+        const auto& [opt, path] = outputs[i];
+        if (path.empty()) continue;
+        for (const auto& [in_opt, in_path] : inputs) {
+            if (in_path.empty()) continue;
+            if (io::same_file(path, in_path))
+                throw UsageError(opt + " " + path + " is the same file as the input " + in_opt + " " + in_path +
+                                 "; refusing to overwrite an input");
+        }
+        for (std::size_t j = 0; j < i; ++j) {
+            if (!outputs[j].second.empty() && io::same_file(path, outputs[j].second))
+                throw UsageError(opt + " and " + outputs[j].first + " name the same file " + path);
+        }
+        std::error_code ec;
+        if (fs::is_directory(path, ec)) throw UsageError(opt + " " + path + " is a directory");
+        fs::path dir = fs::path(path).parent_path();
+        if (dir.empty()) dir = ".";
+        if (!fs::is_directory(dir, ec))
+            throw UsageError(opt + " " + path + ": the folder " + dir.string() + " does not exist");
+    }
+}
+
+void check_range(const std::string& option, double value, double lo, double hi) {
+    if (!std::isfinite(value) || value < lo || value > hi) {
+        std::ostringstream s;
+        s << option << " must be finite and in [" << lo << ", " << hi << "], got " << value;
+        throw UsageError(s.str());
+    }
+}
+
+void add_settings_options(CLI::App& app, SettingsOptions& o) {
+    app.add_option("--settings", o.preset,
+                   "Settings preset: 'default' (the library's defaults) or 'poster' (the poster's method as "
+                   "stated: sigma0 = 64, G-buffer terms only, no variance correction); the options below "
+                   "change single members of the preset")
+        ->check(CLI::IsMember({"default", "poster"}));
+    o.o_sigma0 = app.add_option("--sigma0", o.sigma0, "Kernel width at N = 1, in pixels (sigma = sigma0 / N^e)");
+    o.o_sigma_exponent = app.add_option("--sigma-exponent", o.sigma_exponent, "The exponent e of N in sigma0 / N^e");
+    o.o_normal_power = app.add_option("--normal-power", o.normal_power, "Normal term max(0, n_p.n_q)^power (0: off)");
+    o.o_depth_sigma = app.add_option("--depth-sigma", o.depth_sigma, "Depth (plane distance) term width (0: off)");
+    o.o_albedo_sigma = app.add_option("--albedo-sigma", o.albedo_sigma, "Albedo term width (0: off)");
+    o.o_color_sigma = app.add_option("--color-sigma", o.color_sigma, "Noise-normalised luminance term width (0: off)");
+    app.add_option("--channel-mode", o.channel_mode,
+                   "shared (one mask value for R, G, B) or decorrelated (mask channels 0, 1, 2)")
+        ->check(CLI::IsMember({"shared", "decorrelated"}));
+    app.add_flag("--no-variance-correction", o.no_variance_correction,
+                 "Do not subtract the residual noise of the filtered mean from the remap variance");
+    app.add_option("--mask-offset", o.mask_offset, "Toroidal offset of the mask in texels, X,Y");
+}
+
+Settings make_settings(const SettingsOptions& o) {
+    Settings s = o.preset == "poster" ? Settings::poster() : Settings{};
+    if (o.o_sigma0 && o.o_sigma0->count()) s.sigma0 = o.sigma0;
+    if (o.o_sigma_exponent && o.o_sigma_exponent->count()) s.sigma_exponent = o.sigma_exponent;
+    if (o.o_normal_power && o.o_normal_power->count()) s.edges.normal_power = o.normal_power;
+    if (o.o_depth_sigma && o.o_depth_sigma->count()) s.edges.depth_sigma = o.depth_sigma;
+    if (o.o_albedo_sigma && o.o_albedo_sigma->count()) s.edges.albedo_sigma = o.albedo_sigma;
+    if (o.o_color_sigma && o.o_color_sigma->count()) s.edges.color_sigma = o.color_sigma;
+    if (o.channel_mode == "shared") s.channel_mode = ChannelMode::Shared;
+    if (o.channel_mode == "decorrelated") s.channel_mode = ChannelMode::Decorrelated;
+    if (o.no_variance_correction) s.residual_variance_correction = false;
+    if (!o.mask_offset.empty()) {
+        long x = 0, y = 0;
+        char extra = 0;
+        if (std::sscanf(o.mask_offset.c_str(), "%ld,%ld%c", &x, &y, &extra) != 2 || x < -(1L << 30) ||
+            x > (1L << 30) || y < -(1L << 30) || y > (1L << 30))
+            throw UsageError("--mask-offset expects two integers X,Y, got '" + o.mask_offset + "'");
+        s.mask_offset_x = static_cast<std::int32_t>(x);
+        s.mask_offset_y = static_cast<std::int32_t>(y);
+    }
+    try {
+        s.validate();
+    } catch (const Error& e) {
+        throw UsageError(std::string("invalid settings: ") + e.what());
+    }
+    return s;
+}
+
+ImageF side_by_side(const std::vector<const ImageF*>& images, int gap, float gap_value) {
+    if (images.empty()) return {};
+    const int h = images[0]->height, c = images[0]->channels;
+    int w = 0;
+    for (const ImageF* im : images) {
+        if (im->height != h || im->channels != c)
+            throw Error(ErrorCode::InvalidArgument, "side_by_side: images differ in height or channels");
+        w += im->width;
+    }
+    w += gap * static_cast<int>(images.size() - 1);
+    ImageF out(w, h, c, gap_value);
+    int x0 = 0;
+    for (const ImageF* im : images) {
+        for (int y = 0; y < h; ++y)
+            for (int x = 0; x < im->width; ++x)
+                for (int k = 0; k < c; ++k) out.at(x0 + x, y, k) = im->at(x, y, k);
+        x0 += im->width + gap;
+    }
+    return out;
+}
+
+std::size_t count_nonfinite(const ImageF& image, int channels) {
+    std::size_t n = 0;
+    const int cs = std::min(channels, image.channels);
+    for (std::size_t i = 0; i < image.pixel_count(); ++i)
+        for (int c = 0; c < cs; ++c)
+            if (!std::isfinite(image.data[i * image.channels + c])) {
+                ++n;
+                break;
+            }
+    return n;
+}
+
+std::string json_number(double v) {
+    if (!std::isfinite(v)) return "null";
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "%.9g", v);
+    return buf;
+}
+
+std::string fixed(double v, int precision) {
+    if (!std::isfinite(v)) return "n/a";
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "%.*f", precision, v);
+    return buf;
+}
+
+std::string json_string(const std::string& s) {
+    std::string r;
+    for (const char ch : s) {
+        const auto u = static_cast<unsigned char>(ch);
+        if (ch == '"' || ch == '\\') {
+            r += '\\';
+            r += ch;
+        } else if (u < 0x20) {
+            char buf[8];
+            std::snprintf(buf, sizeof buf, "\\u%04x", u);
+            r += buf;
+        } else {
+            r += ch;
+        }
+    }
+    return r;
+}
+
+}  // namespace bnr::cli

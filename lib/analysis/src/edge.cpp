@@ -1,0 +1,106 @@
+// G-buffer edge mask: discontinuities between 4-neighbours (normal angle, relative depth jump,
+// geometry/background), dilated by a Euclidean disc.
+#include <cmath>
+#include <cstddef>
+#include <string>
+#include <vector>
+
+#include "bnr/analysis/metrics.hpp"
+#include "bnr/error.hpp"
+
+namespace bnr::analysis {
+namespace {
+
+constexpr double kNormalDot = 0.9;
+constexpr double kRelDepth = 0.02;
+
+struct Texel {
+    double n[3];
+    double len;
+    double depth;
+    bool background;
+};
+
+bool discontinuous(const Texel& p, const Texel& q) {
+    if (p.background || q.background) return p.background != q.background;
+    const double dmin = p.depth < q.depth ? p.depth : q.depth;
+    if (std::fabs(p.depth - q.depth) > kRelDepth * dmin) return true;
+    if (p.len > 0.0 && q.len > 0.0) {
+        const double dot = (p.n[0] * q.n[0] + p.n[1] * q.n[1] + p.n[2] * q.n[2]) / (p.len * q.len);
+        if (dot < kNormalDot) return true;
+    }
+    return false;
+}
+
+}  // namespace
+
+ImageF edge_mask(const ImageF& normal_depth, int radius) {
+    detail::check_image(normal_depth, "edge_mask G-buffer", -4);
+    if (radius < 0) {
+        throw Error(ErrorCode::InvalidArgument, "edge_mask: radius must be >= 0, got " + std::to_string(radius));
+    }
+    const int w = normal_depth.width, h = normal_depth.height;
+    const std::size_t c = static_cast<std::size_t>(normal_depth.channels);
+    std::vector<Texel> tex(normal_depth.pixel_count());
+    for (std::size_t p = 0; p < tex.size(); ++p) {
+        const float* v = normal_depth.data.data() + p * c;
+        const auto where = [&] {
+            return " at pixel (" + std::to_string(p % static_cast<std::size_t>(w)) + ", " +
+                   std::to_string(p / static_cast<std::size_t>(w)) + ")";
+        };
+        for (int k = 0; k < 3; ++k) {
+            if (!std::isfinite(v[k])) {
+                throw Error(ErrorCode::InvalidInput, "edge_mask: non-finite normal component " +
+                                                         std::to_string(k) + where());
+            }
+        }
+        const double d = v[3];
+        if (std::isnan(d) || (std::isinf(d) && d < 0.0)) {
+            throw Error(ErrorCode::InvalidInput, "edge_mask: depth " + std::to_string(d) + where());
+        }
+        Texel& t = tex[p];
+        t.n[0] = v[0];
+        t.n[1] = v[1];
+        t.n[2] = v[2];
+        t.len = std::sqrt(t.n[0] * t.n[0] + t.n[1] * t.n[1] + t.n[2] * t.n[2]);
+        t.depth = d;
+        t.background = !(d > 0.0) || std::isinf(d);
+    }
+
+    std::vector<char> edge(tex.size(), 0);
+    for (int y = 0; y < h; ++y) {
+        for (int x = 0; x < w; ++x) {
+            const std::size_t i = static_cast<std::size_t>(y) * w + x;
+            if (x + 1 < w && discontinuous(tex[i], tex[i + 1])) edge[i] = edge[i + 1] = 1;
+            if (y + 1 < h && discontinuous(tex[i], tex[i + static_cast<std::size_t>(w)])) {
+                edge[i] = edge[i + static_cast<std::size_t>(w)] = 1;
+            }
+        }
+    }
+
+    // Disc offsets: half-width per row offset dy, so dx^2 + dy^2 <= radius^2.
+    std::vector<int> half(static_cast<std::size_t>(radius) + 1);
+    for (int dy = 0; dy <= radius; ++dy) {
+        int hw = 0;
+        while ((hw + 1) * (hw + 1) + dy * dy <= radius * radius) ++hw;
+        half[static_cast<std::size_t>(dy)] = hw;
+    }
+    ImageF out(w, h, 1, 0.0f);
+    for (int y = 0; y < h; ++y) {
+        for (int x = 0; x < w; ++x) {
+            if (!edge[static_cast<std::size_t>(y) * w + x]) continue;
+            for (int dy = -radius; dy <= radius; ++dy) {
+                const int yy = y + dy;
+                if (yy < 0 || yy >= h) continue;
+                const int hw = half[static_cast<std::size_t>(dy < 0 ? -dy : dy)];
+                const int x0 = x - hw < 0 ? 0 : x - hw;
+                const int x1 = x + hw >= w ? w - 1 : x + hw;
+                float* row = out.data.data() + static_cast<std::size_t>(yy) * w;
+                for (int xx = x0; xx <= x1; ++xx) row[xx] = 1.0f;
+            }
+        }
+    }
+    return out;
+}
+
+}  // namespace bnr::analysis

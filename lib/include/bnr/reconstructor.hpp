@@ -1,0 +1,97 @@
+#pragma once
+// The reconstructor: sized for one resolution, it records every pass of one frame's reconstruction
+// into a command buffer (embedded mode), or runs it on host images (convenience mode).
+#include <cstdint>
+#include <memory>
+
+#include <vulkan/vulkan.h>
+
+#include "bnr/context.hpp"
+#include "bnr/error.hpp"
+#include "bnr/image.hpp"
+#include "bnr/mask.hpp"
+#include "bnr/settings.hpp"
+
+namespace bnr {
+
+// One of the host's images. It must be a 2D image of the reconstructor's size, created with
+// VK_IMAGE_USAGE_STORAGE_BIT, in the format named for its role below; `layout` is its layout when
+// the recorded commands start executing.
+struct ImageRef {
+    VkImage image = VK_NULL_HANDLE;
+    VkImageView view = VK_NULL_HANDLE;
+    VkFormat format = VK_FORMAT_UNDEFINED;
+    VkImageLayout layout = VK_IMAGE_LAYOUT_UNDEFINED;
+    bool present() const { return image != VK_NULL_HANDLE; }
+};
+
+struct Inputs {
+    ImageRef mean;           // M1: mean of the samples, RGB(A), R32G32B32A32_SFLOAT
+    ImageRef second_moment;  // M2: mean of the squared samples, RGB(A), R32G32B32A32_SFLOAT
+    ImageRef normal_depth;   // shading normal XYZ + linear depth in A, R32G32B32A32_SFLOAT
+    ImageRef albedo;         // optional, RGB(A), R32G32B32A32_SFLOAT
+    ImageRef spp_image;      // optional per-pixel sample count, R32_SFLOAT
+    float spp = 0.0f;        // the frame's sample count N (used when spp_image is absent), >= 1
+    // With spp_image: a lower bound of its values, used to plan the number of a-trous levels.
+    // Pixels with fewer samples are filtered with the kernel of this bound.
+    float spp_lower_bound = 1.0f;
+    // The layout every input image is left in when the recorded commands finish.
+    VkImageLayout final_layout = VK_IMAGE_LAYOUT_GENERAL;
+};
+
+struct Outputs {
+    ImageRef color;     // the reconstruction, R32G32B32A32_SFLOAT (A = 1)
+    ImageRef mean;      // optional debug output: the filtered mean E, RGB + A = 1
+    ImageRef variance;  // optional debug output: the remap variance per channel, RGB + A = kappa
+    // The layout every output image is left in, e.g. TRANSFER_SRC_OPTIMAL or
+    // SHADER_READ_ONLY_OPTIMAL for the host's next use.
+    VkImageLayout final_layout = VK_IMAGE_LAYOUT_GENERAL;
+};
+
+// Host images for the convenience path. Sizes must match the reconstructor; channels as above
+// (mean / second moment / albedo: 3 or 4 channels, normal_depth: 4, spp_image: 1).
+struct HostFrame {
+    const ImageF* mean = nullptr;
+    const ImageF* second_moment = nullptr;
+    const ImageF* normal_depth = nullptr;
+    const ImageF* albedo = nullptr;
+    const ImageF* spp_image = nullptr;
+    float spp = 0.0f;
+};
+
+struct HostResult {
+    ImageF color;     // 4 channels
+    ImageF mean;      // 4 channels
+    ImageF variance;  // 4 channels
+};
+
+class Reconstructor {
+public:
+    Reconstructor(std::shared_ptr<Context> context, std::uint32_t width, std::uint32_t height,
+                  const Mask& mask = Mask::builtin());
+    ~Reconstructor();
+    Reconstructor(const Reconstructor&) = delete;
+    Reconstructor& operator=(const Reconstructor&) = delete;
+
+    std::uint32_t width() const;
+    std::uint32_t height() const;
+
+    // Records the whole reconstruction into `cmd` (which must be recording, outside a render pass,
+    // on a queue of the context's queue family). Host images are left in Inputs::final_layout and
+    // Outputs::final_layout (GENERAL by default) behind a final barrier that makes bnr's writes
+    // visible to, and its reads finish before, any later command: the host needs no barrier of its
+    // own. (A host that changes a layout itself later must chain from COMPUTE_SHADER/SHADER_WRITE.)
+    // The images and this reconstructor must stay alive until the command buffer has executed.
+    void record(VkCommandBuffer cmd, const Inputs& inputs, const Outputs& outputs,
+                const Settings& settings);
+
+    // Uploads, runs on the context's queue, waits, downloads. Needs a context with a queue.
+    HostResult run(const HostFrame& frame, const Settings& settings);
+
+    struct State;
+
+private:
+    std::unique_ptr<State> state_;
+};
+
+}  // namespace bnr

@@ -1,0 +1,46 @@
+#pragma once
+// What the reconstruction does, as named members with their defaults beside them.
+// Settings::validate() throws bnr::Error(InvalidArgument) naming the first bad member.
+#include <cstdint>
+
+namespace bnr {
+
+// How the three colour channels draw from the blue-noise mask.
+enum class ChannelMode {
+    Shared,        // one mask value for R, G and B: luminance-like noise
+    Decorrelated,  // mask channels 0,1,2 (or toroidal offset copies of a 1-channel mask)
+};
+
+// Edge-stopping terms of the edge-avoiding weight w(p,q). A value of 0 switches a term off.
+// Every term is symmetric in p and q, which is what makes the filter conserve energy.
+struct EdgeSettings {
+    float normal_power = 128.0f;  // w_n = max(0, n_p . n_q)^normal_power
+    float depth_sigma = 0.01f;    // w_z = exp(-(e/depth_sigma)^2), e = relative distance from the
+                                  // other pixel's tangent plane (fitted on inverse depth)
+    float albedo_sigma = 0.1f;    // w_a = exp(-|a_p - a_q|^2 / albedo_sigma^2), when albedo is given
+    float color_sigma = 0.0f;     // w_c = exp(-dY^2 / (color_sigma^2 (Var_p + Var_q))): noise-
+                                  // normalised luminance term, off by default
+};
+
+struct Settings {
+    // Kernel width: sigma = sigma0 / N^sigma_exponent pixels, at the centre pixel's N.
+    // Below half a pixel the filter is the identity.
+    float sigma0 = 8.0f;
+    float sigma_exponent = 0.5f;
+    EdgeSettings edges;
+    ChannelMode channel_mode = ChannelMode::Decorrelated;
+    // Subtract from the remap variance the residual noise that the filtered mean already carries
+    // (METHOD.md "honest variance"), so the output's error variance matches the MC error's.
+    bool residual_variance_correction = true;
+    // Toroidal offset of the mask in texels (change it per frame for animation; keep it fixed for
+    // progressive rendering of a still frame).
+    std::int32_t mask_offset_x = 0;
+    std::int32_t mask_offset_y = 0;
+
+    // The poster's method as stated: sigma0 = 64, G-buffer terms only, no variance correction.
+    static Settings poster();
+
+    void validate() const;
+};
+
+}  // namespace bnr

@@ -1,0 +1,341 @@
+#include "bnr/io/exr.hpp"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cerrno>
+#include <cstdint>
+#include <cstdio>
+#include <cstring>
+#include <exception>
+#include <filesystem>
+#include <new>
+#include <random>
+
+#include <Iex.h>
+#include <ImfChannelList.h>
+#include <ImfFrameBuffer.h>
+#include <ImfHeader.h>
+#include <ImfIO.h>
+#include <ImfInputPart.h>
+#include <ImfMultiPartInputFile.h>
+#include <ImfOutputFile.h>
+#include <ImfPartType.h>
+
+#include "bnr/error.hpp"
+
+namespace bnr::io {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+// Largest image the reader accepts: 2^30 float values over all channels (4 GiB). A corrupt header
+// with an absurd data window is refused before anything is allocated.
+constexpr std::uint64_t kMaxValues = std::uint64_t{1} << 30;
+constexpr int kMaxDimension = 1 << 20;
+
+[[noreturn]] void io_error(const std::string& path, const std::string& what) {
+    throw Error(ErrorCode::IoError, path + ": " + what);
+}
+
+// OpenEXR reads from this in-memory copy of the file: every read past the end throws instead of
+// touching the file system again, so truncated files end in an exception.
+class MemoryIStream final : public Imf::IStream {
+public:
+    MemoryIStream(const std::string& name, const std::vector<char>& data)
+        : Imf::IStream(name.c_str()), data_(data) {}
+
+    bool read(char c[], int n) override {
+        if (n < 0 || static_cast<std::uint64_t>(n) > data_.size() - pos_) {
+            pos_ = data_.size();
+            throw Iex::InputExc("unexpected end of file (the file is truncated)");
+        }
+        std::memcpy(c, data_.data() + pos_, static_cast<std::size_t>(n));
+        pos_ += static_cast<std::uint64_t>(n);
+        return pos_ < data_.size();
+    }
+    std::uint64_t tellg() override { return pos_; }
+    void seekg(std::uint64_t pos) override {
+        if (pos > data_.size()) throw Iex::InputExc("seek past the end of the file (the file is truncated)");
+        pos_ = pos;
+    }
+    void clear() override {}
+
+private:
+    const std::vector<char>& data_;
+    std::uint64_t pos_ = 0;
+};
+
+class MemoryOStream final : public Imf::OStream {
+public:
+    explicit MemoryOStream(const std::string& name) : Imf::OStream(name.c_str()) {}
+    void write(const char c[], int n) override {
+        if (n <= 0) return;
+        const std::size_t end = static_cast<std::size_t>(pos_) + static_cast<std::size_t>(n);
+        if (end > data_.size()) data_.resize(end);
+        std::memcpy(data_.data() + pos_, c, static_cast<std::size_t>(n));
+        pos_ = end;
+    }
+    std::uint64_t tellp() override { return pos_; }
+    void seekp(std::uint64_t pos) override { pos_ = pos; }
+    const std::string& data() const { return data_; }
+
+private:
+    std::string data_;
+    std::uint64_t pos_ = 0;
+};
+
+std::vector<char> read_whole_file(const std::string& path) {
+    std::error_code ec;
+    const fs::file_status st = fs::status(path, ec);
+    if (ec || !fs::exists(st)) {
+        if (ec && ec != std::errc::no_such_file_or_directory) io_error(path, "cannot open: " + ec.message());
+        io_error(path, "no such file");
+    }
+    if (fs::is_directory(st)) io_error(path, "is a directory, not an EXR file");
+    if (!fs::is_regular_file(st)) io_error(path, "is not a regular file");
+
+    std::FILE* f = std::fopen(path.c_str(), "rb");
+    if (!f) io_error(path, std::string("cannot open: ") + std::strerror(errno));
+    std::vector<char> data;
+    char buffer[1 << 16];
+    for (;;) {
+        const std::size_t got = std::fread(buffer, 1, sizeof buffer, f);
+        data.insert(data.end(), buffer, buffer + got);
+        if (got < sizeof buffer) break;
+    }
+    const bool failed = std::ferror(f) != 0;
+    std::fclose(f);
+    if (failed) io_error(path, "read error");
+    if (data.empty()) io_error(path, "the file is empty");
+    if (data.size() < 4 || static_cast<unsigned char>(data[0]) != 0x76 ||
+        static_cast<unsigned char>(data[1]) != 0x2f || static_cast<unsigned char>(data[2]) != 0x31 ||
+        static_cast<unsigned char>(data[3]) != 0x01)
+        io_error(path, "not an OpenEXR file (bad magic number)");
+    return data;
+}
+
+ExrImage read_impl(const std::string& path, bool pixels) {
+    try {
+        const std::vector<char> data = read_whole_file(path);
+        MemoryIStream stream(path, data);
+        Imf::MultiPartInputFile file(stream);
+        if (file.parts() < 1) io_error(path, "the file has no parts");
+        const Imf::Header& header = file.header(0);
+        if (header.hasType() && Imf::isDeepData(header.type()))
+            throw Error(ErrorCode::Unsupported, path + ": deep EXR data is not supported");
+
+        const Imath::Box2i dw = header.dataWindow();
+        const std::int64_t w64 = std::int64_t{dw.max.x} - dw.min.x + 1;
+        const std::int64_t h64 = std::int64_t{dw.max.y} - dw.min.y + 1;
+        if (w64 < 1 || h64 < 1 || w64 > kMaxDimension || h64 > kMaxDimension)
+            io_error(path, "invalid data window (" + std::to_string(w64) + " x " + std::to_string(h64) + ")");
+
+        ExrImage image;
+        image.width = static_cast<int>(w64);
+        image.height = static_cast<int>(h64);
+        image.parts = file.parts();
+        image.data_origin_x = dw.min.x;
+        image.data_origin_y = dw.min.y;
+
+        const Imf::ChannelList& list = header.channels();
+        std::uint64_t count = 0;
+        for (auto it = list.begin(); it != list.end(); ++it) {
+            const Imf::Channel& c = it.channel();
+            if (c.xSampling != 1 || c.ySampling != 1)
+                throw Error(ErrorCode::Unsupported,
+                            path + ": channel '" + it.name() + "' is subsampled (" + std::to_string(c.xSampling) +
+                                " x " + std::to_string(c.ySampling) + "); subsampled channels are not supported");
+            ++count;
+        }
+        if (count == 0) io_error(path, "the file has no channels");
+        if (count * static_cast<std::uint64_t>(w64) * static_cast<std::uint64_t>(h64) > kMaxValues)
+            io_error(path, "image too large (" + std::to_string(w64) + " x " + std::to_string(h64) + " x " +
+                               std::to_string(count) + " channels)");
+        if (!pixels) {
+            for (auto it = list.begin(); it != list.end(); ++it) image.channels[it.name()];
+            return image;
+        }
+
+        Imf::FrameBuffer fb;
+        const std::size_t xs = sizeof(float);
+        const std::size_t ys = sizeof(float) * static_cast<std::size_t>(w64);
+        for (auto it = list.begin(); it != list.end(); ++it) {
+            std::vector<float>& plane = image.channels[it.name()];
+            plane.assign(image.pixel_count(), 0.0f);
+            fb.insert(it.name(), Imf::Slice::Make(Imf::FLOAT, plane.data(), dw, xs, ys));
+        }
+        Imf::InputPart part(file, 0);
+        part.setFrameBuffer(fb);
+        part.readPixels(dw.min.y, dw.max.y);
+        return image;
+    } catch (const Error&) {
+        throw;
+    } catch (const std::bad_alloc&) {
+        io_error(path, "out of memory while reading (corrupt header?)");
+    } catch (const std::exception& e) {
+        io_error(path, std::string("cannot read EXR: ") + e.what());
+    } catch (...) {
+        io_error(path, "cannot read EXR: unknown error");
+    }
+}
+
+std::string errno_text() { return std::strerror(errno); }
+
+}  // namespace
+
+const std::vector<float>& ExrImage::channel(const std::string& name) const {
+    auto it = channels.find(name);
+    if (it == channels.end()) throw Error(ErrorCode::InvalidInput, "no channel '" + name + "'");
+    return it->second;
+}
+
+std::vector<std::string> ExrImage::channel_names() const {
+    std::vector<std::string> names;
+    names.reserve(channels.size());
+    for (const auto& [name, plane] : channels) names.push_back(name);
+    return names;
+}
+
+void ExrImage::set(const std::string& name, std::vector<float> plane) {
+    if (name.empty()) throw Error(ErrorCode::InvalidArgument, "EXR channel names must not be empty");
+    if (plane.size() != pixel_count())
+        throw Error(ErrorCode::InvalidArgument, "channel '" + name + "' has " + std::to_string(plane.size()) +
+                                                    " values, the image has " + std::to_string(pixel_count()) +
+                                                    " pixels");
+    channels[name] = std::move(plane);
+}
+
+void ExrImage::add(const ImageF& image, const std::vector<std::string>& names) {
+    if (channels.empty() && width == 0 && height == 0) {
+        width = image.width;
+        height = image.height;
+    }
+    if (image.width != width || image.height != height)
+        throw Error(ErrorCode::InvalidArgument, "image of " + std::to_string(image.width) + " x " +
+                                                    std::to_string(image.height) + " added to an EXR of " +
+                                                    std::to_string(width) + " x " + std::to_string(height));
+    if (static_cast<int>(names.size()) > image.channels)
+        throw Error(ErrorCode::InvalidArgument, "image has " + std::to_string(image.channels) + " channels, " +
+                                                    std::to_string(names.size()) + " names given");
+    if (image.data.size() != image.pixel_count() * static_cast<std::size_t>(image.channels))
+        throw Error(ErrorCode::InvalidArgument, "image data size does not match its dimensions");
+    for (std::size_t c = 0; c < names.size(); ++c) {
+        std::vector<float> plane(pixel_count());
+        for (std::size_t i = 0; i < plane.size(); ++i) plane[i] = image.data[i * image.channels + c];
+        set(names[c], std::move(plane));
+    }
+}
+
+ExrImage read_exr(const std::string& path) { return read_impl(path, true); }
+
+ExrImage read_exr_header(const std::string& path) { return read_impl(path, false); }
+
+void write_exr(const std::string& path, const ExrImage& image) {
+    if (image.width < 1 || image.height < 1 || image.channels.empty())
+        throw Error(ErrorCode::InvalidArgument, path + ": nothing to write (empty image)");
+    for (const auto& [name, plane] : image.channels) {
+        if (name.empty()) throw Error(ErrorCode::InvalidArgument, path + ": EXR channel names must not be empty");
+        if (name.size() > 255)
+            throw Error(ErrorCode::InvalidArgument, path + ": channel name longer than 255 characters");
+        if (plane.size() != image.pixel_count())
+            throw Error(ErrorCode::InvalidArgument, path + ": channel '" + name + "' has " +
+                                                        std::to_string(plane.size()) + " values, expected " +
+                                                        std::to_string(image.pixel_count()));
+    }
+    std::string bytes;
+    try {
+        Imf::Header header(image.width, image.height);
+        header.compression() = Imf::ZIP_COMPRESSION;
+        Imf::FrameBuffer fb;
+        const std::size_t xs = sizeof(float);
+        const std::size_t ys = sizeof(float) * static_cast<std::size_t>(image.width);
+        for (const auto& [name, plane] : image.channels) {
+            header.channels().insert(name, Imf::Channel(Imf::FLOAT));
+            fb.insert(name, Imf::Slice(Imf::FLOAT, const_cast<char*>(reinterpret_cast<const char*>(plane.data())), xs, ys));
+        }
+        MemoryOStream stream(path);
+        {
+            Imf::OutputFile out(stream, header);
+            out.setFrameBuffer(fb);
+            out.writePixels(image.height);
+        }
+        bytes = stream.data();
+    } catch (const Error&) {
+        throw;
+    } catch (const std::exception& e) {
+        io_error(path, std::string("cannot encode EXR: ") + e.what());
+    }
+    write_file_atomic(path, bytes);
+}
+
+void write_file_atomic(const std::string& path, std::string_view bytes) {
+    if (path.empty()) throw Error(ErrorCode::IoError, "empty output path");
+    const fs::path target(path);
+    std::error_code ec;
+    if (fs::is_directory(target, ec)) io_error(path, "is a directory");
+    fs::path dir = target.parent_path();
+    if (dir.empty()) dir = ".";
+    if (!fs::is_directory(dir, ec)) io_error(path, "the folder '" + dir.string() + "' does not exist");
+
+    static std::atomic<unsigned> counter{0};
+    std::random_device rd;
+    const std::string base = "." + target.filename().string() + ".tmp-" + std::to_string(::getpid()) + "-";
+    std::string tmp;
+    int fd = -1;
+    for (int attempt = 0; attempt < 100 && fd < 0; ++attempt) {
+        tmp = (dir / (base + std::to_string(counter++) + "-" + std::to_string(rd() % 100000u))).string();
+        fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
+        if (fd < 0 && errno != EEXIST) io_error(path, "cannot create a temporary file in '" + dir.string() + "': " + errno_text());
+    }
+    if (fd < 0) io_error(path, "cannot create a temporary file in '" + dir.string() + "'");
+
+    const char* p = bytes.data();
+    std::size_t left = bytes.size();
+    while (left > 0) {
+        const ssize_t n = ::write(fd, p, left);
+        if (n < 0) {
+            if (errno == EINTR) continue;
+            const std::string why = errno_text();
+            ::close(fd);
+            ::unlink(tmp.c_str());
+            io_error(path, "write failed: " + why);
+        }
+        p += n;
+        left -= static_cast<std::size_t>(n);
+    }
+    if (::fsync(fd) != 0 && errno != EINVAL && errno != EROFS) {
+        const std::string why = errno_text();
+        ::close(fd);
+        ::unlink(tmp.c_str());
+        io_error(path, "write failed: " + why);
+    }
+    if (::close(fd) != 0) {
+        const std::string why = errno_text();
+        ::unlink(tmp.c_str());
+        io_error(path, "write failed: " + why);
+    }
+    if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+        const std::string why = errno_text();
+        ::unlink(tmp.c_str());
+        io_error(path, "cannot rename the temporary file into place: " + why);
+    }
+}
+
+bool same_file(const std::string& a, const std::string& b) {
+    std::error_code ec1, ec2;
+    if (fs::exists(a, ec1) && fs::exists(b, ec2)) {
+        std::error_code ec;
+        const bool eq = fs::equivalent(a, b, ec);
+        if (!ec) return eq;
+    }
+    std::error_code ec;
+    const fs::path pa = fs::weakly_canonical(fs::absolute(a, ec), ec);
+    const fs::path pb = fs::weakly_canonical(fs::absolute(b, ec), ec);
+    return pa.lexically_normal() == pb.lexically_normal();
+}
+
+}  // namespace bnr::io

@@ -1,0 +1,110 @@
+#include "gpu_resources.hpp"
+
+#include <string>
+
+#include "bnr/context.hpp"
+#include "bnr/error.hpp"
+
+namespace bnr {
+
+namespace {
+
+std::uint32_t find_memory_type(const Context& ctx, std::uint32_t type_bits, VkMemoryPropertyFlags wanted) {
+    VkPhysicalDeviceMemoryProperties props;
+    ctx.functions().vkGetPhysicalDeviceMemoryProperties(ctx.physical_device(), &props);
+    for (std::uint32_t i = 0; i < props.memoryTypeCount; ++i)
+        if ((type_bits & (1u << i)) && (props.memoryTypes[i].propertyFlags & wanted) == wanted) return i;
+    throw Error(ErrorCode::Unsupported, "the device has no memory type with the properties bnr needs");
+}
+
+}  // namespace
+
+GpuImage create_storage_image(const Context& ctx, std::uint32_t width, std::uint32_t height, VkFormat format) {
+    const DeviceFunctions& fn = ctx.functions();
+    VkDevice dev = ctx.device();
+    VkFormatProperties fp;
+    fn.vkGetPhysicalDeviceFormatProperties(ctx.physical_device(), format, &fp);
+    if (!(fp.optimalTilingFeatures & VK_FORMAT_FEATURE_STORAGE_IMAGE_BIT))
+        throw Error(ErrorCode::Unsupported, "the device cannot use format " + std::to_string(static_cast<int>(format)) + " as a storage image");
+
+    GpuImage img;
+    img.format = format;
+    img.width = width;
+    img.height = height;
+    VkImageCreateInfo ici{VK_STRUCTURE_TYPE_IMAGE_CREATE_INFO};
+    ici.imageType = VK_IMAGE_TYPE_2D;
+    ici.format = format;
+    ici.extent = {width, height, 1};
+    ici.mipLevels = 1;
+    ici.arrayLayers = 1;
+    ici.samples = VK_SAMPLE_COUNT_1_BIT;
+    ici.tiling = VK_IMAGE_TILING_OPTIMAL;
+    ici.usage = VK_IMAGE_USAGE_STORAGE_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT;
+    ici.sharingMode = VK_SHARING_MODE_EXCLUSIVE;
+    ici.initialLayout = VK_IMAGE_LAYOUT_UNDEFINED;
+    check_vk(fn.vkCreateImage(dev, &ici, nullptr, &img.image), "vkCreateImage");
+    try {
+        VkMemoryRequirements req;
+        fn.vkGetImageMemoryRequirements(dev, img.image, &req);
+        VkMemoryAllocateInfo mai{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
+        mai.allocationSize = req.size;
+        mai.memoryTypeIndex = find_memory_type(ctx, req.memoryTypeBits, VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT);
+        check_vk(fn.vkAllocateMemory(dev, &mai, nullptr, &img.memory), "vkAllocateMemory (image)");
+        check_vk(fn.vkBindImageMemory(dev, img.image, img.memory, 0), "vkBindImageMemory");
+        VkImageViewCreateInfo vci{VK_STRUCTURE_TYPE_IMAGE_VIEW_CREATE_INFO};
+        vci.image = img.image;
+        vci.viewType = VK_IMAGE_VIEW_TYPE_2D;
+        vci.format = format;
+        vci.subresourceRange = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 1, 0, 1};
+        check_vk(fn.vkCreateImageView(dev, &vci, nullptr, &img.view), "vkCreateImageView");
+    } catch (...) {
+        destroy_image(ctx, img);
+        throw;
+    }
+    return img;
+}
+
+void destroy_image(const Context& ctx, GpuImage& img) {
+    const DeviceFunctions& fn = ctx.functions();
+    if (img.view) fn.vkDestroyImageView(ctx.device(), img.view, nullptr);
+    if (img.image) fn.vkDestroyImage(ctx.device(), img.image, nullptr);
+    if (img.memory) fn.vkFreeMemory(ctx.device(), img.memory, nullptr);
+    img = GpuImage{};
+}
+
+GpuBuffer create_host_buffer(const Context& ctx, VkDeviceSize size, VkBufferUsageFlags usage) {
+    const DeviceFunctions& fn = ctx.functions();
+    VkDevice dev = ctx.device();
+    GpuBuffer buf;
+    buf.size = size;
+    VkBufferCreateInfo bci{VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO};
+    bci.size = size;
+    bci.usage = usage;
+    bci.sharingMode = VK_SHARING_MODE_EXCLUSIVE;
+    check_vk(fn.vkCreateBuffer(dev, &bci, nullptr, &buf.buffer), "vkCreateBuffer");
+    try {
+        VkMemoryRequirements req;
+        fn.vkGetBufferMemoryRequirements(dev, buf.buffer, &req);
+        VkMemoryAllocateInfo mai{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
+        mai.allocationSize = req.size;
+        mai.memoryTypeIndex = find_memory_type(ctx, req.memoryTypeBits,
+                                               VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | VK_MEMORY_PROPERTY_HOST_COHERENT_BIT);
+        check_vk(fn.vkAllocateMemory(dev, &mai, nullptr, &buf.memory), "vkAllocateMemory (buffer)");
+        check_vk(fn.vkBindBufferMemory(dev, buf.buffer, buf.memory, 0), "vkBindBufferMemory");
+        check_vk(fn.vkMapMemory(dev, buf.memory, 0, VK_WHOLE_SIZE, 0, &buf.mapped), "vkMapMemory");
+    } catch (...) {
+        destroy_buffer(ctx, buf);
+        throw;
+    }
+    return buf;
+}
+
+void destroy_buffer(const Context& ctx, GpuBuffer& buf) {
+    const DeviceFunctions& fn = ctx.functions();
+    if (buf.mapped) fn.vkUnmapMemory(ctx.device(), buf.memory);
+    if (buf.buffer) fn.vkDestroyBuffer(ctx.device(), buf.buffer, nullptr);
+    if (buf.memory) fn.vkFreeMemory(ctx.device(), buf.memory, nullptr);
+    buf = GpuBuffer{};
+}
+
+}  // namespace bnr

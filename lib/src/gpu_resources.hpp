@@ -1,0 +1,38 @@
+#pragma once
+// Images and buffers that bnr allocates itself (one allocation each: bnr needs only a handful).
+#include <cstddef>
+#include <cstdint>
+
+#include <vulkan/vulkan.h>
+
+#include "device_functions.hpp"
+
+namespace bnr {
+
+class Context;
+
+struct GpuImage {
+    VkImage image = VK_NULL_HANDLE;
+    VkImageView view = VK_NULL_HANDLE;
+    VkDeviceMemory memory = VK_NULL_HANDLE;
+    VkFormat format = VK_FORMAT_UNDEFINED;
+    std::uint32_t width = 0;
+    std::uint32_t height = 0;
+};
+
+struct GpuBuffer {
+    VkBuffer buffer = VK_NULL_HANDLE;
+    VkDeviceMemory memory = VK_NULL_HANDLE;
+    VkDeviceSize size = 0;
+    void* mapped = nullptr;  // host-visible buffers stay mapped
+};
+
+// A 2D storage image (also a transfer source and destination), device-local.
+GpuImage create_storage_image(const Context& ctx, std::uint32_t width, std::uint32_t height, VkFormat format);
+void destroy_image(const Context& ctx, GpuImage& image);
+
+// A host-visible, host-coherent buffer, persistently mapped.
+GpuBuffer create_host_buffer(const Context& ctx, VkDeviceSize size, VkBufferUsageFlags usage);
+void destroy_buffer(const Context& ctx, GpuBuffer& buffer);
+
+}  // namespace bnr

@@ -1,0 +1,54 @@
+#pragma once
+// The three compute pipelines (prepare, a-trous level, remap) with their embedded SPIR-V, one
+// descriptor set layout shared by all of them, and the push constants of shaders/bnr_bindings.glsl.
+#include <cstdint>
+
+#include <vulkan/vulkan.h>
+
+namespace bnr {
+
+class Context;
+
+// Must match the binding numbers in shaders/*.comp.
+enum Binding : std::uint32_t {
+    kMeanIn = 0,
+    kSecondMomentIn = 1,
+    kNormalDepthIn = 2,
+    kAlbedoIn = 3,
+    kSppIn = 4,
+    kGuide = 5,
+    kAux = 6,
+    kLevelAIn = 7,
+    kLevelBIn = 8,
+    kLevelAOut = 9,
+    kLevelBOut = 10,
+    kMask = 11,
+    kColorOut = 12,
+    kMeanOut = 13,
+    kVarianceOut = 14,
+    kBindingCount = 15,
+};
+
+// Must match `Params` in shaders/bnr_bindings.glsl, member for member.
+struct PushParams {
+    std::int32_t width, height, level, step_px;
+    float spp, sigma0, sigma_exponent, spp_lower_bound;
+    float normal_power, depth_sigma, albedo_sigma, color_sigma;
+    std::int32_t use_spp_image, use_albedo, channel_mode, variance_correction;
+    std::int32_t mask_width, mask_height, mask_channels, mask_offset_x;
+    std::int32_t mask_offset_y, write_debug;
+};
+static_assert(sizeof(PushParams) == 88, "PushParams must match the GLSL push constant block");
+
+struct Pipelines {
+    VkDescriptorSetLayout set_layout = VK_NULL_HANDLE;
+    VkPipelineLayout layout = VK_NULL_HANDLE;
+    VkPipeline prepare = VK_NULL_HANDLE;
+    VkPipeline atrous = VK_NULL_HANDLE;
+    VkPipeline remap = VK_NULL_HANDLE;
+};
+
+Pipelines create_pipelines(const Context& ctx);
+void destroy_pipelines(const Context& ctx, Pipelines& p);
+
+}  // namespace bnr

@@ -1,0 +1,510 @@
+#include "bnr/reconstructor.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstring>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "bnr/error.hpp"
+#include "bnr/pass_plan.hpp"
+#include "device_functions.hpp"
+#include "gpu_resources.hpp"
+#include "pipelines.hpp"
+
+namespace bnr {
+
+namespace {
+
+constexpr VkFormat kRgba32f = VK_FORMAT_R32G32B32A32_SFLOAT;
+constexpr VkFormat kR32f = VK_FORMAT_R32_SFLOAT;
+constexpr std::uint32_t kGroup = 8;  // local_size_x/y of every pass
+constexpr std::uint32_t kSetsPerPool = 32;
+
+// The host views a pair of descriptor sets is written for.
+using ViewKey = std::array<VkImageView, 8>;
+
+struct DescriptorPair {
+    VkDescriptorSet sets[2] = {VK_NULL_HANDLE, VK_NULL_HANDLE};  // [0]: level ping 0 -> 1, [1]: 1 -> 0
+};
+
+void check_image(const ImageRef& ref, VkFormat format, const char* role, bool required) {
+    if (!ref.present()) {
+        if (required) throw Error(ErrorCode::InvalidArgument, std::string(role) + ": image is required but not given");
+        return;
+    }
+    if (!ref.view) throw Error(ErrorCode::InvalidArgument, std::string(role) + ": image given without a view");
+    if (ref.format != format)
+        throw Error(ErrorCode::Unsupported, std::string(role) + ": format " + std::to_string(static_cast<int>(ref.format)) +
+                                                " is not supported; use " +
+                                                (format == kR32f ? "VK_FORMAT_R32_SFLOAT" : "VK_FORMAT_R32G32B32A32_SFLOAT"));
+}
+
+}  // namespace
+
+struct Reconstructor::State {
+    std::shared_ptr<Context> ctx;
+    std::uint32_t width = 0;
+    std::uint32_t height = 0;
+    Pipelines pipes;
+    GpuImage guide, aux, level_a[2], level_b[2];
+    GpuImage dummy_rgba, dummy_r32;  // bound where the host gives no optional image
+    GpuBuffer mask;
+    int mask_w = 0, mask_h = 0, mask_c = 0;
+    std::vector<VkDescriptorPool> pools;
+    std::uint32_t sets_left_in_pool = 0;
+    std::map<ViewKey, DescriptorPair> descriptors;
+
+    // Convenience path (run): device images for host data, staging, one command buffer.
+    struct Convenience {
+        GpuImage mean, m2, normal_depth, albedo, spp, color, out_mean, out_variance;
+        GpuBuffer upload, readback;
+        VkCommandPool pool = VK_NULL_HANDLE;
+        VkCommandBuffer cmd = VK_NULL_HANDLE;
+        VkFence fence = VK_NULL_HANDLE;
+        bool ready = false;
+    } conv;
+
+    const DeviceFunctions& fn() const { return ctx->functions(); }
+    std::size_t pixels() const { return static_cast<std::size_t>(width) * height; }
+    void destroy();
+    DescriptorPair& descriptor_pair(const Inputs& in, const Outputs& out);
+    void prepare_convenience();
+};
+
+void Reconstructor::State::destroy() {
+    const Context& c = *ctx;
+    VkDevice dev = c.device();
+    if (conv.fence) fn().vkDestroyFence(dev, conv.fence, nullptr);
+    if (conv.pool) fn().vkDestroyCommandPool(dev, conv.pool, nullptr);
+    for (GpuImage* img : {&conv.mean, &conv.m2, &conv.normal_depth, &conv.albedo, &conv.spp, &conv.color, &conv.out_mean,
+                          &conv.out_variance})
+        destroy_image(c, *img);
+    destroy_buffer(c, conv.upload);
+    destroy_buffer(c, conv.readback);
+    for (VkDescriptorPool p : pools) fn().vkDestroyDescriptorPool(dev, p, nullptr);
+    pools.clear();
+    for (GpuImage* img : {&guide, &aux, &level_a[0], &level_a[1], &level_b[0], &level_b[1], &dummy_rgba, &dummy_r32})
+        destroy_image(c, *img);
+    destroy_buffer(c, mask);
+    destroy_pipelines(c, pipes);
+}
+
+Reconstructor::Reconstructor(std::shared_ptr<Context> context, std::uint32_t width, std::uint32_t height, const Mask& mask)
+    : state_(std::make_unique<State>()) {
+    if (!context) throw Error(ErrorCode::InvalidArgument, "Reconstructor: context is null");
+    if (width == 0 || height == 0 || width > 16384 || height > 16384)
+        throw Error(ErrorCode::InvalidArgument, "Reconstructor: size " + std::to_string(width) + "x" + std::to_string(height) +
+                                                    " is out of range (1..16384 per side)");
+    if (mask.width() <= 0 || mask.height() <= 0 || mask.channels() < 1 || mask.channels() > 4)
+        throw Error(ErrorCode::InvalidArgument, "Reconstructor: the mask is empty or has an invalid channel count");
+    State& s = *state_;
+    s.ctx = std::move(context);
+    s.width = width;
+    s.height = height;
+    try {
+        s.pipes = create_pipelines(*s.ctx);
+        s.guide = create_storage_image(*s.ctx, width, height, kRgba32f);
+        s.aux = create_storage_image(*s.ctx, width, height, kRgba32f);
+        for (int i = 0; i < 2; ++i) {
+            s.level_a[i] = create_storage_image(*s.ctx, width, height, kRgba32f);
+            s.level_b[i] = create_storage_image(*s.ctx, width, height, kRgba32f);
+        }
+        s.dummy_rgba = create_storage_image(*s.ctx, 1, 1, kRgba32f);
+        s.dummy_r32 = create_storage_image(*s.ctx, 1, 1, kR32f);
+        const auto& values = mask.values();
+        s.mask = create_host_buffer(*s.ctx, values.size() * sizeof(float), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
+        std::memcpy(s.mask.mapped, values.data(), values.size() * sizeof(float));
+        s.mask_w = mask.width();
+        s.mask_h = mask.height();
+        s.mask_c = mask.channels();
+    } catch (...) {
+        s.destroy();
+        throw;
+    }
+}
+
+Reconstructor::~Reconstructor() {
+    if (!state_) return;
+    if (state_->conv.ready) state_->fn().vkWaitForFences(state_->ctx->device(), 1, &state_->conv.fence, VK_TRUE, UINT64_MAX);
+    state_->destroy();
+}
+
+std::uint32_t Reconstructor::width() const { return state_->width; }
+std::uint32_t Reconstructor::height() const { return state_->height; }
+
+DescriptorPair& Reconstructor::State::descriptor_pair(const Inputs& in, const Outputs& out) {
+    ViewKey key = {in.mean.view, in.second_moment.view, in.normal_depth.view, in.albedo.view,
+                   in.spp_image.view, out.color.view, out.mean.view, out.variance.view};
+    auto it = descriptors.find(key);
+    if (it != descriptors.end()) return it->second;
+
+    VkDevice dev = ctx->device();
+    if (sets_left_in_pool < 2) {
+        VkDescriptorPoolSize sizes[2] = {{VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, kSetsPerPool * (kBindingCount - 1)},
+                                         {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, kSetsPerPool}};
+        VkDescriptorPoolCreateInfo dpci{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
+        dpci.maxSets = kSetsPerPool;
+        dpci.poolSizeCount = 2;
+        dpci.pPoolSizes = sizes;
+        VkDescriptorPool pool = VK_NULL_HANDLE;
+        check_vk(fn().vkCreateDescriptorPool(dev, &dpci, nullptr, &pool), "vkCreateDescriptorPool");
+        pools.push_back(pool);
+        sets_left_in_pool = kSetsPerPool;
+    }
+    DescriptorPair pair;
+    VkDescriptorSetLayout layouts[2] = {pipes.set_layout, pipes.set_layout};
+    VkDescriptorSetAllocateInfo dsai{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_ALLOCATE_INFO};
+    dsai.descriptorPool = pools.back();
+    dsai.descriptorSetCount = 2;
+    dsai.pSetLayouts = layouts;
+    check_vk(fn().vkAllocateDescriptorSets(dev, &dsai, pair.sets), "vkAllocateDescriptorSets");
+    sets_left_in_pool -= 2;
+
+    auto view_or = [](const ImageRef& r, const GpuImage& fallback) { return r.present() ? r.view : fallback.view; };
+    for (int variant = 0; variant < 2; ++variant) {
+        VkImageView views[kBindingCount] = {};
+        views[kMeanIn] = in.mean.view;
+        views[kSecondMomentIn] = in.second_moment.view;
+        views[kNormalDepthIn] = in.normal_depth.view;
+        views[kAlbedoIn] = view_or(in.albedo, dummy_rgba);
+        views[kSppIn] = view_or(in.spp_image, dummy_r32);
+        views[kGuide] = guide.view;
+        views[kAux] = aux.view;
+        int src = variant;
+        int dst = 1 - variant;
+        views[kLevelAIn] = level_a[src].view;
+        views[kLevelBIn] = level_b[src].view;
+        views[kLevelAOut] = level_a[dst].view;
+        views[kLevelBOut] = level_b[dst].view;
+        views[kColorOut] = out.color.view;
+        views[kMeanOut] = view_or(out.mean, dummy_rgba);
+        views[kVarianceOut] = view_or(out.variance, dummy_rgba);
+
+        VkDescriptorImageInfo image_infos[kBindingCount] = {};
+        VkWriteDescriptorSet writes[kBindingCount] = {};
+        VkDescriptorBufferInfo mask_info{mask.buffer, 0, VK_WHOLE_SIZE};
+        for (std::uint32_t b = 0; b < kBindingCount; ++b) {
+            writes[b].sType = VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET;
+            writes[b].dstSet = pair.sets[variant];
+            writes[b].dstBinding = b;
+            writes[b].descriptorCount = 1;
+            if (b == kMask) {
+                writes[b].descriptorType = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
+                writes[b].pBufferInfo = &mask_info;
+            } else {
+                image_infos[b] = {VK_NULL_HANDLE, views[b], VK_IMAGE_LAYOUT_GENERAL};
+                writes[b].descriptorType = VK_DESCRIPTOR_TYPE_STORAGE_IMAGE;
+                writes[b].pImageInfo = &image_infos[b];
+            }
+        }
+        fn().vkUpdateDescriptorSets(dev, kBindingCount, writes, 0, nullptr);
+    }
+    return descriptors.emplace(key, pair).first->second;
+}
+
+void Reconstructor::record(VkCommandBuffer cmd, const Inputs& in, const Outputs& out, const Settings& settings) {
+    State& s = *state_;
+    if (!cmd) throw Error(ErrorCode::InvalidArgument, "record: command buffer is null");
+    settings.validate();
+    check_image(in.mean, kRgba32f, "Inputs::mean", true);
+    check_image(in.second_moment, kRgba32f, "Inputs::second_moment", true);
+    check_image(in.normal_depth, kRgba32f, "Inputs::normal_depth", true);
+    check_image(in.albedo, kRgba32f, "Inputs::albedo", false);
+    check_image(in.spp_image, kR32f, "Inputs::spp_image", false);
+    check_image(out.color, kRgba32f, "Outputs::color", true);
+    check_image(out.mean, kRgba32f, "Outputs::mean", false);
+    check_image(out.variance, kRgba32f, "Outputs::variance", false);
+    bool per_pixel_spp = in.spp_image.present();
+    if (!per_pixel_spp && !(std::isfinite(in.spp) && in.spp >= 1.0f))
+        throw Error(ErrorCode::InvalidArgument, "Inputs::spp: the sample count N must be finite and >= 1, got " + std::to_string(in.spp));
+    if (per_pixel_spp && !(std::isfinite(in.spp_lower_bound) && in.spp_lower_bound >= 1.0f))
+        throw Error(ErrorCode::InvalidArgument,
+                    "Inputs::spp_lower_bound must be finite and >= 1, got " + std::to_string(in.spp_lower_bound));
+    const PassPlan plan = plan_passes(settings, per_pixel_spp ? in.spp_lower_bound : in.spp);
+    DescriptorPair& sets = s.descriptor_pair(in, out);
+    const DeviceFunctions& fn = s.fn();
+
+    // Host images -> GENERAL, after whatever the host did with them before.
+    std::vector<VkImageMemoryBarrier> barriers;
+    auto transition = [&](VkImage image, VkImageLayout from, VkAccessFlags src_access, VkAccessFlags dst_access) {
+        VkImageMemoryBarrier b{VK_STRUCTURE_TYPE_IMAGE_MEMORY_BARRIER};
+        b.srcAccessMask = src_access;
+        b.dstAccessMask = dst_access;
+        b.oldLayout = from;
+        b.newLayout = VK_IMAGE_LAYOUT_GENERAL;
+        b.srcQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED;
+        b.dstQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED;
+        b.image = image;
+        b.subresourceRange = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 1, 0, 1};
+        barriers.push_back(b);
+    };
+    for (const ImageRef* r : {&in.mean, &in.second_moment, &in.normal_depth, &in.albedo, &in.spp_image})
+        if (r->present()) transition(r->image, r->layout, VK_ACCESS_MEMORY_WRITE_BIT, VK_ACCESS_SHADER_READ_BIT);
+    for (const ImageRef* r : {&out.color, &out.mean, &out.variance})
+        if (r->present()) transition(r->image, r->layout, VK_ACCESS_MEMORY_WRITE_BIT, VK_ACCESS_SHADER_WRITE_BIT);
+    fn.vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_ALL_COMMANDS_BIT, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, 0, 0, nullptr, 0,
+                            nullptr, static_cast<std::uint32_t>(barriers.size()), barriers.data());
+    // bnr's own images: their contents are rewritten every frame, so they start from UNDEFINED.
+    barriers.clear();
+    for (GpuImage* img : {&s.guide, &s.aux, &s.level_a[0], &s.level_a[1], &s.level_b[0], &s.level_b[1], &s.dummy_rgba, &s.dummy_r32})
+        transition(img->image, VK_IMAGE_LAYOUT_UNDEFINED, 0, VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT);
+    fn.vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, 0, 0, nullptr, 0,
+                            nullptr, static_cast<std::uint32_t>(barriers.size()), barriers.data());
+
+    PushParams p{};
+    p.width = static_cast<std::int32_t>(s.width);
+    p.height = static_cast<std::int32_t>(s.height);
+    p.spp = per_pixel_spp ? in.spp_lower_bound : in.spp;
+    p.sigma0 = settings.sigma0;
+    p.sigma_exponent = settings.sigma_exponent;
+    p.spp_lower_bound = per_pixel_spp ? in.spp_lower_bound : in.spp;
+    p.normal_power = settings.edges.normal_power;
+    p.depth_sigma = settings.edges.depth_sigma;
+    p.albedo_sigma = settings.edges.albedo_sigma;
+    p.color_sigma = settings.edges.color_sigma;
+    p.use_spp_image = per_pixel_spp ? 1 : 0;
+    p.use_albedo = in.albedo.present() ? 1 : 0;
+    p.channel_mode = settings.channel_mode == ChannelMode::Shared ? 0 : 1;
+    p.variance_correction = settings.residual_variance_correction ? 1 : 0;
+    p.mask_width = s.mask_w;
+    p.mask_height = s.mask_h;
+    p.mask_channels = s.mask_c;
+    p.mask_offset_x = settings.mask_offset_x;
+    p.mask_offset_y = settings.mask_offset_y;
+    p.write_debug = (out.mean.present() ? 1 : 0) | (out.variance.present() ? 2 : 0);
+
+    const std::uint32_t gx = (s.width + kGroup - 1) / kGroup;
+    const std::uint32_t gy = (s.height + kGroup - 1) / kGroup;
+    VkMemoryBarrier between{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
+    between.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT;
+    between.dstAccessMask = VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT;
+    auto dispatch = [&](VkPipeline pipeline, VkDescriptorSet set) {
+        fn.vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline);
+        fn.vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, s.pipes.layout, 0, 1, &set, 0, nullptr);
+        fn.vkCmdPushConstants(cmd, s.pipes.layout, VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof(PushParams), &p);
+        fn.vkCmdDispatch(cmd, gx, gy, 1);
+        fn.vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, 0, 1, &between,
+                                0, nullptr, 0, nullptr);
+    };
+
+    dispatch(s.pipes.prepare, sets.sets[1]);  // variant 1 writes ping 0
+    for (int level = 0; level < plan.dispatched_levels; ++level) {
+        p.level = level;
+        p.step_px = 1 << level;
+        dispatch(s.pipes.atrous, sets.sets[level % 2]);
+    }
+    p.level = plan.dispatched_levels;
+    p.step_px = 0;
+    fn.vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, s.pipes.remap);
+    fn.vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, s.pipes.layout, 0, 1,
+                               &sets.sets[plan.dispatched_levels % 2], 0, nullptr);
+    fn.vkCmdPushConstants(cmd, s.pipes.layout, VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof(PushParams), &p);
+    fn.vkCmdDispatch(cmd, gx, gy, 1);
+
+    // Make bnr's writes visible to (and its reads finish before) any later command of the host, and
+    // leave the host's images in the layouts it asked for.
+    barriers.clear();
+    auto finish = [&](const ImageRef& r, VkImageLayout to, VkAccessFlags src_access) {
+        if (!r.present()) return;
+        VkImageMemoryBarrier b{VK_STRUCTURE_TYPE_IMAGE_MEMORY_BARRIER};
+        b.srcAccessMask = src_access;
+        b.dstAccessMask = VK_ACCESS_MEMORY_READ_BIT | VK_ACCESS_MEMORY_WRITE_BIT;
+        b.oldLayout = VK_IMAGE_LAYOUT_GENERAL;
+        b.newLayout = to;
+        b.srcQueueFamilyIndex = b.dstQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED;
+        b.image = r.image;
+        b.subresourceRange = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 1, 0, 1};
+        barriers.push_back(b);
+    };
+    for (const ImageRef* r : {&in.mean, &in.second_moment, &in.normal_depth, &in.albedo, &in.spp_image})
+        finish(*r, in.final_layout, 0);
+    for (const ImageRef* r : {&out.color, &out.mean, &out.variance}) finish(*r, out.final_layout, VK_ACCESS_SHADER_WRITE_BIT);
+    VkMemoryBarrier done{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
+    done.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT;
+    done.dstAccessMask = VK_ACCESS_MEMORY_READ_BIT | VK_ACCESS_MEMORY_WRITE_BIT;
+    fn.vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_ALL_COMMANDS_BIT, 0, 1, &done, 0,
+                            nullptr, static_cast<std::uint32_t>(barriers.size()), barriers.data());
+}
+
+void Reconstructor::State::prepare_convenience() {
+    if (conv.ready) return;
+    if (!ctx->queue())
+        throw Error(ErrorCode::InvalidArgument, "Reconstructor::run needs a context with a queue (ExternalDevice::queue)");
+    const Context& c = *ctx;
+    VkDevice dev = c.device();
+    for (GpuImage* img : {&conv.mean, &conv.m2, &conv.normal_depth, &conv.albedo, &conv.color, &conv.out_mean, &conv.out_variance})
+        *img = create_storage_image(c, width, height, kRgba32f);
+    conv.spp = create_storage_image(c, width, height, kR32f);
+    const VkDeviceSize plane = static_cast<VkDeviceSize>(width) * height * sizeof(float);
+    conv.upload = create_host_buffer(c, plane * (4 * 4 + 1), VK_BUFFER_USAGE_TRANSFER_SRC_BIT);
+    conv.readback = create_host_buffer(c, plane * 4 * 3, VK_BUFFER_USAGE_TRANSFER_DST_BIT);
+    VkCommandPoolCreateInfo cpci{VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO};
+    cpci.flags = VK_COMMAND_POOL_CREATE_RESET_COMMAND_BUFFER_BIT;
+    cpci.queueFamilyIndex = c.queue_family();
+    check_vk(fn().vkCreateCommandPool(dev, &cpci, nullptr, &conv.pool), "vkCreateCommandPool");
+    VkCommandBufferAllocateInfo cbai{VK_STRUCTURE_TYPE_COMMAND_BUFFER_ALLOCATE_INFO};
+    cbai.commandPool = conv.pool;
+    cbai.level = VK_COMMAND_BUFFER_LEVEL_PRIMARY;
+    cbai.commandBufferCount = 1;
+    check_vk(fn().vkAllocateCommandBuffers(dev, &cbai, &conv.cmd), "vkAllocateCommandBuffers");
+    VkFenceCreateInfo fci{VK_STRUCTURE_TYPE_FENCE_CREATE_INFO};
+    fci.flags = VK_FENCE_CREATE_SIGNALED_BIT;
+    check_vk(fn().vkCreateFence(dev, &fci, nullptr, &conv.fence), "vkCreateFence");
+    conv.ready = true;
+}
+
+namespace {
+
+void check_host_image(const ImageF* img, const char* role, std::uint32_t w, std::uint32_t h, bool rgb) {
+    if (!img) throw Error(ErrorCode::InvalidInput, std::string(role) + ": image is required but not given");
+    if (img->width != static_cast<int>(w) || img->height != static_cast<int>(h))
+        throw Error(ErrorCode::InvalidInput, std::string(role) + ": size " + std::to_string(img->width) + "x" +
+                                                 std::to_string(img->height) + " does not match the reconstructor's " +
+                                                 std::to_string(w) + "x" + std::to_string(h));
+    bool ok = rgb ? (img->channels == 3 || img->channels == 4) : img->channels == 4;
+    if (!ok)
+        throw Error(ErrorCode::InvalidInput, std::string(role) + ": " + std::to_string(img->channels) + " channels, expected " +
+                                                 (rgb ? "3 or 4" : "4"));
+    if (img->data.size() != static_cast<std::size_t>(w) * h * img->channels)
+        throw Error(ErrorCode::InvalidInput, std::string(role) + ": data size does not match width x height x channels");
+}
+
+// Writes `img` as RGBA32F into `dst` (alpha 1 when the image has 3 channels).
+void pack_rgba(const ImageF& img, float* dst) {
+    const std::size_t n = img.pixel_count();
+    for (std::size_t i = 0; i < n; ++i) {
+        for (int c = 0; c < 4; ++c) dst[i * 4 + c] = c < img.channels ? img.data[i * img.channels + c] : 1.0f;
+    }
+}
+
+}  // namespace
+
+HostResult Reconstructor::run(const HostFrame& frame, const Settings& settings) {
+    State& s = *state_;
+    settings.validate();
+    check_host_image(frame.mean, "HostFrame::mean", s.width, s.height, true);
+    check_host_image(frame.second_moment, "HostFrame::second_moment", s.width, s.height, true);
+    check_host_image(frame.normal_depth, "HostFrame::normal_depth", s.width, s.height, false);
+    if (frame.albedo) check_host_image(frame.albedo, "HostFrame::albedo", s.width, s.height, true);
+    float spp_bound = frame.spp;
+    if (frame.spp_image) {
+        const ImageF& n = *frame.spp_image;
+        if (n.width != static_cast<int>(s.width) || n.height != static_cast<int>(s.height) || n.channels != 1)
+            throw Error(ErrorCode::InvalidInput, "HostFrame::spp_image: must be a 1-channel image of the reconstructor's size");
+        float lo = INFINITY;
+        for (float v : n.data)
+            if (std::isfinite(v) && v > 0.0f) lo = std::min(lo, v);
+        spp_bound = std::isfinite(lo) ? std::max(lo, 1.0f) : 1.0f;
+    } else if (!(std::isfinite(frame.spp) && frame.spp >= 1.0f)) {
+        throw Error(ErrorCode::InvalidArgument, "HostFrame::spp: the sample count N must be finite and >= 1, got " +
+                                                    std::to_string(frame.spp));
+    }
+    s.prepare_convenience();
+    const DeviceFunctions& fn = s.fn();
+    VkDevice dev = s.ctx->device();
+
+    const std::size_t plane = s.pixels();
+    float* up = static_cast<float*>(s.conv.upload.mapped);
+    pack_rgba(*frame.mean, up);
+    pack_rgba(*frame.second_moment, up + plane * 4);
+    pack_rgba(*frame.normal_depth, up + plane * 8);
+    if (frame.albedo) pack_rgba(*frame.albedo, up + plane * 12);
+    if (frame.spp_image) std::memcpy(up + plane * 16, frame.spp_image->data.data(), plane * sizeof(float));
+
+    check_vk(fn.vkWaitForFences(dev, 1, &s.conv.fence, VK_TRUE, UINT64_MAX), "vkWaitForFences");
+    check_vk(fn.vkResetFences(dev, 1, &s.conv.fence), "vkResetFences");
+    check_vk(fn.vkResetCommandBuffer(s.conv.cmd, 0), "vkResetCommandBuffer");
+    VkCommandBufferBeginInfo begin{VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO};
+    begin.flags = VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT;
+    check_vk(fn.vkBeginCommandBuffer(s.conv.cmd, &begin), "vkBeginCommandBuffer");
+    VkCommandBuffer cmd = s.conv.cmd;
+
+    struct Upload {
+        GpuImage* image;
+        VkDeviceSize offset;
+        bool used;
+    };
+    const VkDeviceSize pb = plane * sizeof(float);
+    Upload uploads[] = {{&s.conv.mean, 0, true},
+                        {&s.conv.m2, pb * 4, true},
+                        {&s.conv.normal_depth, pb * 8, true},
+                        {&s.conv.albedo, pb * 12, frame.albedo != nullptr},
+                        {&s.conv.spp, pb * 16, frame.spp_image != nullptr}};
+    std::vector<VkImageMemoryBarrier> to_dst;
+    for (const Upload& u : uploads) {
+        if (!u.used) continue;
+        VkImageMemoryBarrier b{VK_STRUCTURE_TYPE_IMAGE_MEMORY_BARRIER};
+        b.srcAccessMask = 0;
+        b.dstAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT;
+        b.oldLayout = VK_IMAGE_LAYOUT_UNDEFINED;
+        b.newLayout = VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL;
+        b.srcQueueFamilyIndex = b.dstQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED;
+        b.image = u.image->image;
+        b.subresourceRange = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 1, 0, 1};
+        to_dst.push_back(b);
+    }
+    // ALL_COMMANDS as the source: the previous run() read these images (WAR across submissions).
+    fn.vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_ALL_COMMANDS_BIT, VK_PIPELINE_STAGE_TRANSFER_BIT, 0, 0, nullptr, 0, nullptr,
+                            static_cast<std::uint32_t>(to_dst.size()), to_dst.data());
+    for (const Upload& u : uploads) {
+        if (!u.used) continue;
+        VkBufferImageCopy region{};
+        region.bufferOffset = u.offset;
+        region.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
+        region.imageExtent = {s.width, s.height, 1};
+        fn.vkCmdCopyBufferToImage(cmd, s.conv.upload.buffer, u.image->image, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, 1, &region);
+    }
+
+    auto ref = [](const GpuImage& img, VkImageLayout layout) { return ImageRef{img.image, img.view, img.format, layout}; };
+    Inputs in;
+    in.mean = ref(s.conv.mean, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL);
+    in.second_moment = ref(s.conv.m2, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL);
+    in.normal_depth = ref(s.conv.normal_depth, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL);
+    if (frame.albedo) in.albedo = ref(s.conv.albedo, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL);
+    if (frame.spp_image) {
+        in.spp_image = ref(s.conv.spp, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL);
+        in.spp_lower_bound = spp_bound;
+    } else {
+        in.spp = frame.spp;
+    }
+    Outputs out;
+    out.color = ref(s.conv.color, VK_IMAGE_LAYOUT_UNDEFINED);
+    out.mean = ref(s.conv.out_mean, VK_IMAGE_LAYOUT_UNDEFINED);
+    out.variance = ref(s.conv.out_variance, VK_IMAGE_LAYOUT_UNDEFINED);
+    out.final_layout = VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL;
+    record(cmd, in, out, settings);
+
+    const GpuImage* results[3] = {&s.conv.color, &s.conv.out_mean, &s.conv.out_variance};
+    for (int i = 0; i < 3; ++i) {
+        VkBufferImageCopy region{};
+        region.bufferOffset = pb * 4 * static_cast<VkDeviceSize>(i);
+        region.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
+        region.imageExtent = {s.width, s.height, 1};
+        fn.vkCmdCopyImageToBuffer(cmd, results[i]->image, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, s.conv.readback.buffer, 1, &region);
+    }
+    VkMemoryBarrier to_host{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
+    to_host.srcAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT;
+    to_host.dstAccessMask = VK_ACCESS_HOST_READ_BIT;
+    fn.vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_HOST_BIT, 0, 1, &to_host, 0, nullptr, 0, nullptr);
+    check_vk(fn.vkEndCommandBuffer(cmd), "vkEndCommandBuffer");
+
+    VkSubmitInfo si{VK_STRUCTURE_TYPE_SUBMIT_INFO};
+    si.commandBufferCount = 1;
+    si.pCommandBuffers = &cmd;
+    check_vk(fn.vkQueueSubmit(s.ctx->queue(), 1, &si, s.conv.fence), "vkQueueSubmit");
+    check_vk(fn.vkWaitForFences(dev, 1, &s.conv.fence, VK_TRUE, UINT64_MAX), "vkWaitForFences");
+
+    HostResult result;
+    const float* down = static_cast<const float*>(s.conv.readback.mapped);
+    ImageF* dst[3] = {&result.color, &result.mean, &result.variance};
+    for (int i = 0; i < 3; ++i) {
+        *dst[i] = ImageF(static_cast<int>(s.width), static_cast<int>(s.height), 4);
+        std::memcpy(dst[i]->data.data(), down + plane * 4 * static_cast<std::size_t>(i), pb * 4);
+    }
+    return result;
+}
+
+}  // namespace bnr

@@ -1,0 +1,243 @@
+#include "bnr/reference.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "bnr/error.hpp"
+#include "bnr/pass_plan.hpp"
+#include "bnr_math.h"
+
+namespace bnr::reference {
+
+using namespace bnr::math;
+
+namespace {
+
+constexpr double kStateValid = 1.0;
+constexpr double kStateFilled = 0.25;
+constexpr double kStateHole = 0.0;
+
+// One image plane of 4 doubles per pixel.
+struct Plane {
+    int w = 0, h = 0;
+    std::vector<real4> v;
+    Plane(int w_, int h_) : w(w_), h(h_), v(static_cast<std::size_t>(w_) * h_, real4(0.0)) {}
+    real4& at(int x, int y) { return v[static_cast<std::size_t>(y) * w + x]; }
+    const real4& at(int x, int y) const { return v[static_cast<std::size_t>(y) * w + x]; }
+};
+
+struct Params {
+    int width, height;
+    double spp, spp_lower_bound;
+    bool use_spp_image, use_albedo;
+    Settings s;
+};
+
+bool finite3(real3 v) { return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z); }
+bool inside(const Params& p, int x, int y) { return x >= 0 && y >= 0 && x < p.width && y < p.height; }
+
+real4 load(const ImageF& img, int x, int y) {
+    real4 r(0.0, 0.0, 0.0, 1.0);
+    for (int c = 0; c < std::min(img.channels, 4); ++c) r[c] = img.at(x, y, c);
+    return r;
+}
+
+struct Level {
+    Plane a, b;  // a = (mean, kappa), b = (m2, state)
+};
+
+double inverse_depth(const ImageF& nd, int x, int y) {
+    real4 v = load(nd, x, y);
+    real3 n(v.x, v.y, v.z);
+    if (!finite3(n) || !std::isfinite(v.w) || v.w <= 0.0 || dot(n, n) < 1e-12) return 0.0;
+    return 1.0 / v.w;
+}
+
+double gradient_1d(const Params& p, const ImageF& nd, double u, int x, int y, int ax, int ay) {
+    bool has_m = inside(p, x - ax, y - ay);
+    bool has_p = inside(p, x + ax, y + ay);
+    double um = has_m ? inverse_depth(nd, x - ax, y - ay) : 0.0;
+    double up = has_p ? inverse_depth(nd, x + ax, y + ay) : 0.0;
+    has_m = has_m && um > 0.0;
+    has_p = has_p && up > 0.0;
+    double back = u - um, fwd = up - u;
+    if (has_m && has_p) return std::abs(back) < std::abs(fwd) ? back : fwd;
+    if (has_m) return back;
+    if (has_p) return fwd;
+    return 0.0;
+}
+
+// Mirrors shaders/prepare.comp.
+void prepare(const Params& p, const HostFrame& f, Level& out, Plane& guide, Plane& aux) {
+    for (int y = 0; y < p.height; ++y)
+        for (int x = 0; x < p.width; ++x) {
+            real4 m1v = load(*f.mean, x, y), m2v = load(*f.second_moment, x, y);
+            real3 m1(m1v), m2(m2v);
+            double n = p.use_spp_image ? static_cast<double>(f.spp_image->at(x, y, 0)) : p.spp;
+            bool valid = finite3(m1) && finite3(m2) && std::isfinite(n) && n > 0.0;
+            if (!valid) {
+                m1 = real3(0.0);
+                m2 = real3(0.0);
+                n = std::max(p.spp_lower_bound, p.use_spp_image ? 1.0 : p.spp);
+            }
+            double n_kernel = p.use_spp_image ? std::max(n, p.spp_lower_bound) : n;
+            real4 nd = load(*f.normal_depth, x, y);
+            double u = inverse_depth(*f.normal_depth, x, y);
+            real3 normal = u > 0.0 ? glm::normalize(real3(nd)) : real3(0.0);
+            real2 grad(0.0);
+            if (u > 0.0) grad = real2(gradient_1d(p, *f.normal_depth, u, x, y, 1, 0), gradient_1d(p, *f.normal_depth, u, x, y, 0, 1));
+            out.a.at(x, y) = real4(m1, 1.0);
+            out.b.at(x, y) = real4(m2, valid ? kStateValid : kStateHole);
+            guide.at(x, y) = real4(normal, u);
+            aux.at(x, y) = real4(grad.x, grad.y, kernel_variance(n_kernel, p.s.sigma0, p.s.sigma_exponent), n);
+        }
+}
+
+double luminance_variance(const real4& a, const real4& b, double n) {
+    return luminance(glm::max(real3(b) - real3(a) * real3(a), real3(0.0))) / std::max(n, 1.0);
+}
+
+// Mirrors shaders/atrous.comp.
+void atrous_level(const Params& p, const HostFrame& f, int level, const Level& src, Level& dst, const Plane& guide,
+                  const Plane& aux) {
+    const int step = level_step(level);
+    const EdgeSettings& e = p.s.edges;
+    for (int y = 0; y < p.height; ++y)
+        for (int x = 0; x < p.width; ++x) {
+            real4 aq = src.a.at(x, y), bq = src.b.at(x, y), auxq = aux.at(x, y);
+            bool hole = bq.w < 0.5;
+            real4 taps = level_taps(auxq.z, level);
+            if (taps.w == 0.0) {
+                if (!hole || bq.w > 0.0) {
+                    dst.a.at(x, y) = aq;
+                    dst.b.at(x, y) = bq;
+                    continue;
+                }
+                taps = real4(0.375, 0.25, 0.0625, 1.0);
+            }
+            const double h[3] = {taps.x, taps.y, taps.z};
+            real4 gq = guide.at(x, y);
+            real3 albq = p.use_albedo ? real3(load(*f.albedo, x, y)) : real3(0.0);
+            double yq = luminance(real3(aq));
+            double vq = e.color_sigma > 0.0f ? luminance_variance(aq, bq, auxq.w) : 0.0;
+            real3 sum_mean(0.0), sum_m2(0.0);
+            double sum_w = 0.0, sum_kappa = 0.0;
+            for (int dy = -2; dy <= 2; ++dy)
+                for (int dx = -2; dx <= 2; ++dx) {
+                    if (dx == 0 && dy == 0) continue;
+                    int px = x + dx * step, py = y + dy * step;
+                    if (!inside(p, px, py)) continue;
+                    real4 bp = src.b.at(px, py);
+                    if (bp.w < 0.5) continue;
+                    real4 ap = src.a.at(px, py), gp = guide.at(px, py), auxp = aux.at(px, py);
+                    real2 d(dx * step, dy * step);
+                    double w = geometry_weight(real3(gq), gq.w, real2(auxq), real3(gp), gp.w, real2(auxp), d, e.normal_power,
+                                               e.depth_sigma);
+                    if (p.use_albedo) w *= albedo_weight(albq, real3(load(*f.albedo, px, py)), e.albedo_sigma);
+                    if (e.color_sigma > 0.0f)
+                        w *= color_weight(yq, luminance(real3(ap)), vq, luminance_variance(ap, bp, auxp.w), e.color_sigma);
+                    double fw = h[std::abs(dx)] * h[std::abs(dy)] * w;
+                    sum_mean += fw * real3(ap);
+                    sum_m2 += fw * real3(bp);
+                    sum_w += fw;
+                    sum_kappa += fw * fw * ap.w;
+                }
+            if (!hole) {
+                double fc = 1.0 - sum_w;
+                dst.a.at(x, y) = real4(fc * real3(aq) + sum_mean, fc * fc * aq.w + sum_kappa);
+                dst.b.at(x, y) = real4(fc * real3(bq) + sum_m2, kStateValid);
+            } else if (sum_w > 0.0) {
+                dst.a.at(x, y) = real4(sum_mean / sum_w, sum_kappa / (sum_w * sum_w));
+                dst.b.at(x, y) = real4(sum_m2 / sum_w, kStateFilled);
+            } else {
+                dst.a.at(x, y) = aq;
+                dst.b.at(x, y) = bq;
+            }
+        }
+}
+
+double mask_at(const Mask& m, const Settings& s, int x, int y, int c) {
+    int mx = ((x + s.mask_offset_x) % m.width() + m.width()) % m.width();
+    int my = ((y + s.mask_offset_y) % m.height() + m.height()) % m.height();
+    return m.at(mx, my, c);
+}
+
+double mask_for_channel(const Mask& m, const Settings& s, int x, int y, int c) {
+    if (s.channel_mode == ChannelMode::Shared) return mask_at(m, s, x, y, 0);
+    if (c < m.channels()) return mask_at(m, s, x, y, c);
+    const int ox[3] = {0, m.width() / 2, m.width() / 2};
+    const int oy[3] = {0, m.height() / 2, 0};
+    return mask_at(m, s, x + ox[c], y + oy[c], 0);
+}
+
+// Mirrors shaders/remap.comp.
+void remap(const Params& p, const Mask& m, const Level& src, const Plane& aux, HostResult& out) {
+    const float nan = std::numeric_limits<float>::quiet_NaN();
+    for (int y = 0; y < p.height; ++y)
+        for (int x = 0; x < p.width; ++x) {
+            real4 a = src.a.at(x, y), b = src.b.at(x, y);
+            double n = aux.at(x, y).w;
+            bool correct = p.s.residual_variance_correction;
+            bool hole = b.w == kStateHole;
+            for (int c = 0; c < 3; ++c) {
+                double var = remap_variance(b[c], a[c], n, a.w, correct);
+                double col = remap_value(a[c], var, mask_for_channel(m, p.s, x, y, c));
+                out.color.at(x, y, c) = hole ? nan : static_cast<float>(col);
+                out.mean.at(x, y, c) = hole ? nan : static_cast<float>(a[c]);
+                out.variance.at(x, y, c) = hole ? nan : static_cast<float>(var);
+            }
+            out.color.at(x, y, 3) = 1.0f;
+            out.mean.at(x, y, 3) = 1.0f;
+            out.variance.at(x, y, 3) = static_cast<float>(a.w);
+        }
+}
+
+void check(const ImageF* img, const char* role, int w, int h, bool rgb) {
+    if (!img) throw Error(ErrorCode::InvalidInput, std::string(role) + ": image is required but not given");
+    if (img->width != w || img->height != h)
+        throw Error(ErrorCode::InvalidInput, std::string(role) + ": size does not match the mean image");
+    if (rgb ? (img->channels != 3 && img->channels != 4) : img->channels != 4)
+        throw Error(ErrorCode::InvalidInput, std::string(role) + ": wrong channel count");
+}
+
+}  // namespace
+
+HostResult reconstruct(const HostFrame& f, const Settings& settings, const Mask& mask) {
+    settings.validate();
+    if (!f.mean) throw Error(ErrorCode::InvalidInput, "HostFrame::mean: image is required but not given");
+    const int w = f.mean->width, h = f.mean->height;
+    check(f.mean, "HostFrame::mean", w, h, true);
+    check(f.second_moment, "HostFrame::second_moment", w, h, true);
+    check(f.normal_depth, "HostFrame::normal_depth", w, h, false);
+    if (f.albedo) check(f.albedo, "HostFrame::albedo", w, h, true);
+    Params p{w, h, f.spp, 1.0, f.spp_image != nullptr, f.albedo != nullptr, settings};
+    if (f.spp_image) {
+        if (f.spp_image->width != w || f.spp_image->height != h || f.spp_image->channels != 1)
+            throw Error(ErrorCode::InvalidInput, "HostFrame::spp_image: must be a 1-channel image of the mean's size");
+        double lo = INFINITY;
+        for (float v : f.spp_image->data)
+            if (std::isfinite(v) && v > 0.0f) lo = std::min(lo, static_cast<double>(v));
+        p.spp_lower_bound = std::isfinite(lo) ? std::max(lo, 1.0) : 1.0;
+        p.spp = p.spp_lower_bound;
+    } else {
+        if (!(std::isfinite(f.spp) && f.spp >= 1.0f))
+            throw Error(ErrorCode::InvalidArgument, "HostFrame::spp: the sample count N must be finite and >= 1, got " + std::to_string(f.spp));
+        p.spp_lower_bound = f.spp;
+    }
+    // Like the GPU path: the kernel variance is computed from float parameters.
+    const PassPlan plan = plan_passes(settings, p.use_spp_image ? p.spp_lower_bound : p.spp);
+
+    Level levels[2] = {{Plane(w, h), Plane(w, h)}, {Plane(w, h), Plane(w, h)}};
+    Plane guide(w, h), aux(w, h);
+    prepare(p, f, levels[0], guide, aux);
+    for (int level = 0; level < plan.dispatched_levels; ++level)
+        atrous_level(p, f, level, levels[level % 2], levels[(level + 1) % 2], guide, aux);
+    HostResult out{ImageF(w, h, 4), ImageF(w, h, 4), ImageF(w, h, 4)};
+    remap(p, mask, levels[plan.dispatched_levels % 2], aux, out);
+    return out;
+}
+
+}  // namespace bnr::reference

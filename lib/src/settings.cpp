@@ -1,0 +1,55 @@
+#include "bnr/settings.hpp"
+
+#include <cmath>
+#include <string>
+
+#include "bnr/error.hpp"
+#include "bnr/pass_plan.hpp"
+#include "bnr_math.h"
+
+namespace bnr {
+
+namespace {
+void require(bool ok, const std::string& message) {
+    if (!ok) throw Error(ErrorCode::InvalidArgument, "Settings: " + message);
+}
+bool finite_nonneg(float v) { return std::isfinite(v) && v >= 0.0f; }
+}  // namespace
+
+Settings Settings::poster() {
+    Settings s;
+    s.sigma0 = 64.0f;
+    s.sigma_exponent = 0.5f;
+    s.edges.normal_power = 128.0f;
+    s.edges.depth_sigma = 0.05f;  // a loose depth term: the poster's Dammertz-style G-buffer weights
+    s.edges.albedo_sigma = 0.1f;
+    s.edges.color_sigma = 0.0f;
+    s.channel_mode = ChannelMode::Shared;
+    s.residual_variance_correction = false;
+    return s;
+}
+
+void Settings::validate() const {
+    require(finite_nonneg(sigma0) && sigma0 <= 1024.0f, "sigma0 must be finite and in [0, 1024] pixels, got " + std::to_string(sigma0));
+    require(std::isfinite(sigma_exponent) && sigma_exponent >= 0.0f && sigma_exponent <= 4.0f,
+            "sigma_exponent must be in [0, 4], got " + std::to_string(sigma_exponent));
+    require(finite_nonneg(edges.normal_power) && edges.normal_power <= 4096.0f,
+            "edges.normal_power must be in [0, 4096], got " + std::to_string(edges.normal_power));
+    require(finite_nonneg(edges.depth_sigma), "edges.depth_sigma must be finite and >= 0, got " + std::to_string(edges.depth_sigma));
+    require(finite_nonneg(edges.albedo_sigma), "edges.albedo_sigma must be finite and >= 0, got " + std::to_string(edges.albedo_sigma));
+    require(finite_nonneg(edges.color_sigma), "edges.color_sigma must be finite and >= 0, got " + std::to_string(edges.color_sigma));
+    require(channel_mode == ChannelMode::Shared || channel_mode == ChannelMode::Decorrelated, "channel_mode is not a ChannelMode");
+}
+
+PassPlan plan_passes(const Settings& settings, double smallest_spp) {
+    settings.validate();
+    if (!(std::isfinite(smallest_spp) && smallest_spp >= 1.0))
+        throw Error(ErrorCode::InvalidArgument, "the sample count N must be finite and >= 1, got " + std::to_string(smallest_spp));
+    PassPlan plan;
+    plan.max_kernel_variance = math::kernel_variance(smallest_spp, settings.sigma0, settings.sigma_exponent);
+    plan.levels = math::levels_for_variance(plan.max_kernel_variance);
+    plan.dispatched_levels = plan.levels > 0 ? plan.levels : 1;
+    return plan;
+}
+
+}  // namespace bnr

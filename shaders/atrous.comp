@@ -1,0 +1,87 @@
+#version 450
+#extension GL_GOOGLE_include_directive : require
+// One a-trous level: 5x5 taps at step 2^level, edge-avoiding weights, M1 and M2 filtered together.
+// Off-centre weight f(q,p) = h(p-q) w(p,q) with w symmetric; the centre keeps 1 - sum f. With one N
+// for the frame the level matrix is symmetric and doubly stochastic, so the image's total M1 and
+// M2 are preserved exactly. kappa tracks the sum of squared weights (the residual noise of E).
+#include "bnr_bindings.glsl"
+#include "bnr_math.h"
+
+layout(set = 0, binding = 3, rgba32f) uniform readonly image2D albedo_in;
+layout(set = 0, binding = 5, rgba32f) uniform readonly image2D guide_in;
+layout(set = 0, binding = 6, rgba32f) uniform readonly image2D aux_in;
+layout(set = 0, binding = 7, rgba32f) uniform readonly image2D level_a_in;
+layout(set = 0, binding = 8, rgba32f) uniform readonly image2D level_b_in;
+layout(set = 0, binding = 9, rgba32f) uniform writeonly image2D level_a_out;
+layout(set = 0, binding = 10, rgba32f) uniform writeonly image2D level_b_out;
+
+float luminance_variance(vec4 a, vec4 b, float n) {
+    return luminance(max(b.rgb - a.rgb * a.rgb, vec3(0.0))) / max(n, 1.0);
+}
+
+void main() {
+    ivec2 q = ivec2(gl_GlobalInvocationID.xy);
+    if (!inside(q)) return;
+
+    vec4 aq = imageLoad(level_a_in, q);
+    vec4 bq = imageLoad(level_b_in, q);
+    vec4 auxq = imageLoad(aux_in, q);
+    bool hole = bq.a < 0.5;
+
+    vec4 taps = level_taps(auxq.z, params.level);
+    if (taps.w == 0.0) {
+        // Identity at this level; a hole is still filled from its nearest ring (B3 at this step).
+        if (!hole || bq.a > 0.0) {
+            imageStore(level_a_out, q, aq);
+            imageStore(level_b_out, q, bq);
+            return;
+        }
+        taps = vec4(0.375, 0.25, 0.0625, 1.0);
+    }
+    float h[3] = float[3](taps.x, taps.y, taps.z);
+
+    vec4 gq = imageLoad(guide_in, q);
+    vec3 albq = params.use_albedo != 0 ? imageLoad(albedo_in, q).rgb : vec3(0.0);
+    float yq = luminance(aq.rgb);
+    float vq = params.color_sigma > 0.0 ? luminance_variance(aq, bq, auxq.w) : 0.0;
+
+    vec3 sum_mean = vec3(0.0);
+    vec3 sum_m2 = vec3(0.0);
+    float sum_w = 0.0;
+    float sum_kappa = 0.0;
+    for (int dy = -2; dy <= 2; ++dy) {
+        for (int dx = -2; dx <= 2; ++dx) {
+            if (dx == 0 && dy == 0) continue;
+            ivec2 d = ivec2(dx, dy) * params.step_px;
+            ivec2 p = q + d;
+            if (!inside(p)) continue;  // the weight of a tap outside the image stays with the centre
+            vec4 bp = imageLoad(level_b_in, p);
+            if (bp.a < 0.5) continue;  // holes contribute nothing
+            vec4 ap = imageLoad(level_a_in, p);
+            vec4 gp = imageLoad(guide_in, p);
+            vec4 auxp = imageLoad(aux_in, p);
+            float w = geometry_weight(gq.xyz, gq.w, auxq.xy, gp.xyz, gp.w, auxp.xy, vec2(d),
+                                      params.normal_power, params.depth_sigma);
+            if (params.use_albedo != 0) w *= albedo_weight(albq, imageLoad(albedo_in, p).rgb, params.albedo_sigma);
+            if (params.color_sigma > 0.0)
+                w *= color_weight(yq, luminance(ap.rgb), vq, luminance_variance(ap, bp, auxp.w), params.color_sigma);
+            float f = h[abs(dx)] * h[abs(dy)] * w;
+            sum_mean += f * ap.rgb;
+            sum_m2 += f * bp.rgb;
+            sum_w += f;
+            sum_kappa += f * f * ap.a;
+        }
+    }
+
+    if (!hole) {
+        float fc = 1.0 - sum_w;
+        imageStore(level_a_out, q, vec4(fc * aq.rgb + sum_mean, fc * fc * aq.a + sum_kappa));
+        imageStore(level_b_out, q, vec4(fc * bq.rgb + sum_m2, STATE_VALID));
+    } else if (sum_w > 0.0) {
+        imageStore(level_a_out, q, vec4(sum_mean / sum_w, sum_kappa / (sum_w * sum_w)));
+        imageStore(level_b_out, q, vec4(sum_m2 / sum_w, STATE_FILLED));
+    } else {
+        imageStore(level_a_out, q, aq);
+        imageStore(level_b_out, q, bq);
+    }
+}

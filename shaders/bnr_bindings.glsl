@@ -1,0 +1,42 @@
+// Descriptor bindings and push constants shared by every pass (one descriptor set layout for all).
+// Binding numbers must match lib/src/pipelines.cpp (enum Binding).
+#ifndef BNR_BINDINGS_GLSL
+#define BNR_BINDINGS_GLSL
+
+layout(local_size_x = 8, local_size_y = 8, local_size_z = 1) in;
+
+layout(push_constant) uniform Params {
+    int width;
+    int height;
+    int level;
+    int step_px;
+    float spp;              // the frame's N (without a per-pixel N image)
+    float sigma0;
+    float sigma_exponent;
+    float spp_lower_bound;  // with a per-pixel N image: N used for pixels below it
+    float normal_power;
+    float depth_sigma;
+    float albedo_sigma;
+    float color_sigma;
+    int use_spp_image;
+    int use_albedo;
+    int channel_mode;       // 0 shared, 1 decorrelated
+    int variance_correction;
+    int mask_width;
+    int mask_height;
+    int mask_channels;
+    int mask_offset_x;
+    int mask_offset_y;
+    int write_debug;        // remap: bit 0 writes the mean image, bit 1 the variance image
+} params;
+
+// Pixel states kept in the alpha of the second-moment ping-pong images.
+const float STATE_VALID = 1.0;       // a pixel with finite samples: it contributes to neighbours
+const float STATE_FILLED = 0.25;     // a hole filled from neighbours: it contributes to nobody
+const float STATE_HOLE = 0.0;        // a hole not (yet) filled
+
+bool inside(ivec2 p) {
+    return p.x >= 0 && p.y >= 0 && p.x < params.width && p.y < params.height;
+}
+
+#endif

@@ -1,0 +1,171 @@
+// The math of every pass, written once and compiled twice: as GLSL (float) into the shaders and as
+// C++ (double, with GLM) into the CPU reference. Keep it to the common subset of both languages:
+// plain functions of values, no references, no swizzles, no overloads on GLSL built-in names.
+#ifndef BNR_MATH_H
+#define BNR_MATH_H
+
+#ifdef __cplusplus
+#include <cmath>
+#include <glm/glm.hpp>
+namespace bnr::math {
+using real = double;
+using real2 = glm::dvec2;
+using real3 = glm::dvec3;
+using real4 = glm::dvec4;
+using std::abs;
+using std::exp;
+using std::pow;
+using std::sqrt;
+using glm::dot;
+inline real maxr(real a, real b) { return a > b ? a : b; }
+inline real minr(real a, real b) { return a < b ? a : b; }
+inline real3 max3(real3 a, real3 b) { return glm::max(a, b); }
+#define BNR_FN inline
+#else
+#define real float
+#define real2 vec2
+#define real3 vec3
+#define real4 vec4
+#define maxr max
+#define minr min
+#define max3 max
+#define BNR_FN
+#endif
+
+// Rec. 709 luminance of linear RGB.
+BNR_FN real luminance(real3 c) {
+    return real(0.2126) * c.x + real(0.7152) * c.y + real(0.0722) * c.z;
+}
+
+// Variance (per axis) of the cascade's first `levels` full B3-spline levels: level i adds 4^i.
+BNR_FN real cascade_variance(int levels) {
+    real v = real(0.0);
+    real s2 = real(1.0);
+    for (int i = 0; i < 32; ++i) {  // bounded: levels never exceeds 16
+        if (i >= levels) break;
+        v += s2;
+        s2 *= real(4.0);
+    }
+    return v;
+}
+
+// Kernel variance sigma^2 (px^2) for a pixel with N samples: sigma = sigma0 / N^exponent.
+BNR_FN real kernel_variance(real spp, real sigma0, real exponent) {
+    real s = sigma0 * pow(spp, -exponent);
+    return s * s;
+}
+
+// Below half a pixel the filter is the identity.
+BNR_FN bool kernel_is_identity(real sigma2) {
+    return sigma2 < real(0.25);
+}
+
+// Number of a-trous levels whose combined variance reaches sigma^2 (0 for the identity).
+BNR_FN int levels_for_variance(real sigma2) {
+    if (kernel_is_identity(sigma2)) return 0;
+    int levels = 0;
+    while (cascade_variance(levels) < sigma2 && levels < 16) levels += 1;
+    return levels;
+}
+
+// Normalised 1D taps (offset 0, 1, 2 steps) of level `level` for a kernel of variance sigma2, and
+// in w whether the level does anything (0: identity). Full levels are the B3 spline [1 4 6 4 1]/16
+// (variance 1 step^2); the last level is fractional: Gaussian-shaped taps [g^4 g 1 g g^4] whose
+// variance t = (2g + 8g^4) / (1 + 2g + 2g^4) step^2 makes the cascade's total exactly sigma^2.
+BNR_FN real4 level_taps(real sigma2, int level) {
+    real done = cascade_variance(level);
+    real step2 = cascade_variance(level + 1) - done;  // 4^level
+    if (kernel_is_identity(sigma2) || sigma2 <= done) return real4(real(1.0), real(0.0), real(0.0), real(0.0));
+    real t = (sigma2 - done) / step2;
+    if (t >= real(1.0)) return real4(real(0.375), real(0.25), real(0.0625), real(1.0));
+    // Bisection on g in [0, 0.65]: t(g) is increasing there and t(0.65) > 1.
+    real lo = real(0.0);
+    real hi = real(0.65);
+    for (int it = 0; it < 40; ++it) {
+        real g = real(0.5) * (lo + hi);
+        real g4 = g * g * g * g;
+        real tg = (real(2.0) * g + real(8.0) * g4) / (real(1.0) + real(2.0) * g + real(2.0) * g4);
+        if (tg < t) lo = g; else hi = g;
+    }
+    real g = real(0.5) * (lo + hi);
+    real g4 = g * g * g * g;
+    real norm = real(1.0) + real(2.0) * g + real(2.0) * g4;
+    return real4(real(1.0) / norm, g / norm, g4 / norm, real(1.0));
+}
+
+// Step (in pixels) of level `level`: 2^level.
+BNR_FN int level_step(int level) {
+    return 1 << level;
+}
+
+// ---- Edge-avoiding weights. Each is symmetric in p and q. ----
+// The guide of a pixel is its unit normal n and its inverse depth u (both 0 where there is no
+// geometry: background), plus the screen-space gradient of u.
+
+BNR_FN real normal_weight(real3 nq, real3 np, real power) {
+    if (power <= real(0.0)) return real(1.0);
+    return pow(maxr(real(0.0), dot(nq, np)), power);
+}
+
+// Relative distance of p from q's tangent plane, fitted on inverse depth (which is affine in
+// screen space on a plane), taken both ways so that the term is symmetric.
+BNR_FN real plane_error(real uq, real2 gq, real up, real2 gp, real2 d) {
+    real eq = abs(up - uq - dot(gq, d)) / uq;
+    real ep = abs(uq - up + dot(gp, d)) / up;
+    return maxr(eq, ep);
+}
+
+BNR_FN real depth_weight(real uq, real2 gq, real up, real2 gp, real2 d, real sigma) {
+    if (sigma <= real(0.0)) return real(1.0);
+    real e = plane_error(uq, gq, up, gp, d) / sigma;
+    return exp(-e * e);
+}
+
+BNR_FN real albedo_weight(real3 aq, real3 ap, real sigma) {
+    if (sigma <= real(0.0)) return real(1.0);
+    real3 da = aq - ap;
+    return exp(-dot(da, da) / (sigma * sigma));
+}
+
+// Noise-normalised luminance term: vq, vp are the variances of the two pixels' luminance estimates.
+BNR_FN real color_weight(real yq, real yp, real vq, real vp, real sigma) {
+    if (sigma <= real(0.0)) return real(1.0);
+    real dy = yq - yp;
+    return exp(-dy * dy / (sigma * sigma * (vq + vp) + real(1e-20)));
+}
+
+// Geometry part of w(p,q): background pixels match only background pixels.
+BNR_FN real geometry_weight(real3 nq, real uq, real2 gq, real3 np, real up, real2 gp, real2 d,
+                     real normal_power, real depth_sigma) {
+    bool bq = uq <= real(0.0);
+    bool bp = up <= real(0.0);
+    if (bq && bp) return real(1.0);
+    if (bq || bp) return real(0.0);
+    return normal_weight(nq, np, normal_power) * depth_weight(uq, gq, up, gp, d, depth_sigma);
+}
+
+// ---- The remap. ----
+
+// Variance of the pixel's MC estimate, Var(P) = V_int / N, less (optionally) the residual noise
+// that the filtered mean already carries, kappa * Var(P) (kappa = sum of squared filter weights).
+BNR_FN real remap_variance(real m2, real mean, real spp, real kappa, bool correct) {
+    real v = maxr(real(0.0), m2 - mean * mean) / spp;
+    if (correct) v *= maxr(real(0.0), real(1.0) - kappa);
+    return v;
+}
+
+// P~ = E + (X - 1/2) sqrt(12) sqrt(Var): X uniform on [0,1] has mean 1/2 and variance 1/12.
+BNR_FN real remap_value(real mean, real variance, real x) {
+    return mean + (x - real(0.5)) * sqrt(real(12.0) * variance);
+}
+
+#ifdef __cplusplus
+}  // namespace bnr::math
+#else
+#undef real
+#undef real2
+#undef real3
+#undef real4
+#endif
+
+#endif

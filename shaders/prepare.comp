@@ -1,0 +1,76 @@
+#version 450
+#extension GL_GOOGLE_include_directive : require
+// Pass 0: validate and pack the inputs into what every a-trous level reads per tap.
+//   level input A = (M1.rgb, kappa = 1), B = (M2.rgb, state)
+//   guide = (unit normal, inverse depth u)     (all 0 for background)
+//   aux   = (du/dx, du/dy, sigma^2, N)
+// Non-finite M1/M2 or a per-pixel N <= 0 make the pixel a hole: it contributes to nobody and is
+// filled from its neighbours by the levels.
+#include "bnr_bindings.glsl"
+#include "bnr_math.h"
+
+layout(set = 0, binding = 0, rgba32f) uniform readonly image2D mean_in;
+layout(set = 0, binding = 1, rgba32f) uniform readonly image2D m2_in;
+layout(set = 0, binding = 2, rgba32f) uniform readonly image2D normal_depth_in;
+layout(set = 0, binding = 4, r32f) uniform readonly image2D spp_in;
+layout(set = 0, binding = 5, rgba32f) uniform writeonly image2D guide_out;
+layout(set = 0, binding = 6, rgba32f) uniform writeonly image2D aux_out;
+layout(set = 0, binding = 9, rgba32f) uniform writeonly image2D level_a_out;
+layout(set = 0, binding = 10, rgba32f) uniform writeonly image2D level_b_out;
+
+bool finite3(vec3 v) {
+    return !any(isnan(v)) && !any(isinf(v));
+}
+
+// Inverse depth of pixel p, 0 for background (no geometry, or a non-finite G-buffer).
+float inverse_depth(ivec2 p) {
+    vec4 nd = imageLoad(normal_depth_in, p);
+    if (!finite3(nd.xyz) || isnan(nd.w) || isinf(nd.w) || nd.w <= 0.0 || dot(nd.xyz, nd.xyz) < 1e-12) return 0.0;
+    return 1.0 / nd.w;
+}
+
+// One-sided difference of u with the smaller magnitude, so that a neighbour across an edge does
+// not tilt the plane.
+float gradient_1d(float u, ivec2 q, ivec2 axis) {
+    ivec2 pm = q - axis;
+    ivec2 pp = q + axis;
+    bool has_m = inside(pm);
+    bool has_p = inside(pp);
+    float um = has_m ? inverse_depth(pm) : 0.0;
+    float up = has_p ? inverse_depth(pp) : 0.0;
+    has_m = has_m && um > 0.0;
+    has_p = has_p && up > 0.0;
+    float back = u - um;
+    float fwd = up - u;
+    if (has_m && has_p) return abs(back) < abs(fwd) ? back : fwd;
+    if (has_m) return back;
+    if (has_p) return fwd;
+    return 0.0;
+}
+
+void main() {
+    ivec2 q = ivec2(gl_GlobalInvocationID.xy);
+    if (!inside(q)) return;
+
+    vec3 m1 = imageLoad(mean_in, q).rgb;
+    vec3 m2 = imageLoad(m2_in, q).rgb;
+    float n = params.use_spp_image != 0 ? imageLoad(spp_in, q).r : params.spp;
+    bool valid = finite3(m1) && finite3(m2) && !isnan(n) && !isinf(n) && n > 0.0;
+    if (!valid) {
+        m1 = vec3(0.0);
+        m2 = vec3(0.0);
+        n = max(params.spp_lower_bound, params.use_spp_image != 0 ? 1.0 : params.spp);
+    }
+    float n_kernel = params.use_spp_image != 0 ? max(n, params.spp_lower_bound) : n;
+
+    vec4 nd = imageLoad(normal_depth_in, q);
+    float u = inverse_depth(q);
+    vec3 normal = u > 0.0 ? normalize(nd.xyz) : vec3(0.0);
+    vec2 grad = vec2(0.0);
+    if (u > 0.0) grad = vec2(gradient_1d(u, q, ivec2(1, 0)), gradient_1d(u, q, ivec2(0, 1)));
+
+    imageStore(level_a_out, q, vec4(m1, 1.0));
+    imageStore(level_b_out, q, vec4(m2, valid ? STATE_VALID : STATE_HOLE));
+    imageStore(guide_out, q, vec4(normal, u));
+    imageStore(aux_out, q, vec4(grad, kernel_variance(n_kernel, params.sigma0, params.sigma_exponent), n));
+}

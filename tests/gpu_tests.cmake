@@ -1,0 +1,18 @@
+# GPU tests: lavapipe, validation layer with synchronization validation; a validation message fails.
+add_executable(bnr_gpu_tests
+  ${CMAKE_CURRENT_LIST_DIR}/test_gpu_vs_reference.cpp
+  ${CMAKE_CURRENT_LIST_DIR}/test_kernel.cpp
+  ${CMAKE_CURRENT_LIST_DIR}/test_bad_input.cpp)
+target_include_directories(bnr_gpu_tests PRIVATE ${CMAKE_CURRENT_LIST_DIR})
+target_link_libraries(bnr_gpu_tests PRIVATE bnr bnr_synthetic GTest::gtest_main)
+bnr_set_warnings(bnr_gpu_tests)
+set(BNR_TEST_ENVIRONMENT
+  VK_DRIVER_FILES=/usr/share/vulkan/icd.d/lvp_icd.x86_64.json
+  MESA_SHADER_CACHE_DIR=${CMAKE_BINARY_DIR}/mesa-shader-cache)
+gtest_discover_tests(bnr_gpu_tests PROPERTIES ENVIRONMENT "${BNR_TEST_ENVIRONMENT}" DISCOVERY_TIMEOUT 60)
+
+# The embedding test is its own process: it owns its instance and device like a real host.
+add_executable(bnr_embedding_tests ${CMAKE_CURRENT_LIST_DIR}/test_embedding.cpp)
+target_link_libraries(bnr_embedding_tests PRIVATE bnr GTest::gtest_main)
+bnr_set_warnings(bnr_embedding_tests)
+gtest_discover_tests(bnr_embedding_tests PROPERTIES ENVIRONMENT "${BNR_TEST_ENVIRONMENT}" DISCOVERY_TIMEOUT 60)

@@ -1,0 +1,6 @@
+# bnr_io: EXR reading and writing, channel layouts (generic, Mitsuba 3, overrides), PNG previews.
+# CPU only.
+add_executable(bnr_io_tests ${CMAKE_CURRENT_LIST_DIR}/test_io.cpp)
+target_link_libraries(bnr_io_tests PRIVATE bnr_io OpenEXR::OpenEXR GTest::gtest_main)
+bnr_set_warnings(bnr_io_tests)
+gtest_discover_tests(bnr_io_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "io;cpu" TIMEOUT 120)

@@ -1,0 +1,603 @@
+// Tests of bnr::analysis: the FFT against a direct DFT, the white-noise anchors of METHOD.md
+// ("How quality is measured"), and the shape of every metric on noise with a known spectrum.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <complex>
+#include <cstddef>
+#include <cstdint>
+#include <iostream>
+#include <limits>
+#include <numbers>
+#include <utility>
+#include <vector>
+
+#include "bnr/analysis/metrics.hpp"
+#include "bnr/error.hpp"
+#include "bnr/image.hpp"
+
+using bnr::ImageF;
+namespace ba = bnr::analysis;
+
+namespace {
+
+// splitmix64: a fixed, platform-independent stream.
+struct SplitMix64 {
+    std::uint64_t state;
+    explicit SplitMix64(std::uint64_t seed) : state(seed) {}
+    std::uint64_t next() {
+        std::uint64_t z = (state += 0x9E3779B97F4A7C15ull);
+        z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+        z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+        return z ^ (z >> 31);
+    }
+    // Uniform on [0, 1) with 53 bits.
+    double uniform() { return static_cast<double>(next() >> 11) * (1.0 / 9007199254740992.0); }
+};
+
+// White noise, uniform on [-0.5, 0.5): variance 1/12.
+ImageF white_noise(int w, int h, std::uint64_t seed, double scale = 1.0) {
+    SplitMix64 rng(seed);
+    ImageF img(w, h, 1);
+    for (auto& v : img.data) v = static_cast<float>(scale * (rng.uniform() - 0.5));
+    return img;
+}
+
+constexpr double kUniformVar = 1.0 / 12.0;
+
+void expect_throws_invalid_input(const auto& fn) {
+    try {
+        fn();
+        ADD_FAILURE() << "expected bnr::Error(InvalidInput)";
+    } catch (const bnr::Error& e) {
+        EXPECT_EQ(e.code(), bnr::ErrorCode::InvalidInput) << e.what();
+    }
+}
+
+void expect_throws_invalid_argument(const auto& fn) {
+    try {
+        fn();
+        ADD_FAILURE() << "expected bnr::Error(InvalidArgument)";
+    } catch (const bnr::Error& e) {
+        EXPECT_EQ(e.code(), bnr::ErrorCode::InvalidArgument) << e.what();
+    }
+}
+
+ImageF high_pass(const ImageF& img, double sigma) { return ba::difference(img, ba::gaussian_blur(img, sigma)); }
+
+}  // namespace
+
+// ---- FFT -------------------------------------------------------------------------------------------
+
+TEST(AnalysisFft, MatchesDirectDft) {
+    SplitMix64 rng(11);
+    for (std::size_t n = 1; n <= 512; n *= 2) {
+        std::vector<std::complex<double>> x(n);
+        for (auto& z : x) z = {rng.uniform() - 0.5, rng.uniform() - 0.5};
+        for (bool inverse : {false, true}) {
+            std::vector<std::complex<double>> direct(n);
+            const double sign = inverse ? 1.0 : -1.0;
+            for (std::size_t k = 0; k < n; ++k) {
+                std::complex<double> acc = 0.0;
+                for (std::size_t j = 0; j < n; ++j) {
+                    const double a = sign * 2.0 * std::numbers::pi * static_cast<double>((k * j) % n) /
+                                     static_cast<double>(n);
+                    acc += x[j] * std::complex<double>(std::cos(a), std::sin(a));
+                }
+                direct[k] = inverse ? acc / static_cast<double>(n) : acc;
+            }
+            std::vector<std::complex<double>> fast = x;
+            ba::fft(fast, inverse);
+            double err = 0.0;
+            for (std::size_t k = 0; k < n; ++k) err = std::max(err, std::abs(fast[k] - direct[k]));
+            EXPECT_LT(err, 1e-12 * static_cast<double>(n) + 1e-13) << "n = " << n << " inverse = " << inverse;
+        }
+    }
+}
+
+TEST(AnalysisFft, RoundTripAndTwoDimensional) {
+    SplitMix64 rng(12);
+    const int w = 16, h = 8;
+    std::vector<std::complex<double>> x(static_cast<std::size_t>(w) * h);
+    for (auto& z : x) z = {rng.uniform() - 0.5, rng.uniform() - 0.5};
+    std::vector<std::complex<double>> f = x;
+    ba::fft2d(f, w, h);
+    double err = 0.0;
+    for (int ky = 0; ky < h; ++ky) {
+        for (int kx = 0; kx < w; ++kx) {
+            std::complex<double> acc = 0.0;
+            for (int y = 0; y < h; ++y) {
+                for (int xx = 0; xx < w; ++xx) {
+                    const double a = -2.0 * std::numbers::pi *
+                                     (static_cast<double>(kx * xx) / w + static_cast<double>(ky * y) / h);
+                    acc += x[static_cast<std::size_t>(y) * w + xx] * std::complex<double>(std::cos(a), std::sin(a));
+                }
+            }
+            err = std::max(err, std::abs(acc - f[static_cast<std::size_t>(ky) * w + kx]));
+        }
+    }
+    EXPECT_LT(err, 1e-11);
+    ba::fft2d(f, w, h, true);
+    double rt = 0.0;
+    for (std::size_t i = 0; i < x.size(); ++i) rt = std::max(rt, std::abs(f[i] - x[i]));
+    EXPECT_LT(rt, 1e-14);
+}
+
+TEST(AnalysisFft, RejectsNonPowerOfTwo) {
+    std::vector<std::complex<double>> x(12);
+    expect_throws_invalid_argument([&] { ba::fft(x); });
+    std::vector<std::complex<double>> none;
+    expect_throws_invalid_argument([&] { ba::fft(none); });
+    expect_throws_invalid_argument([&] { ba::fft2d(x, 4, 3); });
+    expect_throws_invalid_argument([&] { ba::fft2d(x, 4, 4); });  // length mismatch
+}
+
+// ---- Low-frequency fraction ---------------------------------------------------------------------------
+
+TEST(AnalysisSpectrum, WhiteBandFractionMatchesMethodAnchors) {
+    const double lf010 = ba::white_band_fraction(64, 0.10);
+    const double lf025 = ba::white_band_fraction(64, 0.25);
+    std::cout << "[ measured ] white_band_fraction(64, 0.10) = " << lf010 << ", (64, 0.25) = " << lf025
+              << ", (64, 0.125) = " << ba::white_band_fraction(64, 0.125) << "\n";
+    // METHOD.md's anchors are the continuous disc areas pi r^2 (0.0314, 0.1963); the 64 px grid has
+    // 128 and 792 of its 4095 non-DC bins strictly inside: 0.03126 and 0.19341.
+    EXPECT_NEAR(lf010, 128.0 / 4095.0, 1e-12);
+    EXPECT_NEAR(lf025, 792.0 / 4095.0, 1e-12);
+    EXPECT_NEAR(lf010, 0.031, 0.005);
+    EXPECT_NEAR(lf025, 0.196, 0.005);
+}
+
+TEST(AnalysisSpectrum, WhiteNoiseLowFrequencyFraction) {
+    const ImageF n = white_noise(512, 512, 1);
+    const double lf010 = ba::low_frequency_fraction(n, 0.10);
+    const double lf025 = ba::low_frequency_fraction(n, 0.25);
+    std::cout << "[ measured ] white noise 512x512: LF(0.10) = " << lf010 << ", LF(0.25) = " << lf025 << "\n";
+    EXPECT_NEAR(lf010, 0.031, 0.01);
+    EXPECT_NEAR(lf025, 0.196, 0.01);
+    // And on 128 px tiles, the other size METHOD.md allows.
+    EXPECT_NEAR(ba::low_frequency_fraction(n, 0.10, 128), 0.031, 0.01);
+    EXPECT_NEAR(ba::low_frequency_fraction(n, 0.25, 128), 0.196, 0.01);
+}
+
+TEST(AnalysisSpectrum, IndependentOfAmplitudeAndOffset) {
+    ImageF n = white_noise(256, 256, 2);
+    const double a = ba::low_frequency_fraction(n, 0.10);
+    for (auto& v : n.data) v = 7.0f * v + 100.0f;  // per-tile mean removal takes the offset out
+    EXPECT_NEAR(ba::low_frequency_fraction(n, 0.10), a, 1e-3);
+}
+
+TEST(AnalysisSpectrum, BlurredNoiseIsLowFrequency) {
+    const ImageF n = white_noise(512, 512, 3);
+    const ImageF blurred = ba::gaussian_blur(n, 2.0);
+    const double lf = ba::low_frequency_fraction(blurred, 0.10);
+    std::cout << "[ measured ] blurred (sigma 2) noise: LF(0.10) = " << lf
+              << ", LF(0.25) = " << ba::low_frequency_fraction(blurred, 0.25) << "\n";
+    EXPECT_GT(lf, 0.5);  // white: 0.031
+}
+
+TEST(AnalysisSpectrum, HighPassedNoiseIsHighFrequency) {
+    const ImageF n = white_noise(512, 512, 4);
+    const ImageF hp = high_pass(n, 2.0);
+    const double lf = ba::low_frequency_fraction(hp, 0.10);
+    std::cout << "[ measured ] high-passed (noise - blur sigma 2): LF(0.10) = " << lf
+              << ", LF(0.25) = " << ba::low_frequency_fraction(hp, 0.25) << "\n";
+    EXPECT_LT(lf, 0.005);  // white: 0.031
+}
+
+TEST(AnalysisSpectrum, SmallImageUsesSmallerTile) {
+    EXPECT_EQ(ba::effective_tile(40, 100, 64), 32);
+    EXPECT_EQ(ba::effective_tile(64, 64, 64), 64);
+    EXPECT_EQ(ba::effective_tile(9, 300, 64), 8);
+    expect_throws_invalid_input([] { ba::effective_tile(7, 300, 64); });
+    expect_throws_invalid_argument([] { ba::effective_tile(64, 64, 48); });
+    expect_throws_invalid_argument([] { ba::effective_tile(64, 64, 4); });
+    const ImageF n = white_noise(40, 100, 5);
+    const ba::TilePower tp = ba::tile_power(n, 64);
+    EXPECT_EQ(tp.tile, 32);
+    EXPECT_EQ(tp.tiles, 3);  // 1 x 3 whole tiles
+    expect_throws_invalid_input([] { ba::low_frequency_fraction(white_noise(7, 7, 1), 0.1); });
+}
+
+TEST(AnalysisSpectrum, ParsevalHolds) {
+    const ImageF n = white_noise(128, 128, 6);
+    for (const ba::TilePower& tp : {ba::tile_power(n, 64), ba::welch_power(n, 64)}) {
+        double s = 0.0;
+        for (double p : tp.power) s += p;
+        EXPECT_NEAR(s / (64.0 * 64.0), tp.sum_sq, 1e-9 * tp.sum_sq);
+    }
+    EXPECT_EQ(ba::welch_power(n, 64).tiles, 9);  // 3 x 3 at 50 % overlap
+}
+
+TEST(AnalysisSpectrum, ConstantImageGivesNaN) {
+    const ImageF c(128, 128, 1, 0.25f);
+    EXPECT_TRUE(std::isnan(ba::low_frequency_fraction(c, 0.1)));
+    EXPECT_TRUE(std::isnan(ba::radial_power_spectrum(c)[3]));
+}
+
+// ---- Radial power spectrum ----------------------------------------------------------------------------
+
+TEST(AnalysisSpectrum, RadialSpectrumOfWhiteNoiseIsFlat) {
+    const ImageF n = white_noise(2048, 2048, 7);
+    const std::vector<double> s = ba::radial_power_spectrum(n, 64);
+    ASSERT_EQ(s.size(), 46u);  // bins of 1/64 up to 0.5 sqrt(2) = 45.25 / 64
+    EXPECT_LT(s[0], 1e-12);    // DC only, removed (float round-off remains)
+    double worst = 0.0;
+    std::size_t worst_bin = 0;
+    for (std::size_t b = 3; b < s.size(); ++b) {
+        EXPECT_NEAR(s[b], 1.0, 0.10) << "bin " << b;
+        if (std::fabs(s[b] - 1.0) > worst) {
+            worst = std::fabs(s[b] - 1.0);
+            worst_bin = b;
+        }
+    }
+    std::cout << "[ measured ] white radial spectrum 2048x2048/64: bins 1,2 = " << s[1] << ", " << s[2]
+              << "; largest deviation beyond bin 2: " << worst << " (bin " << worst_bin << ")\n";
+}
+
+TEST(AnalysisSpectrum, RadialSpectrumShowsBlueAndRed) {
+    const ImageF n = white_noise(512, 512, 8);
+    const std::vector<double> hp = ba::radial_power_spectrum(high_pass(n, 2.0));
+    const std::vector<double> lp = ba::radial_power_spectrum(ba::gaussian_blur(n, 2.0));
+    EXPECT_LT(hp[2], 0.1);
+    EXPECT_GT(hp[30], 1.0);
+    EXPECT_GT(lp[2], 5.0);
+    EXPECT_LT(lp[30], 0.05);  // not ~0: unwindowed tiles leak the tile-edge jumps of smooth content
+}
+
+// ---- Whitened low-frequency fraction ------------------------------------------------------------------
+
+TEST(AnalysisWhitened, WhiteNoiseIsOne) {
+    const ImageF n = white_noise(512, 512, 9);
+    const ImageF sigma(512, 512, 1, 1.0f);
+    const double wlf = ba::whitened_low_frequency_fraction(n, sigma);
+    std::cout << "[ measured ] whitened LF(0.125) of white noise 512x512 = " << wlf << "\n";
+    EXPECT_NEAR(wlf, 1.0, 0.05);
+}
+
+TEST(AnalysisWhitened, HeteroscedasticNoiseIsOneAndScattersLess) {
+    // Like real MC error: a few small clusters (8 blobs of 6x6 px) carry almost all the error power.
+    // The plain LF of one such image scatters widely from seed to seed; the whitened LF stays at ~1.
+    // 8 columns have no MC sigma (0): they are skipped even though their error is large.
+    const int w = 512, h = 512, seeds = 8;
+    std::vector<double> plain, whitened;
+    for (int seed = 0; seed < seeds; ++seed) {
+        SplitMix64 rng(1000 + static_cast<std::uint64_t>(seed));
+        ImageF sigma(w, h, 1, 0.01f);
+        for (int b = 0; b < 8; ++b) {
+            const int bx = 8 + static_cast<int>(rng.uniform() * (w - 16)), by = static_cast<int>(rng.uniform() * (h - 6));
+            for (int y = by; y < by + 6; ++y) {
+                for (int x = bx; x < bx + 6; ++x) sigma.at(x, y, 0) = 100.0f;
+            }
+        }
+        for (int y = 0; y < h; ++y) {
+            for (int x = 0; x < 8; ++x) sigma.at(x, y, 0) = 0.0f;
+        }
+        ImageF e(w, h, 1);
+        for (int y = 0; y < h; ++y) {
+            for (int x = 0; x < w; ++x) {
+                const float s = x < 8 ? 50.0f : sigma.at(x, y, 0);
+                e.at(x, y, 0) = s * static_cast<float>(std::sqrt(12.0) * (rng.uniform() - 0.5));
+            }
+        }
+        whitened.push_back(ba::whitened_low_frequency_fraction(e, sigma));
+        plain.push_back(ba::low_frequency_fraction(e, 0.125) / ba::white_band_fraction(64, 0.125));
+    }
+    const auto mean_std = [](const std::vector<double>& v) {
+        double m = 0.0, s = 0.0;
+        for (double x : v) m += x;
+        m /= static_cast<double>(v.size());
+        for (double x : v) s += (x - m) * (x - m);
+        return std::pair<double, double>(m, std::sqrt(s / static_cast<double>(v.size() - 1)));
+    };
+    const auto [wm, ws] = mean_std(whitened);
+    const auto [pm, ps] = mean_std(plain);
+    std::cout << "[ measured ] clustered noise over " << seeds << " seeds: whitened LF mean " << wm << " std " << ws
+              << "; plain LF/white mean " << pm << " std " << ps << "\n";
+    for (double v : whitened) EXPECT_NEAR(v, 1.0, 0.05);
+    EXPECT_GT(ps, 3.0 * ws);
+}
+
+TEST(AnalysisWhitened, BlurredAboveHighPassedBelow) {
+    const ImageF n = white_noise(512, 512, 11);
+    const ImageF sigma(512, 512, 1, 0.5f);
+    const double red = ba::whitened_low_frequency_fraction(ba::gaussian_blur(n, 2.0), sigma);
+    const double blue = ba::whitened_low_frequency_fraction(high_pass(n, 2.0), sigma);
+    std::cout << "[ measured ] whitened LF: blurred = " << red << ", high-passed = " << blue << "\n";
+    EXPECT_GT(red, 3.0);
+    EXPECT_LT(blue, 0.3);
+}
+
+TEST(AnalysisWhitened, AllSkippedGivesNaN) {
+    const ImageF n = white_noise(64, 64, 12);
+    EXPECT_TRUE(std::isnan(ba::whitened_low_frequency_fraction(n, ImageF(64, 64, 1, 0.0f))));
+}
+
+// ---- Blur and pMSE ------------------------------------------------------------------------------------
+
+TEST(AnalysisBlur, KernelIsTruncatedAndNormalised) {
+    for (double sigma : {0.3, 1.0, 1.48, 2.0, 5.5}) {
+        const std::vector<double> g = ba::gaussian_kernel(sigma);
+        const std::size_t r = static_cast<std::size_t>(std::ceil(4.0 * sigma));
+        ASSERT_EQ(g.size(), 2 * r + 1);
+        double s = 0.0;
+        for (double v : g) s += v;
+        EXPECT_NEAR(s, 1.0, 1e-12);
+        for (std::size_t i = 0; i < r; ++i) EXPECT_DOUBLE_EQ(g[i], g[g.size() - 1 - i]);
+        EXPECT_NEAR(g[r + 1] / g[r], std::exp(-1.0 / (2.0 * sigma * sigma)), 1e-12);
+    }
+    expect_throws_invalid_argument([] { ba::gaussian_kernel(0.0); });
+    expect_throws_invalid_argument([] { ba::gaussian_kernel(-1.0); });
+    expect_throws_invalid_argument([] { ba::gaussian_kernel(std::numeric_limits<double>::quiet_NaN()); });
+}
+
+TEST(AnalysisBlur, ConstantStaysConstantAndImpulseGivesKernel) {
+    ImageF c(20, 13, 3, 0.0f);
+    for (std::size_t i = 0; i < c.data.size(); ++i) c.data[i] = static_cast<float>(i % 3 + 1);
+    const ImageF bc = ba::gaussian_blur(c, 2.0);
+    for (std::size_t i = 0; i < c.data.size(); ++i) EXPECT_NEAR(bc.data[i], c.data[i], 1e-5f);
+
+    ImageF imp(31, 31, 1, 0.0f);
+    imp.at(15, 15, 0) = 1.0f;
+    const ImageF bi = ba::gaussian_blur(imp, 1.0);
+    const std::vector<double> g = ba::gaussian_kernel(1.0);  // radius 4
+    double s = 0.0;
+    for (int y = 0; y < 31; ++y) {
+        for (int x = 0; x < 31; ++x) {
+            s += bi.at(x, y, 0);
+            const int dx = x - 15, dy = y - 15;
+            const double expect = (std::abs(dx) <= 4 && std::abs(dy) <= 4)
+                                      ? g[static_cast<std::size_t>(dx + 4)] * g[static_cast<std::size_t>(dy + 4)]
+                                      : 0.0;
+            EXPECT_NEAR(bi.at(x, y, 0), expect, 1e-7);
+        }
+    }
+    EXPECT_NEAR(s, 1.0, 1e-5);
+}
+
+TEST(AnalysisBlur, ClampsAtTheBorder) {
+    // A step at the left edge: clamp-to-edge means the edge column sees its own value beyond the border.
+    ImageF img(16, 4, 1, 0.0f);
+    for (int y = 0; y < 4; ++y) img.at(0, y, 0) = 1.0f;
+    const ImageF b = ba::gaussian_blur(img, 1.0);
+    const std::vector<double> g = ba::gaussian_kernel(1.0);
+    double expect = 0.0;
+    for (int i = -4; i <= 0; ++i) expect += g[static_cast<std::size_t>(i + 4)];  // taps at x <= 0
+    EXPECT_NEAR(b.at(0, 2, 0), expect, 1e-6);
+}
+
+TEST(AnalysisPmse, WhiteNoiseGivesVarianceTimesSquaredTapSum) {
+    const ImageF n = white_noise(1024, 1024, 13);
+    const double v = ba::mean_square(n);
+    EXPECT_NEAR(v, kUniformVar, 0.01 * kUniformVar);
+    for (double sigma : {1.0, 1.48, 2.0}) {
+        const double expect = v * ba::gaussian_kernel_square_sum_2d(sigma);
+        const double got = ba::pmse(n, sigma);
+        std::cout << "[ measured ] pmse(white, " << sigma << ") / (v sum g^2) = " << got / expect
+                  << "  (sum g^2 = " << ba::gaussian_kernel_square_sum_2d(sigma) << ")\n";
+        EXPECT_NEAR(got / expect, 1.0, 0.03) << "sigma " << sigma;
+    }
+}
+
+// ---- Per-pixel images ---------------------------------------------------------------------------------
+
+TEST(AnalysisImages, LuminanceAndDifference) {
+    ImageF rgb(2, 1, 4, 0.0f);
+    rgb.at(0, 0, 0) = 1.0f;
+    rgb.at(1, 0, 1) = 2.0f;
+    rgb.at(1, 0, 2) = 4.0f;
+    rgb.at(1, 0, 3) = 100.0f;  // alpha ignored
+    const ImageF y = ba::luminance(rgb);
+    ASSERT_EQ(y.channels, 1);
+    EXPECT_NEAR(y.at(0, 0, 0), 0.2126f, 1e-7f);
+    EXPECT_NEAR(y.at(1, 0, 0), 2.0f * 0.7152f + 4.0f * 0.0722f, 1e-6f);
+    const ImageF d = ba::difference(rgb, ImageF(2, 1, 4, 0.5f));
+    EXPECT_EQ(d.channels, 4);
+    EXPECT_FLOAT_EQ(d.at(1, 0, 3), 99.5f);
+    EXPECT_NEAR(ba::mean_square(ba::difference(y, y)), 0.0, 0.0);
+}
+
+TEST(AnalysisImages, McSigmaLuminance) {
+    ImageF mean(1, 2, 3), m2(1, 2, 3);
+    // Pixel 0: per-channel variances 4, 1, 9. Pixel 1: m2 < mean^2 (round-off), clamped to 0.
+    const float mv[3] = {1.0f, 2.0f, 3.0f}, vv[3] = {4.0f, 1.0f, 9.0f};
+    for (int c = 0; c < 3; ++c) {
+        mean.at(0, 0, c) = mv[c];
+        m2.at(0, 0, c) = mv[c] * mv[c] + vv[c];
+        mean.at(0, 1, c) = 1.0f;
+        m2.at(0, 1, c) = 0.999f;
+    }
+    const ImageF s = ba::mc_sigma_luminance(mean, m2, 4.0);
+    EXPECT_NEAR(s.at(0, 0, 0), 0.2126 * 2.0 / 2.0 + 0.7152 * 1.0 / 2.0 + 0.0722 * 3.0 / 2.0, 1e-6);
+    EXPECT_EQ(s.at(0, 1, 0), 0.0f);
+    expect_throws_invalid_argument([&] { ba::mc_sigma_luminance(mean, m2, 0.0); });
+    expect_throws_invalid_input([&] { ba::mc_sigma_luminance(mean, ImageF(1, 3, 3), 4.0); });
+}
+
+// ---- Edge mask ----------------------------------------------------------------------------------------
+
+namespace {
+ImageF plane_gbuffer(int w, int h, float depth) {
+    ImageF g(w, h, 4, 0.0f);
+    for (int y = 0; y < h; ++y) {
+        for (int x = 0; x < w; ++x) {
+            g.at(x, y, 2) = 1.0f;
+            g.at(x, y, 3) = depth;
+        }
+    }
+    return g;
+}
+}  // namespace
+
+TEST(AnalysisEdges, DepthStepNormalFoldAndBackground) {
+    const int w = 64, h = 64;
+    ImageF g = plane_gbuffer(w, h, 10.0f);
+    for (int y = 0; y < h; ++y) {
+        for (int x = 32; x < w; ++x) g.at(x, y, 3) = 10.3f;  // 3 % jump between columns 31 and 32
+    }
+    ImageF m = ba::edge_mask(g, 3);
+    for (int y = 0; y < h; ++y) {
+        for (int x = 0; x < w; ++x) {
+            EXPECT_EQ(m.at(x, y, 0), (x >= 28 && x <= 35) ? 1.0f : 0.0f) << x << "," << y;
+        }
+    }
+    ImageF m0 = ba::edge_mask(g, 0);
+    EXPECT_EQ(m0.at(31, 5, 0), 1.0f);
+    EXPECT_EQ(m0.at(32, 5, 0), 1.0f);
+    EXPECT_EQ(m0.at(30, 5, 0), 0.0f);
+
+    // A 1.5 % jump is not an edge; a normal fold of 30 degrees (dot 0.866) is; 20 degrees (0.94) not.
+    ImageF g2 = plane_gbuffer(w, h, 10.0f);
+    const double a30 = 30.0 * std::numbers::pi / 180.0, a20 = 20.0 * std::numbers::pi / 180.0;
+    for (int y = 0; y < h; ++y) {
+        for (int x = 0; x < w; ++x) {
+            if (x >= 32) g2.at(x, y, 3) = 10.15f;
+            if (y >= 20) {
+                g2.at(x, y, 1) = static_cast<float>(std::sin(a30));
+                g2.at(x, y, 2) = static_cast<float>(std::cos(a30));
+            }
+            if (y >= 40) {
+                g2.at(x, y, 1) = static_cast<float>(3.0 * std::sin(a30 + a20));  // length ignored
+                g2.at(x, y, 2) = static_cast<float>(3.0 * std::cos(a30 + a20));
+            }
+        }
+    }
+    m = ba::edge_mask(g2, 2);
+    for (int y = 0; y < h; ++y) EXPECT_EQ(m.at(5, y, 0), (y >= 17 && y <= 22) ? 1.0f : 0.0f) << y;
+
+    // Background (depth 0 or +inf) next to geometry is an edge; background next to background is not.
+    ImageF g3 = plane_gbuffer(w, h, 5.0f);
+    for (int y = 0; y < h; ++y) {
+        for (int x = 0; x < 16; ++x) g3.at(x, y, 3) = (y % 2) ? 0.0f : std::numeric_limits<float>::infinity();
+    }
+    m = ba::edge_mask(g3, 1);
+    EXPECT_EQ(m.at(5, 10, 0), 0.0f);
+    EXPECT_EQ(m.at(14, 10, 0), 1.0f);
+    EXPECT_EQ(m.at(16, 10, 0), 1.0f);
+    EXPECT_EQ(m.at(17, 10, 0), 1.0f);  // edge pixels are 15 and 16; radius 1 reaches 14..17
+    EXPECT_EQ(m.at(18, 10, 0), 0.0f);
+    EXPECT_EQ(m.at(13, 10, 0), 0.0f);
+}
+
+TEST(AnalysisEdges, DiscIsEuclidean) {
+    ImageF g = plane_gbuffer(32, 32, 1.0f);
+    g.at(16, 16, 3) = 2.0f;  // an isolated pixel: it and its 4 neighbours are edge pixels
+    const ImageF m = ba::edge_mask(g, 3);
+    EXPECT_EQ(m.at(16, 12, 0), 1.0f);  // 3 above the upper neighbour (16, 15)
+    EXPECT_EQ(m.at(16, 11, 0), 0.0f);
+    EXPECT_EQ(m.at(20, 16, 0), 1.0f);  // 3 right of (17, 16)
+    EXPECT_EQ(m.at(21, 16, 0), 0.0f);
+    EXPECT_EQ(m.at(18, 18, 0), 1.0f);  // (1, 2) from (17, 16)
+    EXPECT_EQ(m.at(19, 19, 0), 0.0f);  // (2, 3) from (17, 16): 13 > 9, so outside the disc (a square would include it)
+}
+
+TEST(AnalysisEdges, RejectsBadInput) {
+    expect_throws_invalid_input([] { ba::edge_mask(ImageF(8, 8, 3)); });
+    expect_throws_invalid_argument([] { ba::edge_mask(plane_gbuffer(8, 8, 1.0f), -1); });
+    ImageF g = plane_gbuffer(8, 8, 1.0f);
+    g.at(3, 3, 3) = std::numeric_limits<float>::quiet_NaN();
+    expect_throws_invalid_input([&] { ba::edge_mask(g); });
+}
+
+// ---- error_metrics ------------------------------------------------------------------------------------
+
+TEST(AnalysisErrorMetrics, WhiteNoiseSummary) {
+    const int w = 256, h = 256;
+    const ImageF n = white_noise(w, h, 14);
+    ImageF ref(w, h, 3, 0.5f), img(w, h, 3);
+    for (std::size_t p = 0; p < n.data.size(); ++p) {
+        for (std::size_t c = 0; c < 3; ++c) img.data[p * 3 + c] = 0.5f + n.data[p];  // Y error = n
+    }
+    const ba::ErrorMetrics m = ba::error_metrics(img, ref);
+    std::cout << "[ measured ] error_metrics(white 256x256): mse = " << m.mse << " pmse_s1 = " << m.pmse_s1
+              << " pmse_s1_48 = " << m.pmse_s1_48 << " pmse_s2 = " << m.pmse_s2 << " lf_010 = " << m.lf_010
+              << " lf_025 = " << m.lf_025 << " hf_lf_db = " << m.hf_lf_db << "\n";
+    EXPECT_EQ(m.pixels, static_cast<std::size_t>(w) * h);
+    EXPECT_NEAR(m.mse, kUniformVar, 0.02 * kUniformVar);
+    EXPECT_NEAR(m.pmse_s1 / (m.mse * ba::gaussian_kernel_square_sum_2d(1.0)), 1.0, 0.05);
+    EXPECT_NEAR(m.pmse_s2 / (m.mse * ba::gaussian_kernel_square_sum_2d(2.0)), 1.0, 0.08);
+    EXPECT_GT(m.pmse_s1, m.pmse_s1_48);
+    EXPECT_GT(m.pmse_s1_48, m.pmse_s2);
+    EXPECT_NEAR(m.lf_010, 0.031, 0.01);
+    EXPECT_NEAR(m.lf_025, 0.196, 0.01);
+    EXPECT_NEAR(m.hf_lf_db, 10.0 * std::log10((1.0 - 0.196) / 0.196), 0.3);
+
+    // 1-channel inputs are taken as luminance: same numbers.
+    const ba::ErrorMetrics m1 = ba::error_metrics(ba::luminance(img), ba::luminance(ref));
+    EXPECT_NEAR(m1.mse, m.mse, 1e-6 * m.mse);
+    EXPECT_NEAR(m1.hf_lf_db, m.hf_lf_db, 1e-3);
+
+    // High-passed error is bluer.
+    const ImageF hp = high_pass(n, 2.0);
+    const ba::ErrorMetrics mb = ba::error_metrics(hp, ImageF(w, h, 1, 0.0f));
+    std::cout << "[ measured ] hf_lf_db of high-passed (sigma 2) noise = " << mb.hf_lf_db << "\n";
+    EXPECT_GT(mb.hf_lf_db, m.hf_lf_db + 1.0);
+}
+
+TEST(AnalysisErrorMetrics, RegionRestrictsMeansAfterBlurringTheWholeImage) {
+    const int w = 128, h = 128;
+    ImageF img(w, h, 1, 0.0f), ref(w, h, 1, 0.0f), region(w, h, 1, 0.0f);
+    // Error only in column 64; region = columns 0..63. The region's MSE is 0, its pMSE is not,
+    // because the blur of the whole error image spills into column 63.
+    for (int y = 0; y < h; ++y) img.at(64, y, 0) = 1.0f;
+    for (int y = 0; y < h; ++y) {
+        for (int x = 0; x < 64; ++x) region.at(x, y, 0) = 1.0f;
+    }
+    const ba::ErrorMetrics m = ba::error_metrics(img, ref, &region);
+    EXPECT_EQ(m.pixels, static_cast<std::size_t>(64) * h);
+    EXPECT_EQ(m.mse, 0.0);
+    EXPECT_GT(m.pmse_s1, 0.0);
+    const ba::ErrorMetrics all = ba::error_metrics(img, ref);
+    EXPECT_NEAR(all.mse, 1.0 / 128.0, 1e-9);
+
+    const ba::ErrorMetrics none = ba::error_metrics(img, ref, nullptr);
+    EXPECT_EQ(none.pixels, static_cast<std::size_t>(w) * h);
+    const ImageF empty_region(w, h, 1, 0.0f);
+    const ba::ErrorMetrics e = ba::error_metrics(img, ref, &empty_region);
+    EXPECT_EQ(e.pixels, 0u);
+    EXPECT_TRUE(std::isnan(e.mse));
+}
+
+// ---- Input validation ---------------------------------------------------------------------------------
+
+TEST(AnalysisValidation, SizeMismatchThrows) {
+    const ImageF a(64, 64, 3), b(64, 32, 3), a1(64, 64, 1), b1(32, 64, 1);
+    expect_throws_invalid_input([&] { ba::difference(a, b); });
+    expect_throws_invalid_input([&] { ba::difference(a, a1); });  // channel mismatch
+    expect_throws_invalid_input([&] { ba::error_metrics(a, b); });
+    expect_throws_invalid_input([&] { ba::error_metrics(a, a1); });
+    expect_throws_invalid_input([&] { ba::error_metrics(a, a, &b1); });
+    expect_throws_invalid_input([&] { ba::whitened_low_frequency_fraction(a1, b1); });
+    expect_throws_invalid_input([&] { ba::mc_sigma_luminance(a, b, 4.0); });
+}
+
+TEST(AnalysisValidation, WrongChannelsAndBadValuesThrow) {
+    const ImageF one(64, 64, 1), two(64, 64, 2), three(64, 64, 3);
+    expect_throws_invalid_input([&] { ba::luminance(one); });
+    expect_throws_invalid_input([&] { ba::luminance(two); });
+    expect_throws_invalid_input([&] { ba::mean_square(three); });
+    expect_throws_invalid_input([&] { ba::pmse(three, 1.0); });
+    expect_throws_invalid_input([&] { ba::low_frequency_fraction(three, 0.1); });
+    expect_throws_invalid_input([&] { ba::radial_power_spectrum(three); });
+    expect_throws_invalid_input([&] { ba::whitened_low_frequency_fraction(three, one); });
+    expect_throws_invalid_input([&] { ba::error_metrics(two, two); });
+    expect_throws_invalid_input([&] { ba::mean_square(ImageF()); });
+    ImageF broken(4, 4, 1);
+    broken.data.pop_back();
+    expect_throws_invalid_input([&] { ba::mean_square(broken); });
+
+    ImageF nan = one;
+    nan.at(3, 7, 0) = std::numeric_limits<float>::quiet_NaN();
+    expect_throws_invalid_input([&] { ba::mean_square(nan); });
+    expect_throws_invalid_input([&] { ba::pmse(nan, 1.0); });
+    expect_throws_invalid_input([&] { ba::low_frequency_fraction(nan, 0.1); });
+    expect_throws_invalid_input([&] { ba::whitened_low_frequency_fraction(one, nan); });
+    ImageF inf = three;
+    inf.at(0, 0, 2) = std::numeric_limits<float>::infinity();
+    expect_throws_invalid_input([&] { ba::luminance(inf); });
+    expect_throws_invalid_input([&] { ba::error_metrics(inf, three); });
+
+    expect_throws_invalid_argument([&] { ba::pmse(one, 0.0); });
+    expect_throws_invalid_argument([&] { ba::low_frequency_fraction(one, -0.1); });
+    expect_throws_invalid_argument([&] { ba::low_frequency_fraction(one, 0.1, 60); });
+}

@@ -1,0 +1,77 @@
+// Every GPU pass against the double-precision CPU reference on random inputs.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <tuple>
+
+#include "bnr/reconstructor.hpp"
+#include "bnr/reference.hpp"
+#include "support/gpu_test.hpp"
+#include "support/random_frame.hpp"
+
+namespace bnr::test {
+namespace {
+
+struct Case {
+    int w, h;
+    float sigma0;
+    float spp;
+    bool albedo, per_pixel_spp, color_term, shared;
+};
+
+void expect_close(const ImageF& gpu, const ImageF& cpu, const char* what, double tol) {
+    ASSERT_EQ(gpu.width, cpu.width);
+    ASSERT_EQ(gpu.height, cpu.height);
+    double worst = 0.0;
+    int wx = 0, wy = 0, wc = 0;
+    for (int y = 0; y < cpu.height; ++y)
+        for (int x = 0; x < cpu.width; ++x)
+            for (int c = 0; c < 4; ++c) {
+                double a = gpu.at(x, y, c), b = cpu.at(x, y, c);
+                double err = std::abs(a - b) / (std::abs(b) + 0.05);
+                if (!(err <= worst)) worst = err, wx = x, wy = y, wc = c;
+            }
+    EXPECT_LE(worst, tol) << what << ": worst relative difference at (" << wx << "," << wy << ") channel " << wc
+                          << ": gpu " << gpu.at(wx, wy, wc) << " cpu " << cpu.at(wx, wy, wc);
+}
+
+class GpuVsReference : public GpuTest, public ::testing::WithParamInterface<Case> {};
+
+TEST_P(GpuVsReference, MatchesCpuReference) {
+    const Case c = GetParam();
+    RandomFrame f = random_frame(c.w, c.h, 1000u + static_cast<unsigned>(c.w * 31 + c.h) + static_cast<unsigned>(c.sigma0));
+    Settings s;
+    s.sigma0 = c.sigma0;
+    s.edges.color_sigma = c.color_term ? 2.0f : 0.0f;
+    s.channel_mode = c.shared ? ChannelMode::Shared : ChannelMode::Decorrelated;
+    s.mask_offset_x = 5;
+    s.mask_offset_y = -3;
+    HostFrame frame;
+    frame.mean = &f.mean;
+    frame.second_moment = &f.m2;
+    frame.normal_depth = &f.normal_depth;
+    frame.albedo = c.albedo ? &f.albedo : nullptr;
+    frame.spp_image = c.per_pixel_spp ? &f.spp : nullptr;
+    frame.spp = c.spp;
+    Reconstructor rec(ctx, static_cast<std::uint32_t>(c.w), static_cast<std::uint32_t>(c.h));
+    HostResult gpu = rec.run(frame, s);
+    HostResult cpu = reference::reconstruct(frame, s);
+    expect_close(gpu.mean, cpu.mean, "mean", 2e-4);
+    expect_close(gpu.variance, cpu.variance, "variance", 2e-3);
+    expect_close(gpu.color, cpu.color, "color", 2e-3);
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Sizes, GpuVsReference,
+    ::testing::Values(Case{1, 1, 8.0f, 1.0f, false, false, false, false},
+                      Case{7, 5, 8.0f, 1.0f, true, false, false, false},
+                      Case{7, 5, 2.0f, 4.0f, false, true, false, true},
+                      Case{13, 9, 16.0f, 2.0f, true, false, true, false},
+                      Case{33, 17, 1.0f, 1.0f, false, false, false, true},   // sigma 1: one level
+                      Case{33, 17, 0.4f, 1.0f, false, false, false, false},  // below half a pixel: identity
+                      Case{64, 48, 8.0f, 4.0f, true, true, true, false},
+                      Case{64, 48, 64.0f, 1.0f, false, false, false, false},
+                      Case{101, 67, 12.0f, 3.0f, true, false, false, false}));
+
+}  // namespace
+}  // namespace bnr::test

@@ -1,0 +1,146 @@
+// The filter's shape: the effective kernel's width, edge stopping, energy conservation, the plan.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "bnr/pass_plan.hpp"
+#include "bnr/reconstructor.hpp"
+#include "support/gpu_test.hpp"
+#include "support/random_frame.hpp"
+
+namespace bnr::test {
+namespace {
+
+struct Frame {
+    ImageF mean, m2, nd;
+};
+
+Frame flat_frame(int w, int h) {
+    Frame f{ImageF(w, h, 4, 0.0f), ImageF(w, h, 4, 0.0f), ImageF(w, h, 4, 0.0f)};
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            f.nd.at(x, y, 2) = 1.0f;
+            f.nd.at(x, y, 3) = 2.0f;
+        }
+    return f;
+}
+
+HostFrame host_frame(const Frame& f, float spp) {
+    HostFrame h;
+    h.mean = &f.mean;
+    h.second_moment = &f.m2;
+    h.normal_depth = &f.nd;
+    h.spp = spp;
+    return h;
+}
+
+TEST(PassPlan, LevelsFollowSigma) {
+    Settings s;
+    s.sigma0 = 8.0f;
+    EXPECT_EQ(plan_passes(s, 1.0).levels, 4);          // sigma^2 = 64: 1 + 4 + 16 < 64 <= 85
+    EXPECT_DOUBLE_EQ(plan_passes(s, 4.0).max_kernel_variance, 16.0);
+    EXPECT_EQ(plan_passes(s, 4.0).levels, 3);          // 16: 5 < 16 <= 21
+    EXPECT_EQ(plan_passes(s, 64.0).levels, 1);         // sigma = 1
+    EXPECT_EQ(plan_passes(s, 1024.0).levels, 0);       // sigma = 0.25 px: identity
+    EXPECT_EQ(plan_passes(s, 1024.0).dispatched_levels, 1);
+    s.sigma0 = 64.0f;
+    EXPECT_EQ(plan_passes(s, 1.0).levels, 7);
+    EXPECT_THROW(plan_passes(s, 0.0), Error);
+    EXPECT_THROW(plan_passes(s, NAN), Error);
+}
+
+class Kernel : public GpuTest, public ::testing::WithParamInterface<float> {};
+
+// On a flat G-buffer the response to an impulse is the effective kernel; its standard deviation
+// must match sigma (here N = 1, so sigma = sigma0) within 10%.
+TEST_P(Kernel, StandardDeviationMatchesSigma) {
+    const float sigma = GetParam();
+    const int radius = static_cast<int>(std::ceil(4.5 * sigma)) + 4;
+    const int size = 2 * radius + 1;
+    Frame f = flat_frame(size, size);
+    f.mean.at(radius, radius, 0) = 1.0f;
+    f.m2.at(radius, radius, 0) = 1.0f;
+    Settings s;
+    s.sigma0 = sigma;
+    Reconstructor rec(ctx, static_cast<std::uint32_t>(size), static_cast<std::uint32_t>(size));
+    HostResult r = rec.run(host_frame(f, 1.0f), s);
+    double total = 0.0, vx = 0.0, vy = 0.0;
+    for (int y = 0; y < size; ++y)
+        for (int x = 0; x < size; ++x) {
+            double e = r.mean.at(x, y, 0);
+            total += e;
+            vx += e * (x - radius) * (x - radius);
+            vy += e * (y - radius) * (y - radius);
+        }
+    EXPECT_NEAR(total, 1.0, 1e-4) << "the kernel must keep the impulse's energy";
+    EXPECT_NEAR(std::sqrt(vx / total), sigma, 0.1 * sigma);
+    EXPECT_NEAR(std::sqrt(vy / total), sigma, 0.1 * sigma);
+    std::printf("sigma %.1f: measured std x %.3f y %.3f\n", sigma, std::sqrt(vx / total), std::sqrt(vy / total));
+}
+
+INSTANTIATE_TEST_SUITE_P(Sigmas, Kernel, ::testing::Values(1.0f, 2.0f, 8.0f, 32.0f, 64.0f));
+
+// Two surfaces side by side; the left one is black. Nothing of the right one may reach it.
+void expect_no_leak(const std::shared_ptr<Context>& ctx, bool normal_edge) {
+    const int w = 96, h = 32;
+    Frame f = flat_frame(w, h);
+    for (int y = 0; y < h; ++y)
+        for (int x = w / 2; x < w; ++x) {
+            for (int c = 0; c < 3; ++c) {
+                f.mean.at(x, y, c) = 1.0f;
+                f.m2.at(x, y, c) = 3.0f;
+            }
+            if (normal_edge) {
+                f.nd.at(x, y, 0) = 1.0f;
+                f.nd.at(x, y, 2) = 0.0f;
+            } else {
+                f.nd.at(x, y, 3) = 2.5f;  // same normal, a 25% depth step
+            }
+        }
+    Settings s;
+    s.sigma0 = 16.0f;
+    Reconstructor rec(ctx, w, h);
+    HostResult r = rec.run(host_frame(f, 1.0f), s);
+    double leaked = 0.0, kept = 0.0;
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            (x < w / 2 ? leaked : kept) += r.mean.at(x, y, 0);
+            if (x < w / 2) {
+                EXPECT_LE(std::abs(r.color.at(x, y, 0)), 1e-6f) << "at " << x << "," << y;
+            }
+        }
+    EXPECT_LE(leaked, 1e-6);
+    EXPECT_NEAR(kept, w / 2 * h, 1e-2);
+}
+
+class Edges : public GpuTest {};
+
+TEST_F(Edges, NoLeakAcrossNormalEdge) { expect_no_leak(ctx, true); }
+TEST_F(Edges, NoLeakAcrossDepthEdge) { expect_no_leak(ctx, false); }
+
+// With one N for the frame every level is doubly stochastic: the image's total M1 and M2 are kept.
+TEST_F(Edges, FilterConservesEnergy) {
+    RandomFrame rf = random_frame(80, 60, 7);
+    HostFrame h;
+    h.mean = &rf.mean;
+    h.second_moment = &rf.m2;
+    h.normal_depth = &rf.normal_depth;
+    h.albedo = &rf.albedo;
+    h.spp = 2.0f;
+    Settings s;
+    s.sigma0 = 12.0f;
+    Reconstructor rec(ctx, 80, 60);
+    HostResult r = rec.run(h, s);
+    for (int c = 0; c < 3; ++c) {
+        double in = 0.0, out = 0.0;
+        for (int y = 0; y < 60; ++y)
+            for (int x = 0; x < 80; ++x) {
+                in += rf.mean.at(x, y, c);
+                out += r.mean.at(x, y, c);
+            }
+        EXPECT_NEAR(out / in, 1.0, 1e-5) << "channel " << c;
+    }
+}
+
+}  // namespace
+}  // namespace bnr::test
