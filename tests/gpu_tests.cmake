@@ -2,9 +2,10 @@
 add_executable(bnr_gpu_tests
   ${CMAKE_CURRENT_LIST_DIR}/test_gpu_vs_reference.cpp
   ${CMAKE_CURRENT_LIST_DIR}/test_kernel.cpp
-  ${CMAKE_CURRENT_LIST_DIR}/test_bad_input.cpp)
+  ${CMAKE_CURRENT_LIST_DIR}/test_bad_input.cpp
+  ${CMAKE_CURRENT_LIST_DIR}/test_statistics.cpp)
 target_include_directories(bnr_gpu_tests PRIVATE ${CMAKE_CURRENT_LIST_DIR})
-target_link_libraries(bnr_gpu_tests PRIVATE bnr bnr_synthetic GTest::gtest_main)
+target_link_libraries(bnr_gpu_tests PRIVATE bnr bnr_synthetic bnr_analysis GTest::gtest_main)
 bnr_set_warnings(bnr_gpu_tests)
 set(BNR_TEST_ENVIRONMENT
   VK_DRIVER_FILES=/usr/share/vulkan/icd.d/lvp_icd.x86_64.json

@@ -28,7 +28,7 @@ struct Settings {
     float sigma0 = 8.0f;
     float sigma_exponent = 0.5f;
     EdgeSettings edges;
-    ChannelMode channel_mode = ChannelMode::Decorrelated;
+    ChannelMode channel_mode = ChannelMode::Shared;
     // Subtract from the remap variance the residual noise that the filtered mean already carries
     // (METHOD.md "honest variance"), so the output's error variance matches the MC error's.
     bool residual_variance_correction = true;

@@ -1,0 +1,106 @@
+// Statistics against a known ground truth: synthetic piecewise-smooth scenes with G-buffer edges
+// and heavy-tailed (exponential) per-sample noise. Thresholds were set from measurement (the
+// measured values are printed) with a margin, tight enough that a broken filter fails them.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+
+#include "bnr/analysis/metrics.hpp"
+#include "bnr/reconstructor.hpp"
+#include "bnr/synthetic/scene.hpp"
+#include "support/gpu_test.hpp"
+
+namespace bnr::test {
+namespace {
+
+struct Measured {
+    double pmse_ratio, mse_ratio, lf_mc, lf_ours, rmse_mc, rmse_ours, whitened_mc, whitened_ours;
+};
+
+Measured measure(const std::shared_ptr<Context>& ctx, int spp, std::uint64_t seed, const Settings& s, int size = 256) {
+    synthetic::SceneSpec spec;
+    spec.width = spec.height = size;
+    spec.spp = spp;
+    spec.seed = seed;
+    synthetic::Scene sc = synthetic::render(spec);
+    HostFrame f;
+    f.mean = &sc.mean;
+    f.second_moment = &sc.second_moment;
+    f.normal_depth = &sc.normal_depth;
+    f.albedo = &sc.albedo;
+    f.spp = static_cast<float>(spp);
+    Reconstructor rec(ctx, static_cast<std::uint32_t>(size), static_cast<std::uint32_t>(size));
+    HostResult r = rec.run(f, s);
+    using namespace analysis;
+    ImageF e_mc = difference(luminance(sc.mean), luminance(sc.reference));
+    ImageF e_ours = difference(luminance(r.color), luminance(sc.reference));
+    // sigma_MC from the exact per-sample variance: luminance std of an N-sample mean.
+    ImageF sigma(size, size, 1);
+    for (int y = 0; y < size; ++y)
+        for (int x = 0; x < size; ++x) {
+            double v = 0.0;
+            const double L[3] = {0.2126, 0.7152, 0.0722};
+            for (int c = 0; c < 3; ++c) v += L[c] * std::sqrt(static_cast<double>(sc.variance.at(x, y, c)) / spp);
+            sigma.at(x, y, 0) = static_cast<float>(v);
+        }
+    Measured m;
+    m.pmse_ratio = pmse(e_ours, 1.0) / pmse(e_mc, 1.0);
+    m.mse_ratio = mean_square(e_ours) / mean_square(e_mc);
+    m.lf_mc = low_frequency_fraction(e_mc, 0.25);
+    m.lf_ours = low_frequency_fraction(e_ours, 0.25);
+    m.rmse_mc = std::sqrt(mean_square(e_mc));
+    m.rmse_ours = std::sqrt(mean_square(e_ours));
+    m.whitened_mc = whitened_low_frequency_fraction(e_mc, sigma);
+    m.whitened_ours = whitened_low_frequency_fraction(e_ours, sigma);
+    std::printf("N=%4d seed=%llu: pMSE ratio %.3f, MSE ratio %.3f, LF(0.25) MC %.3f ours %.3f, whitened LF MC %.3f ours %.3f, "
+                "RMSE MC %.5f ours %.5f\n",
+                spp, static_cast<unsigned long long>(seed), m.pmse_ratio, m.mse_ratio, m.lf_mc, m.lf_ours, m.whitened_mc,
+                m.whitened_ours, m.rmse_mc, m.rmse_ours);
+    return m;
+}
+
+class Statistics : public GpuTest, public ::testing::WithParamInterface<int> {};
+
+// A real blue-noise effect against plain MC at N = 4 and 16, with the MC error's variance.
+TEST_P(Statistics, BlueNoiseEffectAgainstPlainMc) {
+    const int spp = GetParam();
+    Measured m = measure(ctx, spp, 11, Settings{});
+    // Measured (seed 11): N = 4: pMSE ratio 0.190, LF 0.020, whitened LF 0.199, MSE ratio 1.002;
+    //                    N = 16: 0.309, 0.033, 0.461, 1.008.
+    EXPECT_LT(m.pmse_ratio, spp == 4 ? 0.28 : 0.42);
+    EXPECT_NEAR(m.mse_ratio, 1.0, 0.10) << "error variance must stay within 10% of MC's";
+    EXPECT_NEAR(m.lf_mc, 0.19, 0.02) << "plain MC error is white";
+    EXPECT_LT(m.lf_ours, spp == 4 ? 0.05 : 0.07);
+    EXPECT_NEAR(m.whitened_mc, 1.0, 0.06);
+    EXPECT_LT(m.whitened_ours, spp == 4 ? 0.32 : 0.6);
+}
+
+INSTANTIATE_TEST_SUITE_P(SampleCounts, Statistics, ::testing::Values(4, 16));
+
+// The poster's uncorrected remap adds Ê's residual noise on top of the full variance: the
+// correction must bring the MSE ratio closer to 1 than the uncorrected remap at the same sigma.
+TEST_F(GpuTest, ResidualVarianceCorrectionKeepsTheErrorVariance) {
+    Settings corrected;
+    Settings uncorrected;
+    uncorrected.residual_variance_correction = false;
+    Measured a = measure(ctx, 16, 12, corrected, 128);
+    Measured b = measure(ctx, 16, 12, uncorrected, 128);
+    // Measured: corrected 1.020, uncorrected 1.063.
+    EXPECT_NEAR(a.mse_ratio, 1.0, 0.04);
+    EXPECT_LT(std::abs(a.mse_ratio - 1.0), std::abs(b.mse_ratio - 1.0));
+}
+
+// RMSE falls with N like plain MC's, N = 1 ... 4096.
+TEST_F(GpuTest, RmseFallsWithSampleCountLikeMc) {
+    double previous = 1e30;
+    for (int spp = 1; spp <= 4096; spp *= 4) {
+        Measured m = measure(ctx, spp, 13, Settings{}, 128);
+        EXPECT_NEAR(m.rmse_ours / m.rmse_mc, 1.0, 0.05) << "N = " << spp;  // measured within 1.1%
+        EXPECT_LT(m.rmse_ours, previous) << "N = " << spp;
+        previous = m.rmse_ours;
+    }
+}
+
+}  // namespace
+}  // namespace bnr::test
