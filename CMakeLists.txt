@@ -22,11 +22,8 @@ add_subdirectory(lib)
 
 if(BNR_BUILD_EXAMPLES OR BNR_BUILD_TESTS)
   find_package(OpenEXR CONFIG REQUIRED)
-  foreach(dir lib/io lib/analysis)
-    if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)  # TEMP while parts land
-      add_subdirectory(${dir})
-    endif()
-  endforeach()
+  add_subdirectory(lib/io)
+  add_subdirectory(lib/analysis)
 endif()
 
 if(BNR_BUILD_EXAMPLES)

@@ -1,6 +1,11 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
+# Every test that touches Vulkan runs on lavapipe, with a shader cache of its own.
+set(BNR_TEST_ENVIRONMENT
+  VK_DRIVER_FILES=/usr/share/vulkan/icd.d/lvp_icd.x86_64.json
+  MESA_SHADER_CACHE_DIR=${CMAKE_BINARY_DIR}/mesa-shader-cache)
+
 # Each part of the suite lives in its own file.
 include(${CMAKE_CURRENT_SOURCE_DIR}/mask_tests.cmake OPTIONAL)
 include(${CMAKE_CURRENT_SOURCE_DIR}/analysis_tests.cmake OPTIONAL)

@@ -7,9 +7,6 @@ add_executable(bnr_gpu_tests
 target_include_directories(bnr_gpu_tests PRIVATE ${CMAKE_CURRENT_LIST_DIR})
 target_link_libraries(bnr_gpu_tests PRIVATE bnr bnr_synthetic bnr_analysis GTest::gtest_main)
 bnr_set_warnings(bnr_gpu_tests)
-set(BNR_TEST_ENVIRONMENT
-  VK_DRIVER_FILES=/usr/share/vulkan/icd.d/lvp_icd.x86_64.json
-  MESA_SHADER_CACHE_DIR=${CMAKE_BINARY_DIR}/mesa-shader-cache)
 gtest_discover_tests(bnr_gpu_tests PROPERTIES ENVIRONMENT "${BNR_TEST_ENVIRONMENT}" DISCOVERY_TIMEOUT 60)
 
 # The embedding test is its own process: it owns its instance and device like a real host.

@@ -3,4 +3,5 @@
 add_executable(bnr_io_tests ${CMAKE_CURRENT_LIST_DIR}/test_io.cpp)
 target_link_libraries(bnr_io_tests PRIVATE bnr_io OpenEXR::OpenEXR GTest::gtest_main)
 bnr_set_warnings(bnr_io_tests)
-gtest_discover_tests(bnr_io_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "io;cpu" TIMEOUT 120)
+# CliFixture.* is a helper run by tests/cli_tests.cmake, not a test of its own.
+gtest_discover_tests(bnr_io_tests DISCOVERY_TIMEOUT 60 TEST_FILTER "-CliFixture.*" PROPERTIES LABELS "io;cpu" TIMEOUT 120)

@@ -13,6 +13,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <functional>
 #include <cstdint>
 #include <filesystem>
@@ -547,4 +548,20 @@ TEST(Png, WritesAPngFile) {
     EXPECT_EQ(std::string(sig + 1, 3), "PNG");
     EXPECT_EQ(dir.entries(), (std::vector<std::string>{"p.png"}));
     error_text([&] { write_png_preview(dir.file("nope/p.png"), ImageF(5, 3, 4, 0.5f)); }, ErrorCode::IoError);
+}
+
+// --- helper for the CLI tests (tests/cli_tests.cmake) ---------------------------------------------------
+// With BNR_NONFINITE_IN / BNR_NONFINITE_OUT set, writes a copy of an EXR with m2.G = NaN at pixel
+// (5, 3) and R = +Inf at pixel (10, 7); skipped otherwise.
+TEST(CliFixture, WriteNonFiniteCopy) {
+    const char* in = std::getenv("BNR_NONFINITE_IN");
+    const char* out = std::getenv("BNR_NONFINITE_OUT");
+    if (!in || !out) GTEST_SKIP() << "only used by the CLI tests";
+    ExrImage im = read_exr(in);
+    ASSERT_TRUE(im.has("m2.G") && im.has("R"));
+    ASSERT_GT(im.width, 10);
+    ASSERT_GT(im.height, 7);
+    im.channels["m2.G"][3 * static_cast<std::size_t>(im.width) + 5] = std::numeric_limits<float>::quiet_NaN();
+    im.channels["R"][7 * static_cast<std::size_t>(im.width) + 10] = std::numeric_limits<float>::infinity();
+    write_exr(out, im);
 }

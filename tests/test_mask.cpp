@@ -185,10 +185,10 @@ TEST(Mask, ValuesAreExactRanksPerChannel) {
         ASSERT_EQ(m.values().size(), static_cast<std::size_t>(size) * size * 4);
         expect_exact_ranks(m);
     }
-    // Very narrow and very wide energies (the latter wraps around the whole torus) still give ranks.
+    // Very narrow and the widest allowed energies still give ranks.
     expect_exact_ranks(bnr::Mask::generate(spec_of(16, 2, 1, 0.05)));
-    expect_exact_ranks(bnr::Mask::generate(spec_of(16, 2, 1, 40.0)));
-    expect_exact_ranks(bnr::Mask::generate(spec_of(24, 1, 9, 5.0)));
+    expect_exact_ranks(bnr::Mask::generate(spec_of(16, 2, 1, 2.0)));
+    expect_exact_ranks(bnr::Mask::generate(spec_of(96, 1, 9, 6.0)));
 }
 
 TEST(Mask, BuiltinHasExactRanks) { expect_exact_ranks(bnr::Mask::builtin()); }
@@ -313,8 +313,9 @@ TEST(Mask, GenerateRejectsBadSpecs) {
                          -std::numeric_limits<double>::infinity()})
         expect_error([&] { bnr::Mask::generate(spec_of(8, 1, 1, sigma)); }, ErrorCode::InvalidArgument,
                      "energy_sigma");
+    expect_error([&] { bnr::Mask::generate(spec_of(128, 1, 1, 40.0)); }, ErrorCode::InvalidArgument, "size/16");
     // The smallest size and every channel count are accepted.
-    EXPECT_NO_THROW(bnr::Mask::generate(spec_of(4, 1, 1)));
+    EXPECT_NO_THROW(bnr::Mask::generate(spec_of(4, 1, 1, 1.0)));
     for (int channels = 1; channels <= 4; ++channels)
         EXPECT_EQ(bnr::Mask::generate(spec_of(8, channels, 1)).channels(), channels);
 }

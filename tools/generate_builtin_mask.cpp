@@ -4,6 +4,7 @@
 //   extern "C" const float bnr_builtin_mask_values[];
 // Values are printed with %.9g and an f suffix, which round-trips every float exactly. The file is
 // written to OUTPUT.cpp.tmp and renamed, so a failed run never leaves a truncated OUTPUT.cpp behind.
+#include <cerrno>
 #include <cstdio>
 #include <cstring>
 #include <exception>

@@ -55,18 +55,35 @@ void add_settings_options(CLI::App& app, SettingsOptions& o) {
                    "stated: sigma0 = 64, G-buffer terms only, no variance correction); the options below "
                    "change single members of the preset")
         ->check(CLI::IsMember({"default", "poster"}));
-    o.o_sigma0 = app.add_option("--sigma0", o.sigma0, "Kernel width at N = 1, in pixels (sigma = sigma0 / N^e)");
-    o.o_sigma_exponent = app.add_option("--sigma-exponent", o.sigma_exponent, "The exponent e of N in sigma0 / N^e");
-    o.o_normal_power = app.add_option("--normal-power", o.normal_power, "Normal term max(0, n_p.n_q)^power (0: off)");
-    o.o_depth_sigma = app.add_option("--depth-sigma", o.depth_sigma, "Depth (plane distance) term width (0: off)");
-    o.o_albedo_sigma = app.add_option("--albedo-sigma", o.albedo_sigma, "Albedo term width (0: off)");
-    o.o_color_sigma = app.add_option("--color-sigma", o.color_sigma, "Noise-normalised luminance term width (0: off)");
+    const Settings d{}, p = Settings::poster();
+    auto dflt = [](float a, float b) {
+        std::ostringstream t;
+        t << " (default " << a << ", poster " << b << ")";
+        return t.str();
+    };
+    o.o_sigma0 = app.add_option("--sigma0", o.sigma0,
+                                "Kernel width at N = 1, in pixels: sigma = sigma0 / N^e" + dflt(d.sigma0, p.sigma0));
+    o.o_sigma_exponent = app.add_option("--sigma-exponent", o.sigma_exponent,
+                                        "The exponent e of N" + dflt(d.sigma_exponent, p.sigma_exponent));
+    o.o_normal_power = app.add_option("--normal-power", o.normal_power,
+                                      "Normal term max(0, n_p.n_q)^power, 0: off" +
+                                          dflt(d.edges.normal_power, p.edges.normal_power));
+    o.o_depth_sigma = app.add_option("--depth-sigma", o.depth_sigma,
+                                     "Depth term width (relative distance from the neighbour's tangent plane), 0: off" +
+                                         dflt(d.edges.depth_sigma, p.edges.depth_sigma));
+    o.o_albedo_sigma = app.add_option("--albedo-sigma", o.albedo_sigma,
+                                      "Albedo term width, 0: off" + dflt(d.edges.albedo_sigma, p.edges.albedo_sigma));
+    o.o_color_sigma = app.add_option("--color-sigma", o.color_sigma,
+                                     "Noise-normalised luminance term width, 0: off" +
+                                         dflt(d.edges.color_sigma, p.edges.color_sigma));
     app.add_option("--channel-mode", o.channel_mode,
-                   "shared (one mask value for R, G, B) or decorrelated (mask channels 0, 1, 2)")
+                   std::string("shared (one mask value for R, G, B) or decorrelated (mask channels 0, 1, 2)") +
+                       " (default " + (d.channel_mode == ChannelMode::Shared ? "shared" : "decorrelated") +
+                       ", poster " + (p.channel_mode == ChannelMode::Shared ? "shared" : "decorrelated") + ")")
         ->check(CLI::IsMember({"shared", "decorrelated"}));
     app.add_flag("--no-variance-correction", o.no_variance_correction,
                  "Do not subtract the residual noise of the filtered mean from the remap variance");
-    app.add_option("--mask-offset", o.mask_offset, "Toroidal offset of the mask in texels, X,Y");
+    app.add_option("--mask-offset", o.mask_offset, "Toroidal offset of the mask in texels, X,Y (default 0,0)");
 }
 
 Settings make_settings(const SettingsOptions& o) {

@@ -317,31 +317,49 @@ def render_scene(name, args, log):
         info["seeds"][fname] = seed
         log(f"  [{name}] {fname}: {n} spp, seed {seed}, {dt:.1f} s")
 
-    # --- reference (chunked; moments averaged in float64)
-    if need("reference.exr"):
-        chunk = min(args.ref_chunk, args.spp_ref)
-        nchunks = (args.spp_ref + chunk - 1) // chunk
+    # --- reference (chunked, each chunk its own seed; moments averaged in float64). The running
+    # sums are checkpointed to ref_accum.npz, so an interrupted or shorter reference is resumed
+    # or extended (e.g. 4096 -> 8192 spp) with exactly the result of a direct run.
+    ref_path = os.path.join(sdir, "reference.exr")
+    acc_path = os.path.join(sdir, "ref_accum.npz")
+    chunk = min(args.ref_chunk, args.spp_ref)
+    if args.spp_ref % chunk:
+        raise SystemExit("--spp-ref must be a multiple of --ref-chunk")
+    nchunks = args.spp_ref // chunk
+    have_ref = (os.path.exists(ref_path) and info.get("spp_ref") == args.spp_ref)
+    if args.force or not have_ref:
         s1 = np.zeros((args.size, args.size, 3))
         s2 = np.zeros_like(s1)
-        total = 0
+        done, t_prev = 0, 0.0
+        if os.path.exists(acc_path) and not args.force:
+            acc = np.load(acc_path)
+            if (int(acc["chunk_spp"]) == chunk and acc["s1"].shape == s1.shape
+                    and int(acc["chunks_done"]) <= nchunks):
+                s1, s2 = acc["s1"].copy(), acc["s2"].copy()
+                done, t_prev = int(acc["chunks_done"]), float(acc["time_s"])
+                log(f"  [{name}] reference: resuming from {done * chunk} spp")
         t0 = time.time()
-        for k in range(nchunks):
-            spp = min(chunk, args.spp_ref - total)
-            _, _, m1, m2 = render_moments(get_scene(), spp, mitsuba_seed("reference", chunk=k))
-            s1 += m1 * spp
-            s2 += m2 * spp
-            total += spp
-            if k == 0 or (k + 1) % max(1, nchunks // 8) == 0 or k + 1 == nchunks:
-                el = time.time() - t0
-                log(f"  [{name}] reference {total}/{args.spp_ref} spp, {el:.0f} s"
-                    f" (eta {el / total * (args.spp_ref - total):.0f} s)")
-        dt = time.time() - t0
-        write_exr(os.path.join(sdir, "reference.exr"),
-                  np.concatenate([s1 / total, s2 / total], -1), FRAME_CHANNELS)
+        last_ckpt = t0
+        for k in range(done, nchunks):
+            _, _, m1, m2 = render_moments(get_scene(), chunk, mitsuba_seed("reference", chunk=k))
+            s1 += m1
+            s2 += m2
+            now = time.time()
+            if now - last_ckpt > 60 or k + 1 == nchunks:
+                np.savez(acc_path, s1=s1, s2=s2, chunks_done=k + 1, chunk_spp=chunk,
+                         time_s=t_prev + now - t0)
+                last_ckpt = now
+                el = now - t0
+                log(f"  [{name}] reference {(k + 1) * chunk}/{args.spp_ref} spp, {el:.0f} s"
+                    f" (eta {el / (k + 1 - done) * (nchunks - k - 1):.0f} s)")
+        dt = t_prev + time.time() - t0
+        write_exr(ref_path, np.concatenate([s1 / nchunks, s2 / nchunks], -1), FRAME_CHANNELS)
         info["times_s"]["reference.exr"] = round(dt, 2)
-        info["spp_ref"] = total
-        info["seeds"]["reference.exr"] = [mitsuba_seed("reference", chunk=k) for k in range(nchunks)]
+        info["spp_ref"] = args.spp_ref
+        info["seeds"]["reference.exr"] = f"{mitsuba_seed('reference', chunk=0)} + k, k = 0..{nchunks - 1}"
         info["reference_chunk_spp"] = chunk
+        with open(info_path, "w") as fh:
+            json.dump(info, fh, indent=1)
 
     # --- G-buffer (surfaces only: the fog scene's G-buffer is the box without the fog cube)
     if need("gbuffer.exr") or need("mitsuba_raw_gbuffer.exr"):
@@ -386,8 +404,8 @@ def main():
                     help="comma-separated subset of " + ",".join(SCENES))
     ap.add_argument("--size", type=int, default=256, help="image width = height (default 256)")
     ap.add_argument("--spp-ref", type=int, default=8192, help="reference spp (default 8192)")
-    ap.add_argument("--ref-chunk", type=int, default=64,
-                    help="spp per reference render pass (memory; default 64)")
+    ap.add_argument("--ref-chunk", type=int, default=32,
+                    help="spp per reference render pass (default 32: the fastest of 8/16/32/64)")
     ap.add_argument("--spp-gbuffer", type=int, default=16, help="G-buffer spp (default 16)")
     ap.add_argument("--out", default="/work/renders", help="output folder (default /work/renders)")
     ap.add_argument("--variant", default="llvm_ad_rgb",

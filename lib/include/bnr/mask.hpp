@@ -21,7 +21,7 @@ public:
     Mask() = default;
 
     // Generates a mask; throws bnr::Error(InvalidArgument) for a size < 4 or > 1024,
-    // channels outside 1..4, or a non-positive / non-finite sigma.
+    // channels outside 1..4, or a sigma that is non-finite, <= 0 or above max(2, size/16).
     static Mask generate(const MaskSpec& spec);
 
     // The default 128x128x4 mask (seed 1, sigma 1.9), generated at build time and embedded.

@@ -1,0 +1,203 @@
+# The `bnr` command-line tool, run as a user would run it. The GPU runs use lavapipe.
+# Each test checks the exit code and a regular expression on the output (stdout + stderr) through
+# a small CMake script, so a crash can never pass as an expected failure.
+if(NOT TARGET bnr_cli)
+  return()
+endif()
+
+set(BNR_CLI_DIR ${CMAKE_CURRENT_BINARY_DIR}/cli)
+set(BNR_CLI_DEMO ${BNR_CLI_DIR}/demo)
+set(BNR_CLI_CHECK ${CMAKE_CURRENT_BINARY_DIR}/bnr_cli_check.cmake)
+file(WRITE ${BNR_CLI_CHECK} [=[
+# cmake -DBNR=<bnr> -DARGS=<list> -DRC=<exit code> [-DREGEX=<regex>] [-DNOT_REGEX=<regex>] -P bnr_cli_check.cmake
+execute_process(COMMAND ${BNR} ${ARGS} RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+set(all "${out}${err}")
+string(REPLACE ";" " " shown "${ARGS}")
+if(NOT "${rc}" STREQUAL "${RC}")
+  message(FATAL_ERROR "bnr ${shown}\nexit code '${rc}', expected ${RC}\n--- output ---\n${all}")
+endif()
+if(DEFINED REGEX AND NOT all MATCHES "${REGEX}")
+  message(FATAL_ERROR "bnr ${shown}\noutput does not match '${REGEX}'\n--- output ---\n${all}")
+endif()
+if(DEFINED NOT_REGEX AND all MATCHES "${NOT_REGEX}")
+  message(FATAL_ERROR "bnr ${shown}\noutput matches '${NOT_REGEX}'\n--- output ---\n${all}")
+endif()
+message("${all}")
+]=])
+
+# bnr_cli_test(NAME RC <code> ARGS <args...> [REGEX <re>] [NOT_REGEX <re>] [SETUP <fixture>] [REQUIRES <fixtures...>])
+function(bnr_cli_test name)
+  cmake_parse_arguments(T "" "RC;REGEX;NOT_REGEX;SETUP" "ARGS;REQUIRES" ${ARGN})
+  string(REPLACE ";" "\\;" args "${T_ARGS}")
+  set(defs "-DBNR=$<TARGET_FILE:bnr_cli>" "-DARGS=${args}" "-DRC=${T_RC}")
+  if(DEFINED T_REGEX)
+    list(APPEND defs "-DREGEX=${T_REGEX}")
+  endif()
+  if(DEFINED T_NOT_REGEX)
+    list(APPEND defs "-DNOT_REGEX=${T_NOT_REGEX}")
+  endif()
+  add_test(NAME cli.${name} COMMAND ${CMAKE_COMMAND} ${defs} -P ${BNR_CLI_CHECK})
+  set_tests_properties(cli.${name} PROPERTIES
+    LABELS "cli"
+    TIMEOUT 300
+    ENVIRONMENT "VK_DRIVER_FILES=/usr/share/vulkan/icd.d/lvp_icd.x86_64.json;BNR_DEVICE=")
+  if(DEFINED T_SETUP)
+    set_tests_properties(cli.${name} PROPERTIES FIXTURES_SETUP ${T_SETUP})
+  endif()
+  if(DEFINED T_REQUIRES)
+    set_tests_properties(cli.${name} PROPERTIES FIXTURES_REQUIRED "${T_REQUIRES}")
+  endif()
+endfunction()
+
+# --- fixtures: a fresh folder, the demo's files, derived bad inputs ---
+add_test(NAME cli.clean COMMAND ${CMAKE_COMMAND} -E rm -rf ${BNR_CLI_DIR})
+set_tests_properties(cli.clean PROPERTIES LABELS "cli" FIXTURES_SETUP cli_clean)
+
+bnr_cli_test(demo RC 0 SETUP cli_demo REQUIRES cli_clean
+  ARGS demo --size 64 --spp 4 --out ${BNR_CLI_DEMO}
+  REGEX "mse MC.*\n +4 ")
+
+add_test(NAME cli.make_nonfinite COMMAND bnr_io_tests --gtest_filter=CliFixture.WriteNonFiniteCopy)
+set_tests_properties(cli.make_nonfinite PROPERTIES
+  LABELS "cli" FIXTURES_SETUP cli_nonfinite FIXTURES_REQUIRED cli_demo
+  ENVIRONMENT "BNR_NONFINITE_IN=${BNR_CLI_DEMO}/input_4.exr;BNR_NONFINITE_OUT=${BNR_CLI_DIR}/input_nan.exr"
+  FAIL_REGULAR_EXPRESSION "SKIPPED|FAILED")
+
+add_test(NAME cli.make_truncated
+  COMMAND sh -c "head -c 3000 '${BNR_CLI_DEMO}/input_4.exr' > '${BNR_CLI_DIR}/input_truncated.exr'")
+set_tests_properties(cli.make_truncated PROPERTIES LABELS "cli" FIXTURES_SETUP cli_truncated FIXTURES_REQUIRED cli_demo)
+
+# --- the main job ---
+bnr_cli_test(reconstruct RC 0 SETUP cli_out REQUIRES cli_demo
+  ARGS reconstruct --input ${BNR_CLI_DEMO}/input_4.exr --gbuffer ${BNR_CLI_DEMO}/gbuffer.exr --spp 4
+       -o ${BNR_CLI_DIR}/out.exr --preview ${BNR_CLI_DIR}/out.png --debug-layers
+  REGEX "device: .*reconstruction: [0-9.]+ ms.*wrote .*out.png")
+
+# The same inputs through the files give exactly the demo's own output.
+bnr_cli_test(reconstruct_matches_demo RC 0 REQUIRES cli_demo cli_out
+  ARGS analyze --image ${BNR_CLI_DIR}/out.exr --reference ${BNR_CLI_DEMO}/output_4.exr
+  REGEX "\"all\": {\n    \"image\": {\"mse\": 0,")
+
+bnr_cli_test(analyze RC 0 REQUIRES cli_demo cli_out
+  ARGS analyze --image ${BNR_CLI_DIR}/out.exr --reference ${BNR_CLI_DEMO}/reference.exr
+       --input ${BNR_CLI_DEMO}/input_4.exr --gbuffer ${BNR_CLI_DEMO}/gbuffer.exr --json ${BNR_CLI_DIR}/metrics.json
+  REGEX "\"all\": {.*\"ratio\": {\"mse\": [0-9.e-]+, \"pmse_s1\": .*\"edge\": .*\"flat\": ")
+
+bnr_cli_test(reconstruct_poster_options RC 0 REQUIRES cli_demo
+  ARGS reconstruct --input ${BNR_CLI_DEMO}/input_4.exr --gbuffer ${BNR_CLI_DEMO}/gbuffer.exr --spp 4
+       --settings poster --sigma0 16 --channel-mode decorrelated --no-variance-correction --mask-offset 3,-5
+       --channels albedo=none -o ${BNR_CLI_DIR}/out_poster.exr --quiet
+  NOT_REGEX "device:")
+
+bnr_cli_test(mask RC 0 SETUP cli_mask REQUIRES cli_clean
+  ARGS mask -o ${BNR_CLI_DIR}/mask.exr --size 32 --channels 4 --seed 7
+  REGEX "wrote .*mask.exr")
+
+bnr_cli_test(reconstruct_user_mask RC 0 REQUIRES cli_demo cli_mask
+  ARGS reconstruct --input ${BNR_CLI_DEMO}/input_4.exr --gbuffer ${BNR_CLI_DEMO}/gbuffer.exr --spp 4
+       --mask ${BNR_CLI_DIR}/mask.exr -o ${BNR_CLI_DIR}/out_mask.exr
+  REGEX "wrote ")
+
+# --- failures: a clear message, the right exit code ---
+bnr_cli_test(missing_file RC 1 REQUIRES cli_clean
+  ARGS reconstruct --input ${BNR_CLI_DIR}/does_not_exist.exr --spp 4 -o ${BNR_CLI_DIR}/x.exr
+  REGEX "bnr: error: [^\n]*does_not_exist.exr: no such file")
+
+bnr_cli_test(missing_channel RC 1 REQUIRES cli_demo
+  ARGS reconstruct --input ${BNR_CLI_DEMO}/input_4.exr --spp 4 -o ${BNR_CLI_DIR}/x.exr
+  REGEX "bnr: error: [^\n]*input_4.exr: missing channels for roles normal, depth\n  normal \\(shading normal XYZ\\): looked for normal.X,normal.Y,normal.Z.*input_4.exr has channels: B, G, R, m2.B, m2.G, m2.R")
+
+bnr_cli_test(missing_spp RC 1 REQUIRES cli_demo
+  ARGS reconstruct --input ${BNR_CLI_DEMO}/input_4.exr --gbuffer ${BNR_CLI_DEMO}/gbuffer.exr -o ${BNR_CLI_DIR}/x.exr
+  REGEX "missing channels for role spp.*--spp N")
+
+bnr_cli_test(output_is_input RC 2 REQUIRES cli_demo
+  ARGS reconstruct --input ${BNR_CLI_DEMO}/input_4.exr --gbuffer ${BNR_CLI_DEMO}/gbuffer.exr --spp 4
+       -o ${BNR_CLI_DEMO}/./gbuffer.exr
+  REGEX "bnr: error: -o [^\n]*gbuffer.exr is the same file as the input --gbuffer [^\n]*; refusing to overwrite an input")
+
+bnr_cli_test(spp_zero RC 2 REQUIRES cli_demo
+  ARGS reconstruct --input ${BNR_CLI_DEMO}/input_4.exr --gbuffer ${BNR_CLI_DEMO}/gbuffer.exr --spp 0 -o ${BNR_CLI_DIR}/x.exr
+  REGEX "bnr: error: --spp must be finite and in \\[1, ")
+
+bnr_cli_test(spp_nan RC 2 REQUIRES cli_demo
+  ARGS reconstruct --input ${BNR_CLI_DEMO}/input_4.exr --gbuffer ${BNR_CLI_DEMO}/gbuffer.exr --spp nan -o ${BNR_CLI_DIR}/x.exr
+  REGEX "bnr: error: ")
+
+bnr_cli_test(nonfinite_default_is_error RC 1 REQUIRES cli_demo cli_nonfinite
+  ARGS reconstruct --input ${BNR_CLI_DIR}/input_nan.exr --gbuffer ${BNR_CLI_DEMO}/gbuffer.exr --spp 4 -o ${BNR_CLI_DIR}/x.exr
+  REGEX "bnr: error: 2 pixels have NaN or Inf values \\(the first: [^\n]*input_nan.exr, channel m2.G at pixel \\(x=5, y=3\\) = nan\\); .*--nonfinite repair")
+
+bnr_cli_test(nonfinite_repair RC 0 REQUIRES cli_demo cli_nonfinite
+  ARGS reconstruct --input ${BNR_CLI_DIR}/input_nan.exr --gbuffer ${BNR_CLI_DEMO}/gbuffer.exr --spp 4
+       --nonfinite repair -o ${BNR_CLI_DIR}/out_repaired.exr
+  REGEX "bnr: warning: 2 pixels have NaN or Inf values")
+
+bnr_cli_test(truncated_input RC 1 REQUIRES cli_demo cli_truncated
+  ARGS reconstruct --input ${BNR_CLI_DIR}/input_truncated.exr --gbuffer ${BNR_CLI_DEMO}/gbuffer.exr --spp 4 -o ${BNR_CLI_DIR}/x.exr
+  REGEX "bnr: error: [^\n]*input_truncated.exr: ")
+
+bnr_cli_test(size_mismatch RC 1 REQUIRES cli_demo cli_mask
+  ARGS reconstruct --input ${BNR_CLI_DEMO}/input_4.exr --gbuffer ${BNR_CLI_DIR}/mask.exr --spp 4 -o ${BNR_CLI_DIR}/x.exr
+  REGEX "bnr: error: size mismatch: [^\n]*input_4.exr is 64 x 64 but [^\n]*mask.exr is 32 x 32")
+
+bnr_cli_test(bad_override RC 2 REQUIRES cli_demo
+  ARGS reconstruct --input ${BNR_CLI_DEMO}/input_4.exr --gbuffer ${BNR_CLI_DEMO}/gbuffer.exr --spp 4
+       --channels colour=R,G,B -o ${BNR_CLI_DIR}/x.exr
+  REGEX "bnr: error: --channels 'colour=R,G,B': unknown role 'colour'")
+
+bnr_cli_test(override_missing_channel RC 1 REQUIRES cli_demo
+  ARGS reconstruct --input ${BNR_CLI_DEMO}/input_4.exr --gbuffer ${BNR_CLI_DEMO}/gbuffer.exr --spp 4
+       --channels depth=dd.T -o ${BNR_CLI_DIR}/x.exr
+  REGEX "bnr: error: --channels depth=dd.T: no channel 'dd.T' in ")
+
+bnr_cli_test(bad_setting RC 2 REQUIRES cli_demo
+  ARGS reconstruct --input ${BNR_CLI_DEMO}/input_4.exr --gbuffer ${BNR_CLI_DEMO}/gbuffer.exr --spp 4
+       --sigma0 -3 -o ${BNR_CLI_DIR}/x.exr
+  REGEX "bnr: error: invalid settings: .*sigma0")
+
+bnr_cli_test(usage RC 2 ARGS reconstruct REGEX "bnr: error: .*required")
+bnr_cli_test(no_subcommand RC 2 ARGS "" REGEX "bnr: error: ")
+
+# --- Mitsuba 3 (only where the python package is installed): render, auto-detect, reconstruct ---
+find_program(BNR_PYTHON3 python3)
+if(BNR_PYTHON3)
+  execute_process(COMMAND ${BNR_PYTHON3} -c "import mitsuba as mi; mi.set_variant('scalar_rgb')"
+                  RESULT_VARIABLE bnr_mitsuba_rc OUTPUT_QUIET ERROR_QUIET)
+  if(bnr_mitsuba_rc EQUAL 0)
+    set(BNR_MITSUBA_SCRIPT ${CMAKE_CURRENT_BINARY_DIR}/bnr_render_mitsuba.py)
+    # The snippet of docs/cli.md, with the output folder as an argument.
+    file(WRITE ${BNR_MITSUBA_SCRIPT} [=[
+import os, sys
+import mitsuba as mi
+mi.set_variant('scalar_rgb')
+out, spp, size = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
+os.makedirs(out, exist_ok=True)
+scene_dict = mi.cornell_box()
+scene_dict['sensor']['film'] = {'type': 'hdrfilm', 'width': size, 'height': size, 'rfilter': {'type': 'box'}}
+scene_dict['sensor']['sampler'] = {'type': 'independent', 'sample_count': spp}
+scene_dict['integrator'] = {'type': 'moment', 'img': {'type': 'aov', 'aovs': '', 'img': {'type': 'path'}}}
+scene = mi.load_dict(scene_dict)
+mi.render(scene, spp=spp)
+scene.sensors()[0].film().bitmap().write(os.path.join(out, 'frame.exr'))
+scene_dict['integrator'] = {'type': 'aov', 'aovs': 'nn:sh_normal,dd:depth,alb:albedo,pp:position'}
+scene = mi.load_dict(scene_dict)
+mi.render(scene, spp=spp)
+scene.sensors()[0].film().bitmap().write(os.path.join(out, 'gbuffer.exr'))
+]=])
+    add_test(NAME cli.mitsuba_render COMMAND ${BNR_PYTHON3} ${BNR_MITSUBA_SCRIPT} ${BNR_CLI_DIR}/mitsuba 4 32)
+    set_tests_properties(cli.mitsuba_render PROPERTIES LABELS "cli;mitsuba" TIMEOUT 300
+      FIXTURES_SETUP cli_mitsuba FIXTURES_REQUIRED cli_clean)
+    bnr_cli_test(mitsuba_reconstruct RC 0 REQUIRES cli_mitsuba
+      ARGS reconstruct --input ${BNR_CLI_DIR}/mitsuba/frame.exr --gbuffer ${BNR_CLI_DIR}/mitsuba/gbuffer.exr --spp 4
+           -o ${BNR_CLI_DIR}/mitsuba/out.exr
+      REGEX "mean +[^\n]*frame.exr: img.img.R, img.img.G, img.img.B[^\n]*\nm2 +[^\n]*frame.exr: m2_img.img.R, m2_img.img.G, m2_img.img.B[^\n]*\nnormal +[^\n]*gbuffer.exr: nn.X, nn.Y, nn.Z[^\n]*\ndepth +[^\n]*gbuffer.exr: dd.T.*wrote ")
+  endif()
+endif()
+
+# Nothing above may have written x.exr (every failing run stops before writing) or a temporary file.
+add_test(NAME cli.no_stray_outputs
+  COMMAND sh -c "test ! -e '${BNR_CLI_DIR}/x.exr' && ! ls -a '${BNR_CLI_DIR}' '${BNR_CLI_DEMO}' | grep -q '\\.tmp-'")
+set_tests_properties(cli.no_stray_outputs PROPERTIES LABELS "cli"
+  DEPENDS "cli.missing_file;cli.missing_channel;cli.missing_spp;cli.output_is_input;cli.spp_zero;cli.spp_nan;cli.nonfinite_default_is_error;cli.truncated_input;cli.size_mismatch;cli.bad_override;cli.override_missing_channel;cli.bad_setting;cli.reconstruct;cli.nonfinite_repair"
+  FIXTURES_REQUIRED cli_demo)
