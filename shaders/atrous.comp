@@ -14,6 +14,7 @@ layout(set = 0, binding = 7, rgba32f) uniform readonly image2D level_a_in;
 layout(set = 0, binding = 8, rgba32f) uniform readonly image2D level_b_in;
 layout(set = 0, binding = 9, rgba32f) uniform writeonly image2D level_a_out;
 layout(set = 0, binding = 10, rgba32f) uniform writeonly image2D level_b_out;
+layout(set = 0, binding = 16, rgba32f) uniform readonly image2D position_guide_in;
 
 float luminance_variance(vec4 a, vec4 b, float n) {
     return luminance(max(b.rgb - a.rgb * a.rgb, vec3(0.0))) / max(n, 1.0);
@@ -41,6 +42,7 @@ void main() {
     float h[3] = float[3](taps.x, taps.y, taps.z);
 
     vec4 gq = imageLoad(guide_in, q);
+    vec3 xq = params.use_position != 0 ? imageLoad(position_guide_in, q).xyz : vec3(0.0);
     vec3 albq = params.use_albedo != 0 ? imageLoad(albedo_in, q).rgb : vec3(0.0);
     float yq = luminance(aq.rgb);
     float vq = params.color_sigma > 0.0 ? luminance_variance(aq, bq, auxq.w) : 0.0;
@@ -60,8 +62,11 @@ void main() {
             vec4 ap = imageLoad(level_a_in, p);
             vec4 gp = imageLoad(guide_in, p);
             vec4 auxp = imageLoad(aux_in, p);
-            float w = geometry_weight(gq.xyz, gq.w, auxq.xy, gp.xyz, gp.w, auxp.xy, vec2(d),
-                                      params.normal_power, params.depth_sigma);
+            float w = params.use_position != 0
+                          ? geometry_weight_position(gq.xyz, gq.w, xq, gp.xyz, gp.w, imageLoad(position_guide_in, p).xyz,
+                                                     params.normal_power, params.plane_sigma)
+                          : geometry_weight(gq.xyz, gq.w, auxq.xy, gp.xyz, gp.w, auxp.xy, vec2(d),
+                                            params.normal_power, params.depth_sigma);
             if (params.use_albedo != 0) w *= albedo_weight(albq, imageLoad(albedo_in, p).rgb, params.albedo_sigma);
             if (params.color_sigma > 0.0)
                 w *= color_weight(yq, luminance(ap.rgb), vq, luminance_variance(ap, bp, auxp.w), params.color_sigma);

@@ -28,6 +28,8 @@ layout(push_constant) uniform Params {
     int mask_offset_x;
     int mask_offset_y;
     int write_debug;        // remap: bit 0 writes the mean image, bit 1 the variance image
+    int use_position;       // a world-space position image is given: plane term instead of depth fit
+    float plane_sigma;
 } params;
 
 // Pixel states kept in the alpha of the second-moment ping-pong images.

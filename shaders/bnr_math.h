@@ -134,6 +134,23 @@ BNR_FN real color_weight(real yq, real yp, real vq, real vp, real sigma) {
     return exp(-dy * dy / (sigma * sigma * (vq + vp) + real(1e-20)));
 }
 
+// Distance between p and q across the surface, measured along the mean of the two normals and
+// relative to the mean distance from the camera. For two points of one plane it is 0; for a smooth
+// curved surface the chord is perpendicular to the mean normal, so it stays ~0 too; for parallel
+// surfaces a little apart (an area light mounted under a ceiling) it is their gap over the depth.
+BNR_FN real plane_distance(real3 nq, real3 xq, real tq, real3 np, real3 xp, real tp) {
+    real3 n = nq + np;
+    real len = sqrt(dot(n, n));
+    if (len < real(1e-6)) return real(1e30);  // opposite normals: never the same surface
+    return abs(dot(n, xp - xq)) / (len * real(0.5) * (tq + tp));
+}
+
+BNR_FN real plane_weight(real3 nq, real3 xq, real tq, real3 np, real3 xp, real tp, real sigma) {
+    if (sigma <= real(0.0)) return real(1.0);
+    real e = plane_distance(nq, xq, tq, np, xp, tp) / sigma;
+    return exp(-e * e);
+}
+
 // Geometry part of w(p,q): background pixels match only background pixels.
 BNR_FN real geometry_weight(real3 nq, real uq, real2 gq, real3 np, real up, real2 gp, real2 d,
                      real normal_power, real depth_sigma) {
@@ -142,6 +159,18 @@ BNR_FN real geometry_weight(real3 nq, real uq, real2 gq, real3 np, real up, real
     if (bq && bp) return real(1.0);
     if (bq || bp) return real(0.0);
     return normal_weight(nq, np, normal_power) * depth_weight(uq, gq, up, gp, d, depth_sigma);
+}
+
+// The same with world-space positions (x, with t the distance from the camera): the plane term
+// replaces the inverse-depth fit.
+BNR_FN real geometry_weight_position(real3 nq, real uq, real3 xq, real3 np, real up, real3 xp,
+                                     real normal_power, real plane_sigma) {
+    bool bq = uq <= real(0.0);
+    bool bp = up <= real(0.0);
+    if (bq && bp) return real(1.0);
+    if (bq || bp) return real(0.0);
+    return normal_weight(nq, np, normal_power) *
+           plane_weight(nq, xq, real(1.0) / uq, np, xp, real(1.0) / up, plane_sigma);
 }
 
 // ---- The remap. ----

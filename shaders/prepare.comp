@@ -4,6 +4,7 @@
 //   level input A = (M1.rgb, kappa = 1), B = (M2.rgb, state)
 //   guide = (unit normal, inverse depth u)     (all 0 for background)
 //   aux   = (du/dx, du/dy, sigma^2, N)
+//   position guide = (world position, 0) when a position image is given
 // Non-finite M1/M2 or a per-pixel N <= 0 make the pixel a hole: it contributes to nobody and is
 // filled from its neighbours by the levels.
 #include "bnr_bindings.glsl"
@@ -17,6 +18,8 @@ layout(set = 0, binding = 5, rgba32f) uniform writeonly image2D guide_out;
 layout(set = 0, binding = 6, rgba32f) uniform writeonly image2D aux_out;
 layout(set = 0, binding = 9, rgba32f) uniform writeonly image2D level_a_out;
 layout(set = 0, binding = 10, rgba32f) uniform writeonly image2D level_b_out;
+layout(set = 0, binding = 15, rgba32f) uniform readonly image2D position_in;
+layout(set = 0, binding = 16, rgba32f) uniform writeonly image2D position_guide_out;
 
 bool finite3(vec3 v) {
     return !any(isnan(v)) && !any(isinf(v));
@@ -73,4 +76,12 @@ void main() {
     imageStore(level_b_out, q, vec4(m2, valid ? STATE_VALID : STATE_HOLE));
     imageStore(guide_out, q, vec4(normal, u));
     imageStore(aux_out, q, vec4(grad, kernel_variance(n_kernel, params.sigma0, params.sigma_exponent), n));
+    if (params.use_position != 0) {
+        vec3 x = imageLoad(position_in, q).xyz;
+        if (!finite3(x)) {  // no usable position: background for the filter
+            x = vec3(0.0);
+            imageStore(guide_out, q, vec4(0.0));
+        }
+        imageStore(position_guide_out, q, vec4(x, 0.0));
+    }
 }

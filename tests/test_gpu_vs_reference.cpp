@@ -16,7 +16,7 @@ struct Case {
     int w, h;
     float sigma0;
     float spp;
-    bool albedo, per_pixel_spp, color_term, shared;
+    bool albedo, per_pixel_spp, color_term, shared, position = false;
 };
 
 void expect_close(const ImageF& gpu, const ImageF& cpu, const char* what, double tol) {
@@ -53,6 +53,7 @@ TEST_P(GpuVsReference, MatchesCpuReference) {
     frame.albedo = c.albedo ? &f.albedo : nullptr;
     frame.spp_image = c.per_pixel_spp ? &f.spp : nullptr;
     frame.spp = c.spp;
+    frame.position = c.position ? &f.position : nullptr;
     Reconstructor rec(ctx, static_cast<std::uint32_t>(c.w), static_cast<std::uint32_t>(c.h));
     HostResult gpu = rec.run(frame, s);
     HostResult cpu = reference::reconstruct(frame, s);
@@ -71,7 +72,10 @@ INSTANTIATE_TEST_SUITE_P(
                       Case{33, 17, 0.4f, 1.0f, false, false, false, false},  // below half a pixel: identity
                       Case{64, 48, 8.0f, 4.0f, true, true, true, false},
                       Case{64, 48, 64.0f, 1.0f, false, false, false, false},
-                      Case{101, 67, 12.0f, 3.0f, true, false, false, false}));
+                      Case{101, 67, 12.0f, 3.0f, true, false, false, false},
+                      Case{7, 5, 8.0f, 1.0f, false, false, false, false, true},
+                      Case{64, 48, 8.0f, 4.0f, true, true, false, true, true},
+                      Case{101, 67, 16.0f, 2.0f, false, false, true, false, true}));
 
 }  // namespace
 }  // namespace bnr::test

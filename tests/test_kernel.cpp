@@ -116,6 +116,65 @@ void expect_no_leak(const std::shared_ptr<Context>& ctx, bool normal_edge) {
 class Edges : public GpuTest {};
 
 TEST_F(Edges, NoLeakAcrossNormalEdge) { expect_no_leak(ctx, true); }
+
+// An area light mounted a little under a ceiling: same normal, nearly the same depth, a parallel
+// plane 0.5% of the depth away. With positions the plane term keeps them apart.
+TEST_F(Edges, NoLeakBetweenParallelPlanesWithPositions) {
+    const int w = 96, h = 32;
+    Frame f = flat_frame(w, h);
+    ImageF position(w, h, 4, 1.0f);
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            const bool light = x >= w / 2;
+            position.at(x, y, 0) = 0.02f * static_cast<float>(x);
+            position.at(x, y, 1) = 0.02f * static_cast<float>(y);
+            position.at(x, y, 2) = light ? 0.01f : 0.0f;  // depth 2: a gap of 0.5% of the depth
+            for (int c = 0; c < 3; ++c) {
+                f.mean.at(x, y, c) = light ? 50.0f : 0.5f;
+                f.m2.at(x, y, c) = light ? 2500.0f : 0.5f;
+            }
+        }
+    HostFrame hf = host_frame(f, 1.0f);
+    hf.position = &position;
+    Settings s;
+    s.sigma0 = 16.0f;
+    Reconstructor rec(ctx, w, h);
+    HostResult r = rec.run(hf, s);
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w / 2; ++x) EXPECT_NEAR(r.mean.at(x, y, 0), 0.5f, 1e-4f) << "at " << x << "," << y;
+    // Without positions the depth term alone cannot see a gap this small: the light leaks.
+    hf.position = nullptr;
+    HostResult leaky = rec.run(hf, s);
+    EXPECT_GT(leaky.mean.at(w / 2 - 1, h / 2, 0), 1.0f);
+}
+
+// A curved surface (a cylinder seen from the side) is one surface for the plane term.
+TEST_F(Edges, PlaneTermFiltersAlongCurvedSurfaces) {
+    const int w = 64, h = 16;
+    Frame f = flat_frame(w, h);
+    ImageF position(w, h, 4, 1.0f);
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            const double a = 0.004 * (x - w / 2);  // radius 5, 0.02 per pixel
+            position.at(x, y, 0) = static_cast<float>(5.0 * std::sin(a));
+            position.at(x, y, 1) = 0.02f * static_cast<float>(y);
+            position.at(x, y, 2) = static_cast<float>(5.0 * std::cos(a) - 7.0);
+            f.nd.at(x, y, 0) = static_cast<float>(std::sin(a));
+            f.nd.at(x, y, 2) = static_cast<float>(std::cos(a));
+            f.mean.at(x, y, 0) = (x + y) % 2 ? 1.0f : 0.0f;
+            f.m2.at(x, y, 0) = f.mean.at(x, y, 0);
+        }
+    HostFrame hf = host_frame(f, 1.0f);
+    hf.position = &position;
+    Settings s;
+    s.sigma0 = 4.0f;
+    s.edges.normal_power = 0.0f;  // only the plane term
+    Reconstructor rec(ctx, w, h);
+    HostResult r = rec.run(hf, s);
+    // The checkerboard is averaged out in the middle of the surface.
+    EXPECT_NEAR(r.mean.at(w / 2, h / 2, 0), 0.5f, 0.05f);
+    EXPECT_NEAR(r.mean.at(w / 4, h / 2, 0), 0.5f, 0.05f);
+}
 TEST_F(Edges, NoLeakAcrossDepthEdge) { expect_no_leak(ctx, false); }
 
 // With one N for the frame every level is doubly stochastic: the image's total M1 and M2 are kept.

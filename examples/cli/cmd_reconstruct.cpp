@@ -135,6 +135,8 @@ void run(const Options& o) {
     }
     ImageF albedo;
     if (layout.has(io::Role::Albedo)) albedo = io::gather(files, layout, io::Role::Albedo, 4, 1.0f);
+    ImageF position;
+    if (layout.has(io::Role::Position)) position = io::gather(files, layout, io::Role::Position, 4, 1.0f);
     ImageF spp_image;
     if (use_spp_image) {
         spp_image = io::gather(files, layout, io::Role::Spp, 1);
@@ -210,6 +212,7 @@ void run(const Options& o) {
     frame.second_moment = &m2;
     frame.normal_depth = &normal_depth;
     frame.albedo = albedo.empty() ? nullptr : &albedo;
+    frame.position = position.empty() ? nullptr : &position;
     frame.spp_image = use_spp_image ? &spp_image : nullptr;
     frame.spp = use_spp_image ? 0.0f : static_cast<float>(o.spp);
     const HostResult result = rec.run(frame, settings);

@@ -69,8 +69,12 @@ void add_settings_options(CLI::App& app, SettingsOptions& o) {
                                       "Normal term max(0, n_p.n_q)^power, 0: off" +
                                           dflt(d.edges.normal_power, p.edges.normal_power));
     o.o_depth_sigma = app.add_option("--depth-sigma", o.depth_sigma,
-                                     "Depth term width (relative distance from the neighbour's tangent plane), 0: off" +
+                                     "Depth term width, used without a position channel (relative distance from the neighbour's tangent plane fitted on inverse depth), 0: off" +
                                          dflt(d.edges.depth_sigma, p.edges.depth_sigma));
+    o.o_plane_sigma = app.add_option("--plane-sigma", o.plane_sigma,
+                                     "Plane term width, used with a position channel (distance along the mean normal "
+                                     "over the distance from the camera), 0: off" +
+                                         dflt(d.edges.plane_sigma, p.edges.plane_sigma));
     o.o_albedo_sigma = app.add_option("--albedo-sigma", o.albedo_sigma,
                                       "Albedo term width, 0: off" + dflt(d.edges.albedo_sigma, p.edges.albedo_sigma));
     o.o_color_sigma = app.add_option("--color-sigma", o.color_sigma,
@@ -92,6 +96,7 @@ Settings make_settings(const SettingsOptions& o) {
     if (o.o_sigma_exponent && o.o_sigma_exponent->count()) s.sigma_exponent = o.sigma_exponent;
     if (o.o_normal_power && o.o_normal_power->count()) s.edges.normal_power = o.normal_power;
     if (o.o_depth_sigma && o.o_depth_sigma->count()) s.edges.depth_sigma = o.depth_sigma;
+    if (o.o_plane_sigma && o.o_plane_sigma->count()) s.edges.plane_sigma = o.plane_sigma;
     if (o.o_albedo_sigma && o.o_albedo_sigma->count()) s.edges.albedo_sigma = o.albedo_sigma;
     if (o.o_color_sigma && o.o_color_sigma->count()) s.edges.color_sigma = o.color_sigma;
     if (o.channel_mode == "shared") s.channel_mode = ChannelMode::Shared;

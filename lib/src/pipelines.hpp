@@ -26,7 +26,9 @@ enum Binding : std::uint32_t {
     kColorOut = 12,
     kMeanOut = 13,
     kVarianceOut = 14,
-    kBindingCount = 15,
+    kPositionIn = 15,
+    kPositionGuide = 16,
+    kBindingCount = 17,
 };
 
 // Must match `Params` in shaders/bnr_bindings.glsl, member for member.
@@ -36,9 +38,10 @@ struct PushParams {
     float normal_power, depth_sigma, albedo_sigma, color_sigma;
     std::int32_t use_spp_image, use_albedo, channel_mode, variance_correction;
     std::int32_t mask_width, mask_height, mask_channels, mask_offset_x;
-    std::int32_t mask_offset_y, write_debug;
+    std::int32_t mask_offset_y, write_debug, use_position;
+    float plane_sigma;
 };
-static_assert(sizeof(PushParams) == 88, "PushParams must match the GLSL push constant block");
+static_assert(sizeof(PushParams) == 96, "PushParams must match the GLSL push constant block");
 
 struct Pipelines {
     VkDescriptorSetLayout set_layout = VK_NULL_HANDLE;

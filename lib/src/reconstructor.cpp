@@ -24,7 +24,7 @@ constexpr std::uint32_t kGroup = 8;  // local_size_x/y of every pass
 constexpr std::uint32_t kSetsPerPool = 32;
 
 // The host views a pair of descriptor sets is written for.
-using ViewKey = std::array<VkImageView, 8>;
+using ViewKey = std::array<VkImageView, 9>;
 
 struct DescriptorPair {
     VkDescriptorSet sets[2] = {VK_NULL_HANDLE, VK_NULL_HANDLE};  // [0]: level ping 0 -> 1, [1]: 1 -> 0
@@ -49,7 +49,7 @@ struct Reconstructor::State {
     std::uint32_t width = 0;
     std::uint32_t height = 0;
     Pipelines pipes;
-    GpuImage guide, aux, level_a[2], level_b[2];
+    GpuImage guide, aux, position_guide, level_a[2], level_b[2];
     GpuImage dummy_rgba, dummy_r32;  // bound where the host gives no optional image
     GpuBuffer mask;
     int mask_w = 0, mask_h = 0, mask_c = 0;
@@ -59,7 +59,7 @@ struct Reconstructor::State {
 
     // Convenience path (run): device images for host data, staging, one command buffer.
     struct Convenience {
-        GpuImage mean, m2, normal_depth, albedo, spp, color, out_mean, out_variance;
+        GpuImage mean, m2, normal_depth, albedo, position, spp, color, out_mean, out_variance;
         GpuBuffer upload, readback;
         VkCommandPool pool = VK_NULL_HANDLE;
         VkCommandBuffer cmd = VK_NULL_HANDLE;
@@ -79,14 +79,15 @@ void Reconstructor::State::destroy() {
     VkDevice dev = c.device();
     if (conv.fence) fn().vkDestroyFence(dev, conv.fence, nullptr);
     if (conv.pool) fn().vkDestroyCommandPool(dev, conv.pool, nullptr);
-    for (GpuImage* img : {&conv.mean, &conv.m2, &conv.normal_depth, &conv.albedo, &conv.spp, &conv.color, &conv.out_mean,
-                          &conv.out_variance})
+    for (GpuImage* img : {&conv.mean, &conv.m2, &conv.normal_depth, &conv.albedo, &conv.position, &conv.spp, &conv.color,
+                          &conv.out_mean, &conv.out_variance})
         destroy_image(c, *img);
     destroy_buffer(c, conv.upload);
     destroy_buffer(c, conv.readback);
     for (VkDescriptorPool p : pools) fn().vkDestroyDescriptorPool(dev, p, nullptr);
     pools.clear();
-    for (GpuImage* img : {&guide, &aux, &level_a[0], &level_a[1], &level_b[0], &level_b[1], &dummy_rgba, &dummy_r32})
+    for (GpuImage* img : {&guide, &aux, &position_guide, &level_a[0], &level_a[1], &level_b[0], &level_b[1], &dummy_rgba,
+                          &dummy_r32})
         destroy_image(c, *img);
     destroy_buffer(c, mask);
     destroy_pipelines(c, pipes);
@@ -108,6 +109,7 @@ Reconstructor::Reconstructor(std::shared_ptr<Context> context, std::uint32_t wid
         s.pipes = create_pipelines(*s.ctx);
         s.guide = create_storage_image(*s.ctx, width, height, kRgba32f);
         s.aux = create_storage_image(*s.ctx, width, height, kRgba32f);
+        s.position_guide = create_storage_image(*s.ctx, width, height, kRgba32f);
         for (int i = 0; i < 2; ++i) {
             s.level_a[i] = create_storage_image(*s.ctx, width, height, kRgba32f);
             s.level_b[i] = create_storage_image(*s.ctx, width, height, kRgba32f);
@@ -136,7 +138,7 @@ std::uint32_t Reconstructor::width() const { return state_->width; }
 std::uint32_t Reconstructor::height() const { return state_->height; }
 
 DescriptorPair& Reconstructor::State::descriptor_pair(const Inputs& in, const Outputs& out) {
-    ViewKey key = {in.mean.view, in.second_moment.view, in.normal_depth.view, in.albedo.view,
+    ViewKey key = {in.mean.view, in.second_moment.view, in.normal_depth.view, in.albedo.view, in.position.view,
                    in.spp_image.view, out.color.view, out.mean.view, out.variance.view};
     auto it = descriptors.find(key);
     if (it != descriptors.end()) return it->second;
@@ -170,6 +172,8 @@ DescriptorPair& Reconstructor::State::descriptor_pair(const Inputs& in, const Ou
         views[kSecondMomentIn] = in.second_moment.view;
         views[kNormalDepthIn] = in.normal_depth.view;
         views[kAlbedoIn] = view_or(in.albedo, dummy_rgba);
+        views[kPositionIn] = view_or(in.position, dummy_rgba);
+        views[kPositionGuide] = position_guide.view;
         views[kSppIn] = view_or(in.spp_image, dummy_r32);
         views[kGuide] = guide.view;
         views[kAux] = aux.view;
@@ -213,6 +217,7 @@ void Reconstructor::record(VkCommandBuffer cmd, const Inputs& in, const Outputs&
     check_image(in.second_moment, kRgba32f, "Inputs::second_moment", true);
     check_image(in.normal_depth, kRgba32f, "Inputs::normal_depth", true);
     check_image(in.albedo, kRgba32f, "Inputs::albedo", false);
+    check_image(in.position, kRgba32f, "Inputs::position", false);
     check_image(in.spp_image, kR32f, "Inputs::spp_image", false);
     check_image(out.color, kRgba32f, "Outputs::color", true);
     check_image(out.mean, kRgba32f, "Outputs::mean", false);
@@ -241,7 +246,7 @@ void Reconstructor::record(VkCommandBuffer cmd, const Inputs& in, const Outputs&
         b.subresourceRange = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 1, 0, 1};
         barriers.push_back(b);
     };
-    for (const ImageRef* r : {&in.mean, &in.second_moment, &in.normal_depth, &in.albedo, &in.spp_image})
+    for (const ImageRef* r : {&in.mean, &in.second_moment, &in.normal_depth, &in.albedo, &in.position, &in.spp_image})
         if (r->present()) transition(r->image, r->layout, VK_ACCESS_MEMORY_WRITE_BIT, VK_ACCESS_SHADER_READ_BIT);
     for (const ImageRef* r : {&out.color, &out.mean, &out.variance})
         if (r->present()) transition(r->image, r->layout, VK_ACCESS_MEMORY_WRITE_BIT, VK_ACCESS_SHADER_WRITE_BIT);
@@ -249,7 +254,8 @@ void Reconstructor::record(VkCommandBuffer cmd, const Inputs& in, const Outputs&
                             nullptr, static_cast<std::uint32_t>(barriers.size()), barriers.data());
     // bnr's own images: their contents are rewritten every frame, so they start from UNDEFINED.
     barriers.clear();
-    for (GpuImage* img : {&s.guide, &s.aux, &s.level_a[0], &s.level_a[1], &s.level_b[0], &s.level_b[1], &s.dummy_rgba, &s.dummy_r32})
+    for (GpuImage* img : {&s.guide, &s.aux, &s.position_guide, &s.level_a[0], &s.level_a[1], &s.level_b[0], &s.level_b[1],
+                          &s.dummy_rgba, &s.dummy_r32})
         transition(img->image, VK_IMAGE_LAYOUT_UNDEFINED, 0, VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT);
     fn.vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, 0, 0, nullptr, 0,
                             nullptr, static_cast<std::uint32_t>(barriers.size()), barriers.data());
@@ -275,6 +281,8 @@ void Reconstructor::record(VkCommandBuffer cmd, const Inputs& in, const Outputs&
     p.mask_offset_x = settings.mask_offset_x;
     p.mask_offset_y = settings.mask_offset_y;
     p.write_debug = (out.mean.present() ? 1 : 0) | (out.variance.present() ? 2 : 0);
+    p.use_position = in.position.present() ? 1 : 0;
+    p.plane_sigma = settings.edges.plane_sigma;
 
     const std::uint32_t gx = (s.width + kGroup - 1) / kGroup;
     const std::uint32_t gy = (s.height + kGroup - 1) / kGroup;
@@ -319,7 +327,7 @@ void Reconstructor::record(VkCommandBuffer cmd, const Inputs& in, const Outputs&
         b.subresourceRange = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 1, 0, 1};
         barriers.push_back(b);
     };
-    for (const ImageRef* r : {&in.mean, &in.second_moment, &in.normal_depth, &in.albedo, &in.spp_image})
+    for (const ImageRef* r : {&in.mean, &in.second_moment, &in.normal_depth, &in.albedo, &in.position, &in.spp_image})
         finish(*r, in.final_layout, 0);
     for (const ImageRef* r : {&out.color, &out.mean, &out.variance}) finish(*r, out.final_layout, VK_ACCESS_SHADER_WRITE_BIT);
     VkMemoryBarrier done{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
@@ -335,11 +343,12 @@ void Reconstructor::State::prepare_convenience() {
         throw Error(ErrorCode::InvalidArgument, "Reconstructor::run needs a context with a queue (ExternalDevice::queue)");
     const Context& c = *ctx;
     VkDevice dev = c.device();
-    for (GpuImage* img : {&conv.mean, &conv.m2, &conv.normal_depth, &conv.albedo, &conv.color, &conv.out_mean, &conv.out_variance})
+    for (GpuImage* img : {&conv.mean, &conv.m2, &conv.normal_depth, &conv.albedo, &conv.position, &conv.color, &conv.out_mean,
+                          &conv.out_variance})
         *img = create_storage_image(c, width, height, kRgba32f);
     conv.spp = create_storage_image(c, width, height, kR32f);
     const VkDeviceSize plane = static_cast<VkDeviceSize>(width) * height * sizeof(float);
-    conv.upload = create_host_buffer(c, plane * (4 * 4 + 1), VK_BUFFER_USAGE_TRANSFER_SRC_BIT);
+    conv.upload = create_host_buffer(c, plane * (5 * 4 + 1), VK_BUFFER_USAGE_TRANSFER_SRC_BIT);
     conv.readback = create_host_buffer(c, plane * 4 * 3, VK_BUFFER_USAGE_TRANSFER_DST_BIT);
     VkCommandPoolCreateInfo cpci{VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO};
     cpci.flags = VK_COMMAND_POOL_CREATE_RESET_COMMAND_BUFFER_BIT;
@@ -389,6 +398,7 @@ HostResult Reconstructor::run(const HostFrame& frame, const Settings& settings) 
     check_host_image(frame.second_moment, "HostFrame::second_moment", s.width, s.height, true);
     check_host_image(frame.normal_depth, "HostFrame::normal_depth", s.width, s.height, false);
     if (frame.albedo) check_host_image(frame.albedo, "HostFrame::albedo", s.width, s.height, true);
+    if (frame.position) check_host_image(frame.position, "HostFrame::position", s.width, s.height, true);
     float spp_bound = frame.spp;
     if (frame.spp_image) {
         const ImageF& n = *frame.spp_image;
@@ -412,7 +422,8 @@ HostResult Reconstructor::run(const HostFrame& frame, const Settings& settings) 
     pack_rgba(*frame.second_moment, up + plane * 4);
     pack_rgba(*frame.normal_depth, up + plane * 8);
     if (frame.albedo) pack_rgba(*frame.albedo, up + plane * 12);
-    if (frame.spp_image) std::memcpy(up + plane * 16, frame.spp_image->data.data(), plane * sizeof(float));
+    if (frame.position) pack_rgba(*frame.position, up + plane * 16);
+    if (frame.spp_image) std::memcpy(up + plane * 20, frame.spp_image->data.data(), plane * sizeof(float));
 
     check_vk(fn.vkWaitForFences(dev, 1, &s.conv.fence, VK_TRUE, UINT64_MAX), "vkWaitForFences");
     check_vk(fn.vkResetFences(dev, 1, &s.conv.fence), "vkResetFences");
@@ -432,7 +443,8 @@ HostResult Reconstructor::run(const HostFrame& frame, const Settings& settings) 
                         {&s.conv.m2, pb * 4, true},
                         {&s.conv.normal_depth, pb * 8, true},
                         {&s.conv.albedo, pb * 12, frame.albedo != nullptr},
-                        {&s.conv.spp, pb * 16, frame.spp_image != nullptr}};
+                        {&s.conv.position, pb * 16, frame.position != nullptr},
+                        {&s.conv.spp, pb * 20, frame.spp_image != nullptr}};
     std::vector<VkImageMemoryBarrier> to_dst;
     for (const Upload& u : uploads) {
         if (!u.used) continue;
@@ -464,6 +476,7 @@ HostResult Reconstructor::run(const HostFrame& frame, const Settings& settings) 
     in.second_moment = ref(s.conv.m2, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL);
     in.normal_depth = ref(s.conv.normal_depth, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL);
     if (frame.albedo) in.albedo = ref(s.conv.albedo, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL);
+    if (frame.position) in.position = ref(s.conv.position, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL);
     if (frame.spp_image) {
         in.spp_image = ref(s.conv.spp, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL);
         in.spp_lower_bound = spp_bound;

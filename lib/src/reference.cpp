@@ -32,7 +32,7 @@ struct Plane {
 struct Params {
     int width, height;
     double spp, spp_lower_bound;
-    bool use_spp_image, use_albedo;
+    bool use_spp_image, use_albedo, use_position;
     Settings s;
 };
 
@@ -71,7 +71,7 @@ double gradient_1d(const Params& p, const ImageF& nd, double u, int x, int y, in
 }
 
 // Mirrors shaders/prepare.comp.
-void prepare(const Params& p, const HostFrame& f, Level& out, Plane& guide, Plane& aux) {
+void prepare(const Params& p, const HostFrame& f, Level& out, Plane& guide, Plane& aux, Plane& position_guide) {
     for (int y = 0; y < p.height; ++y)
         for (int x = 0; x < p.width; ++x) {
             real4 m1v = load(*f.mean, x, y), m2v = load(*f.second_moment, x, y);
@@ -93,6 +93,14 @@ void prepare(const Params& p, const HostFrame& f, Level& out, Plane& guide, Plan
             out.b.at(x, y) = real4(m2, valid ? kStateValid : kStateHole);
             guide.at(x, y) = real4(normal, u);
             aux.at(x, y) = real4(grad.x, grad.y, kernel_variance(n_kernel, p.s.sigma0, p.s.sigma_exponent), n);
+            if (p.use_position) {
+                real3 xw(load(*f.position, x, y));
+                if (!finite3(xw)) {
+                    xw = real3(0.0);
+                    guide.at(x, y) = real4(0.0);
+                }
+                position_guide.at(x, y) = real4(xw, 0.0);
+            }
         }
 }
 
@@ -102,7 +110,7 @@ double luminance_variance(const real4& a, const real4& b, double n) {
 
 // Mirrors shaders/atrous.comp.
 void atrous_level(const Params& p, const HostFrame& f, int level, const Level& src, Level& dst, const Plane& guide,
-                  const Plane& aux) {
+                  const Plane& aux, const Plane& position_guide) {
     const int step = level_step(level);
     const EdgeSettings& e = p.s.edges;
     for (int y = 0; y < p.height; ++y)
@@ -120,6 +128,7 @@ void atrous_level(const Params& p, const HostFrame& f, int level, const Level& s
             }
             const double h[3] = {taps.x, taps.y, taps.z};
             real4 gq = guide.at(x, y);
+            real3 xq = p.use_position ? real3(position_guide.at(x, y)) : real3(0.0);
             real3 albq = p.use_albedo ? real3(load(*f.albedo, x, y)) : real3(0.0);
             double yq = luminance(real3(aq));
             double vq = e.color_sigma > 0.0f ? luminance_variance(aq, bq, auxq.w) : 0.0;
@@ -134,8 +143,11 @@ void atrous_level(const Params& p, const HostFrame& f, int level, const Level& s
                     if (bp.w < 0.5) continue;
                     real4 ap = src.a.at(px, py), gp = guide.at(px, py), auxp = aux.at(px, py);
                     real2 d(dx * step, dy * step);
-                    double w = geometry_weight(real3(gq), gq.w, real2(auxq), real3(gp), gp.w, real2(auxp), d, e.normal_power,
-                                               e.depth_sigma);
+                    double w = p.use_position
+                                   ? geometry_weight_position(real3(gq), gq.w, xq, real3(gp), gp.w, real3(position_guide.at(px, py)),
+                                                              e.normal_power, e.plane_sigma)
+                                   : geometry_weight(real3(gq), gq.w, real2(auxq), real3(gp), gp.w, real2(auxp), d, e.normal_power,
+                                                     e.depth_sigma);
                     if (p.use_albedo) w *= albedo_weight(albq, real3(load(*f.albedo, px, py)), e.albedo_sigma);
                     if (e.color_sigma > 0.0f)
                         w *= color_weight(yq, luminance(real3(ap)), vq, luminance_variance(ap, bp, auxp.w), e.color_sigma);
@@ -213,7 +225,8 @@ HostResult reconstruct(const HostFrame& f, const Settings& settings, const Mask&
     check(f.second_moment, "HostFrame::second_moment", w, h, true);
     check(f.normal_depth, "HostFrame::normal_depth", w, h, false);
     if (f.albedo) check(f.albedo, "HostFrame::albedo", w, h, true);
-    Params p{w, h, f.spp, 1.0, f.spp_image != nullptr, f.albedo != nullptr, settings};
+    if (f.position) check(f.position, "HostFrame::position", w, h, true);
+    Params p{w, h, f.spp, 1.0, f.spp_image != nullptr, f.albedo != nullptr, f.position != nullptr, settings};
     if (f.spp_image) {
         if (f.spp_image->width != w || f.spp_image->height != h || f.spp_image->channels != 1)
             throw Error(ErrorCode::InvalidInput, "HostFrame::spp_image: must be a 1-channel image of the mean's size");
@@ -231,10 +244,10 @@ HostResult reconstruct(const HostFrame& f, const Settings& settings, const Mask&
     const PassPlan plan = plan_passes(settings, p.use_spp_image ? p.spp_lower_bound : p.spp);
 
     Level levels[2] = {{Plane(w, h), Plane(w, h)}, {Plane(w, h), Plane(w, h)}};
-    Plane guide(w, h), aux(w, h);
-    prepare(p, f, levels[0], guide, aux);
+    Plane guide(w, h), aux(w, h), position_guide(w, h);
+    prepare(p, f, levels[0], guide, aux, position_guide);
     for (int level = 0; level < plan.dispatched_levels; ++level)
-        atrous_level(p, f, level, levels[level % 2], levels[(level + 1) % 2], guide, aux);
+        atrous_level(p, f, level, levels[level % 2], levels[(level + 1) % 2], guide, aux, position_guide);
     HostResult out{ImageF(w, h, 4), ImageF(w, h, 4), ImageF(w, h, 4)};
     remap(p, mask, levels[plan.dispatched_levels % 2], aux, out);
     return out;

@@ -21,7 +21,8 @@ Settings Settings::poster() {
     s.sigma0 = 64.0f;
     s.sigma_exponent = 0.5f;
     s.edges.normal_power = 128.0f;
-    s.edges.depth_sigma = 0.05f;  // a loose depth term: the poster's Dammertz-style G-buffer weights
+    s.edges.depth_sigma = 0.05f;  // loose geometry terms: the poster's Dammertz-style G-buffer weights
+    s.edges.plane_sigma = 0.01f;
     s.edges.albedo_sigma = 0.1f;
     s.edges.color_sigma = 0.0f;
     s.channel_mode = ChannelMode::Shared;
@@ -36,6 +37,7 @@ void Settings::validate() const {
     require(finite_nonneg(edges.normal_power) && edges.normal_power <= 4096.0f,
             "edges.normal_power must be in [0, 4096], got " + std::to_string(edges.normal_power));
     require(finite_nonneg(edges.depth_sigma), "edges.depth_sigma must be finite and >= 0, got " + std::to_string(edges.depth_sigma));
+    require(finite_nonneg(edges.plane_sigma), "edges.plane_sigma must be finite and >= 0, got " + std::to_string(edges.plane_sigma));
     require(finite_nonneg(edges.albedo_sigma), "edges.albedo_sigma must be finite and >= 0, got " + std::to_string(edges.albedo_sigma));
     require(finite_nonneg(edges.color_sigma), "edges.color_sigma must be finite and >= 0, got " + std::to_string(edges.color_sigma));
     require(channel_mode == ChannelMode::Shared || channel_mode == ChannelMode::Decorrelated, "channel_mode is not a ChannelMode");

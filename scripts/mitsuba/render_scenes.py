@@ -5,8 +5,9 @@ For every scene this writes, under OUT/<scene>/ (generic layout, float32 EXR):
 
   frame_n<N>_s<seed>.exr  R,G,B = mean of the pixel's N samples,
                           m2.R,m2.G,m2.B = mean of their squares (RGB second moment)
-  gbuffer.exr             normal.X/Y/Z (shading normal), depth (Mitsuba's "depth" AOV: distance
-                          along the camera ray, 0 on a miss), albedo.R/G/B,
+  gbuffer.exr             normal.X/Y/Z (shading normal), depth (planar view-space depth, computed
+                          from the position; Mitsuba's own "depth" AOV, kept in the raw file, is
+                          the distance along the camera ray; 0 on a miss), albedo.R/G/B,
                           position.X/Y/Z (world space); antialiased (box filter, --spp-gbuffer)
   reference.exr           R,G,B and m2.R,m2.G,m2.B from --spp-ref samples
   mitsuba_raw_frame_n4.exr  the N = 4, seed 0 frame exactly as Mitsuba's film writes it
@@ -373,6 +374,15 @@ def render_scene(name, args, log):
         idx = {n: i for i, n in enumerate(names)}
         inv = {v: k for k, v in GBUFFER_MAP.items()}
         g = np.stack([a[..., idx[inv[c]]] for c in GBUFFER_CHANNELS], -1)
+        # Mitsuba's "depth" AOV is the distance along the camera ray; the generic layout's depth is
+        # planar (view-space z, "linear depth"): the distance of the (pixel-averaged) world position
+        # from the camera plane. 0 where the pixel saw nothing (like Mitsuba's).
+        cam = np.array(gd["sensor"]["to_world"].matrix, dtype=np.float64)
+        origin, fwd = cam[:3, 3], cam[:3, 2] / np.linalg.norm(cam[:3, 2])
+        pos = g[..., 7:10].astype(np.float64)
+        ray_depth = g[..., 3]
+        g[..., 3] = np.where(ray_depth > 0, (pos - origin) @ fwd, 0.0)
+        info["gbuffer_depth"] = "planar view-space z (Mitsuba's depth AOV, in the raw file, is the ray distance)"
         write_exr(os.path.join(sdir, "gbuffer.exr"), g, GBUFFER_CHANNELS)
         tmp = os.path.join(sdir, "mitsuba_raw_gbuffer.tmp.exr")
         bm.write(tmp)

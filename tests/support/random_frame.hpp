@@ -19,14 +19,14 @@ struct Rng {
 };
 
 struct RandomFrame {
-    ImageF mean, m2, normal_depth, albedo, spp;
+    ImageF mean, m2, normal_depth, albedo, spp, position;
 };
 
 // Piecewise G-buffer (a few planes with random normals and depths) so that edge weights vary,
 // moments with M2 >= M1^2, per-pixel N in [1, 16].
 inline RandomFrame random_frame(int w, int h, std::uint64_t seed) {
     Rng rng{seed};
-    RandomFrame f{ImageF(w, h, 4), ImageF(w, h, 4), ImageF(w, h, 4), ImageF(w, h, 4), ImageF(w, h, 1)};
+    RandomFrame f{ImageF(w, h, 4), ImageF(w, h, 4), ImageF(w, h, 4), ImageF(w, h, 4), ImageF(w, h, 1), ImageF(w, h, 4)};
     double planes[4][4];
     for (auto& p : planes) {
         double nx = rng.uniform() - 0.5, ny = rng.uniform() - 0.5, nz = 0.5 + rng.uniform();
@@ -48,6 +48,12 @@ inline RandomFrame random_frame(int w, int h, std::uint64_t seed) {
             f.normal_depth.at(x, y, 3) = static_cast<float>(1.0 / u * (1.0 + 0.001 * rng.uniform()));
             f.mean.at(x, y, 3) = f.m2.at(x, y, 3) = f.albedo.at(x, y, 3) = 1.0f;
             f.spp.at(x, y, 0) = static_cast<float>(1 + static_cast<int>(rng.uniform() * 16.0));
+            // World positions on the pixel's plane (a pinhole looking down -z, 1 px = 0.01 at depth 1).
+            const double depth = f.normal_depth.at(x, y, 3);
+            f.position.at(x, y, 0) = static_cast<float>(depth * 0.01 * (x - 0.5 * w));
+            f.position.at(x, y, 1) = static_cast<float>(depth * 0.01 * (y - 0.5 * h));
+            f.position.at(x, y, 2) = static_cast<float>(-depth + 0.001 * rng.uniform());
+            f.position.at(x, y, 3) = 1.0f;
         }
     return f;
 }

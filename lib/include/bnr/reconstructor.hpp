@@ -30,6 +30,8 @@ struct Inputs {
     ImageRef second_moment;  // M2: mean of the squared samples, RGB(A), R32G32B32A32_SFLOAT
     ImageRef normal_depth;   // shading normal XYZ + linear depth in A, R32G32B32A32_SFLOAT
     ImageRef albedo;         // optional, RGB(A), R32G32B32A32_SFLOAT
+    ImageRef position;       // optional world-space position XYZ(A), R32G32B32A32_SFLOAT: enables the
+                             // plane term (recommended: robust to antialiased G-buffers)
     ImageRef spp_image;      // optional per-pixel sample count, R32_SFLOAT
     float spp = 0.0f;        // the frame's sample count N (used when spp_image is absent), >= 1
     // With spp_image: a lower bound of its values, used to plan the number of a-trous levels.
@@ -57,6 +59,7 @@ struct HostFrame {
     const ImageF* albedo = nullptr;
     const ImageF* spp_image = nullptr;
     float spp = 0.0f;
+    const ImageF* position = nullptr;  // 3 or 4 channels
 };
 
 struct HostResult {
