@@ -61,15 +61,19 @@ void main() {
             if (bp.a < 0.5) continue;  // holes contribute nothing
             vec4 ap = imageLoad(level_a_in, p);
             vec4 gp = imageLoad(guide_in, p);
-            vec4 auxp = imageLoad(aux_in, p);
-            float w = params.use_position != 0
-                          ? geometry_weight_position(gq.xyz, gq.w, xq, gp.xyz, gp.w, imageLoad(position_guide_in, p).xyz,
-                                                     params.normal_power, params.plane_sigma)
-                          : geometry_weight(gq.xyz, gq.w, auxq.xy, gp.xyz, gp.w, auxp.xy, vec2(d),
-                                            params.normal_power, params.depth_sigma);
+            // Load only what the enabled terms read: image loads dominate the cost on CPUs.
+            float w;
+            if (params.use_position != 0) {
+                w = geometry_weight_position(gq.xyz, gq.w, xq, gp.xyz, gp.w, imageLoad(position_guide_in, p).xyz,
+                                             params.normal_power, params.plane_sigma);
+            } else {
+                w = geometry_weight(gq.xyz, gq.w, auxq.xy, gp.xyz, gp.w, imageLoad(aux_in, p).xy, vec2(d),
+                                    params.normal_power, params.depth_sigma);
+            }
             if (params.use_albedo != 0) w *= albedo_weight(albq, imageLoad(albedo_in, p).rgb, params.albedo_sigma);
             if (params.color_sigma > 0.0)
-                w *= color_weight(yq, luminance(ap.rgb), vq, luminance_variance(ap, bp, auxp.w), params.color_sigma);
+                w *= color_weight(yq, luminance(ap.rgb), vq, luminance_variance(ap, bp, imageLoad(aux_in, p).w),
+                                  params.color_sigma);
             float f = h[abs(dx)] * h[abs(dy)] * w;
             sum_mean += f * ap.rgb;
             sum_m2 += f * bp.rgb;

@@ -7,9 +7,10 @@ set(BNR_TEST_ENVIRONMENT
   MESA_SHADER_CACHE_DIR=${CMAKE_BINARY_DIR}/mesa-shader-cache)
 
 # Each part of the suite lives in its own file.
-include(${CMAKE_CURRENT_SOURCE_DIR}/mask_tests.cmake OPTIONAL)
-include(${CMAKE_CURRENT_SOURCE_DIR}/analysis_tests.cmake OPTIONAL)
-include(${CMAKE_CURRENT_SOURCE_DIR}/io_tests.cmake OPTIONAL)
-include(${CMAKE_CURRENT_SOURCE_DIR}/cli_tests.cmake OPTIONAL)
-include(${CMAKE_CURRENT_SOURCE_DIR}/gpu_tests.cmake OPTIONAL)
-include(${CMAKE_CURRENT_SOURCE_DIR}/package_tests.cmake OPTIONAL)
+include(${CMAKE_CURRENT_SOURCE_DIR}/mask_tests.cmake)
+include(${CMAKE_CURRENT_SOURCE_DIR}/analysis_tests.cmake)
+include(${CMAKE_CURRENT_SOURCE_DIR}/io_tests.cmake)
+include(${CMAKE_CURRENT_SOURCE_DIR}/cli_tests.cmake)
+include(${CMAKE_CURRENT_SOURCE_DIR}/gpu_tests.cmake)
+include(${CMAKE_CURRENT_SOURCE_DIR}/package_tests.cmake)
+add_subdirectory(bench)
