@@ -66,14 +66,14 @@ class Statistics : public GpuTest, public ::testing::WithParamInterface<int> {};
 TEST_P(Statistics, BlueNoiseEffectAgainstPlainMc) {
     const int spp = GetParam();
     Measured m = measure(ctx, spp, 11, Settings{});
-    // Measured (seed 11): N = 4: pMSE ratio 0.190, LF 0.020, whitened LF 0.199, MSE ratio 1.002;
-    //                    N = 16: 0.309, 0.033, 0.461, 1.008.
+    // Measured with the defaults (seed 11): N = 4: pMSE ratio 0.203, LF 0.023, whitened LF 0.168,
+    // MSE ratio 1.000; N = 16: 0.274, 0.030, 0.328, 1.005. Without the filter all would be ~1 / 0.196.
     EXPECT_LT(m.pmse_ratio, spp == 4 ? 0.28 : 0.42);
     EXPECT_NEAR(m.mse_ratio, 1.0, 0.10) << "error variance must stay within 10% of MC's";
     EXPECT_NEAR(m.lf_mc, 0.19, 0.02) << "plain MC error is white";
     EXPECT_LT(m.lf_ours, spp == 4 ? 0.05 : 0.07);
     EXPECT_NEAR(m.whitened_mc, 1.0, 0.06);
-    EXPECT_LT(m.whitened_ours, spp == 4 ? 0.32 : 0.6);
+    EXPECT_LT(m.whitened_ours, spp == 4 ? 0.3 : 0.5);
 }
 
 INSTANTIATE_TEST_SUITE_P(SampleCounts, Statistics, ::testing::Values(4, 16));
@@ -86,7 +86,7 @@ TEST_F(GpuTest, ResidualVarianceCorrectionKeepsTheErrorVariance) {
     uncorrected.residual_variance_correction = false;
     Measured a = measure(ctx, 16, 12, corrected, 128);
     Measured b = measure(ctx, 16, 12, uncorrected, 128);
-    // Measured: corrected 1.020, uncorrected 1.063.
+    // Measured: corrected 1.014, uncorrected 1.089.
     EXPECT_NEAR(a.mse_ratio, 1.0, 0.04);
     EXPECT_LT(std::abs(a.mse_ratio - 1.0), std::abs(b.mse_ratio - 1.0));
 }

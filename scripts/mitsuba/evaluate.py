@@ -285,8 +285,8 @@ def main():
         results[scene] = evaluate_scene(args, scene)
     md, mean = table(results)
     print(md)
-    print(f"\n({'identity stand-in' if args.identity else shlex.join(shlex.split(args.cmd) + shlex.split(args.extra))}; "
-          f"{time.time() - t:.1f} s)")
+    what = "identity stand-in" if args.identity else (args.cmd + " " + args.extra).strip()
+    print(f"\n({what}; {time.time() - t:.1f} s)")
     if args.json:
         doc = {"command": "identity" if args.identity else args.cmd, "extra": args.extra,
                "renders": args.renders,

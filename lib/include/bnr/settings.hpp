@@ -15,9 +15,9 @@ enum class ChannelMode {
 // Every term is symmetric in p and q, which is what makes the filter conserve energy.
 struct EdgeSettings {
     float normal_power = 128.0f;  // w_n = max(0, n_p . n_q)^normal_power
-    float depth_sigma = 0.01f;    // without positions: w_z = exp(-(e/depth_sigma)^2), e = relative
+    float depth_sigma = 0.001f;   // without positions: w_z = exp(-(e/depth_sigma)^2), e = relative
                                   // distance from the other pixel's tangent plane fitted on inverse depth
-    float plane_sigma = 0.0005f;  // with positions: w_x = exp(-(e/plane_sigma)^2), e = distance along
+    float plane_sigma = 0.0002f;  // with positions: w_x = exp(-(e/plane_sigma)^2), e = distance along
                                   // the mean normal over the distance from the camera
     float albedo_sigma = 0.1f;    // w_a = exp(-|a_p - a_q|^2 / albedo_sigma^2), when albedo is given
     float color_sigma = 0.0f;     // w_c = exp(-dY^2 / (color_sigma^2 (Var_p + Var_q))): noise-
@@ -26,8 +26,9 @@ struct EdgeSettings {
 
 struct Settings {
     // Kernel width: sigma = sigma0 / N^sigma_exponent pixels, at the centre pixel's N.
-    // Below half a pixel the filter is the identity.
-    float sigma0 = 8.0f;
+    // Below half a pixel the filter is the identity. Defaults chosen by measurement on Mitsuba
+    // renders (docs/results.md).
+    float sigma0 = 10.0f;
     float sigma_exponent = 0.5f;
     EdgeSettings edges;
     ChannelMode channel_mode = ChannelMode::Shared;
