@@ -66,7 +66,7 @@ const std::array<RoleSpec, kRoleCount>& specs() {
          {"normal", "normals", "n", "nn", "sh_normal", "shading_normal", "sn"}, kXYZ, false, false},
         {"depth", "linear depth", 1, {"depth"}, {"depth", "dd", "z", "distance"},
          {{"T"}, {"Z"}, {"Y"}, {"V"}, {"R"}}, true, false},
-        {"albedo", "albedo RGB", 3, {"albedo.R", "albedo.G", "albedo.B"}, {"albedo", "alb", "diffuse_albedo"}, kRGB,
+        {"albedo", "albedo RGB", 3, {"albedo.R", "albedo.G", "albedo.B"}, {"albedo", "alb", "aa", "diffuse_albedo"}, kRGB,
          false, false},
         {"position", "world position XYZ", 3, {"position.X", "position.Y", "position.Z"},
          {"position", "pos", "pp", "p", "world_position"}, kXYZ, false, false},
