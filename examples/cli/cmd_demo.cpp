@@ -38,16 +38,7 @@ struct Row {
     double ms;
 };
 
-double ratio(double a, double b) { return b != 0.0 ? a / b : std::numeric_limits<double>::quiet_NaN(); }
 
-std::string metrics_json(const analysis::ErrorMetrics& m) {
-    std::ostringstream s;
-    s << "{\"mse\": " << json_number(m.mse) << ", \"pmse_s1\": " << json_number(m.pmse_s1)
-      << ", \"pmse_s1_48\": " << json_number(m.pmse_s1_48) << ", \"pmse_s2\": " << json_number(m.pmse_s2)
-      << ", \"lf_010\": " << json_number(m.lf_010) << ", \"lf_025\": " << json_number(m.lf_025)
-      << ", \"hf_lf_db\": " << json_number(m.hf_lf_db) << ", \"pixels\": " << m.pixels << "}";
-    return s.str();
-}
 
 std::string g(double v) {
     if (!std::isfinite(v)) return "n/a";

@@ -7,6 +7,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "bnr/analysis/metrics.hpp"
 #include "bnr/image.hpp"
 #include "bnr/io/exr.hpp"
 #include "bnr/settings.hpp"
@@ -52,6 +53,10 @@ std::size_t count_nonfinite(const ImageF& image, int channels);
 
 // Formats a double for JSON (null for NaN / Inf) and for tables.
 std::string json_number(double v);
+// a / b, NaN when b is 0.
+double ratio(double a, double b);
+// The ErrorMetrics as one JSON object.
+std::string metrics_json(const analysis::ErrorMetrics& m);
 std::string fixed(double v, int precision);
 std::string json_string(const std::string& s);  // escaped, without the quotes
 

@@ -4,19 +4,11 @@
 #include <cstdint>
 
 #include "bnr/image.hpp"
+#include "bnr/synthetic/rng.hpp"
 
 namespace bnr::test {
 
-struct Rng {
-    std::uint64_t s;
-    std::uint64_t next() {
-        std::uint64_t z = (s += 0x9e3779b97f4a7c15ull);
-        z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
-        z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
-        return z ^ (z >> 31);
-    }
-    double uniform() { return (static_cast<double>(next() >> 11) + 0.5) * (1.0 / 9007199254740992.0); }
-};
+using Rng = synthetic::SplitMix64;
 
 struct RandomFrame {
     ImageF mean, m2, normal_depth, albedo, spp, position;

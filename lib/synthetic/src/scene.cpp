@@ -4,22 +4,11 @@
 #include <string>
 
 #include "bnr/error.hpp"
+#include "bnr/synthetic/rng.hpp"
 
 namespace bnr::synthetic {
 
 namespace {
-
-// splitmix64: the same stream on every platform.
-struct Rng {
-    std::uint64_t s;
-    std::uint64_t next() {
-        std::uint64_t z = (s += 0x9e3779b97f4a7c15ull);
-        z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
-        z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
-        return z ^ (z >> 31);
-    }
-    double uniform() { return (static_cast<double>(next() >> 11) + 0.5) * (1.0 / 9007199254740992.0); }
-};
 
 struct Surface {
     double r, g, b;      // expected radiance
@@ -67,7 +56,7 @@ Scene render(const SceneSpec& spec) {
     if (spec.spp < 1) throw Error(ErrorCode::InvalidArgument, "synthetic scene: spp must be >= 1, got " + std::to_string(spec.spp));
     const int w = spec.width, h = spec.height;
     Scene sc{ImageF(w, h, 4), ImageF(w, h, 4), ImageF(w, h, 4), ImageF(w, h, 4), ImageF(w, h, 4), ImageF(w, h, 4)};
-    Rng rng{spec.seed * 0x2545F4914F6CDD1Dull + 12345};
+    SplitMix64 rng{spec.seed * 0x2545F4914F6CDD1Dull + 12345};
     const double var_factor = spec.noise == NoiseKind::Exponential ? 1.0 : 1.0 / 3.0;
     for (int y = 0; y < h; ++y)
         for (int x = 0; x < w; ++x) {
