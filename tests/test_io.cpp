@@ -387,8 +387,16 @@ TEST(Layout, MitsubaMomentAovDict) {
     EXPECT_EQ(names_of(layout, Role::Position), (std::vector<std::string>{"pp.X", "pp.Y", "pp.Z"}));
     EXPECT_FALSE(layout.has(Role::Spp));
     EXPECT_EQ(layout.binding(Role::SecondMoment).source, "Mitsuba 3 moment");
+    // With positions the ray distance is the right scale for the plane term: no note.
     bool ray_note = false;
     for (const std::string& n : layout.notes) ray_note = ray_note || contains(n, "distance along the camera ray");
+    EXPECT_FALSE(ray_note);
+    // Without positions the depth fit assumes planar depth: the note says what it got.
+    LayoutOptions without;
+    without.overrides = {parse_channel_override("position=none")};
+    const Layout no_position = resolve_layout(files, without);
+    ray_note = false;
+    for (const std::string& n : no_position.notes) ray_note = ray_note || contains(n, "distance along the camera ray");
     EXPECT_TRUE(ray_note);
 }
 

@@ -498,12 +498,14 @@ Layout resolve_layout(const std::vector<LayoutFile>& files, const LayoutOptions&
     }
 
     // Notes.
-    if (layout.has(Role::Depth)) {
+    // With positions the depth is only the plane term's distance scale, for which the distance along
+    // the ray is right; only the depth fit (no positions) assumes planar depth.
+    if (layout.has(Role::Depth) && !layout.has(Role::Position)) {
         const std::string& n = layout.binding(Role::Depth).channels.front().name;
         if (n.size() > 2 && n.compare(n.size() - 2, 2, ".T") == 0)
             layout.notes.push_back("depth '" + n +
                                    "' looks like Mitsuba's depth AOV: the distance along the camera ray, not planar "
-                                   "depth; the depth term treats it as depth");
+                                   "depth; the depth-fit term treats it as planar depth (give positions to use the plane term)");
     }
     return layout;
 }
