@@ -190,6 +190,10 @@ TEST_F(Edges, FilterConservesEnergy) {
     s.sigma0 = 12.0f;
     Reconstructor rec(ctx, 80, 60);
     HostResult r = rec.run(h, s);
+    // Forgetting the cached descriptor sets and running again gives the same result.
+    rec.forget_image_views();
+    HostResult again = rec.run(h, s);
+    EXPECT_EQ(again.mean.data, r.mean.data);
     for (int c = 0; c < 3; ++c) {
         double in = 0.0, out = 0.0;
         for (int y = 0; y < 60; ++y)

@@ -209,6 +209,14 @@ DescriptorPair& Reconstructor::State::descriptor_pair(const Inputs& in, const Ou
     return descriptors.emplace(key, pair).first->second;
 }
 
+void Reconstructor::forget_image_views() {
+    State& s = *state_;
+    for (VkDescriptorPool p : s.pools) s.fn().vkDestroyDescriptorPool(s.ctx->device(), p, nullptr);
+    s.pools.clear();
+    s.sets_left_in_pool = 0;
+    s.descriptors.clear();
+}
+
 void Reconstructor::record(VkCommandBuffer cmd, const Inputs& in, const Outputs& out, const Settings& settings) {
     State& s = *state_;
     if (!cmd) throw Error(ErrorCode::InvalidArgument, "record: command buffer is null");

@@ -88,6 +88,11 @@ public:
     void record(VkCommandBuffer cmd, const Inputs& inputs, const Outputs& outputs,
                 const Settings& settings);
 
+    // record() keeps descriptor sets for every combination of image views it has seen, keyed by the
+    // views' handles. Before destroying image views that were passed to record(), or when reusing
+    // handles, call this (no command buffer recorded by this reconstructor may still be pending).
+    void forget_image_views();
+
     // Uploads, runs on the context's queue, waits, downloads. Needs a context with a queue.
     HostResult run(const HostFrame& frame, const Settings& settings);
 
