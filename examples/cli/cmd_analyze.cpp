@@ -62,8 +62,6 @@ void check_match(const ImageF& a, const std::string& pa, const ImageF& b, const 
                                                  " has " + (b.channels == 3 ? "R,G,B" : "Y only"));
 }
 
-
-
 std::string ratio_json(const analysis::ErrorMetrics& a, const analysis::ErrorMetrics& b) {
     std::ostringstream s;
     s << "{\"mse\": " << json_number(ratio(a.mse, b.mse)) << ", \"pmse_s1\": " << json_number(ratio(a.pmse_s1, b.pmse_s1))

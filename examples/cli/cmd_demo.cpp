@@ -38,8 +38,6 @@ struct Row {
     double ms;
 };
 
-
-
 std::string g(double v) {
     if (!std::isfinite(v)) return "n/a";
     char buf[32];
