@@ -83,6 +83,58 @@ bnr_cli_test(analyze RC 0 REQUIRES cli_demo cli_out
        --input ${BNR_CLI_DEMO}/input_4.exr --gbuffer ${BNR_CLI_DEMO}/gbuffer.exr --json ${BNR_CLI_DIR}/metrics.json
   REGEX "\"all\": {.*\"ratio\": {\"mse\": [0-9.e-]+, \"pmse_s1\": .*\"edge\": .*\"flat\": ")
 
+# Several --image (seeds of the same N): averaged metrics and the bias in every region.
+bnr_cli_test(analyze_seeds RC 0 REQUIRES cli_demo cli_out
+  ARGS analyze --image ${BNR_CLI_DIR}/out.exr --image ${BNR_CLI_DEMO}/output_4.exr --image ${BNR_CLI_DEMO}/input_4.exr
+       --reference ${BNR_CLI_DEMO}/reference.exr --input ${BNR_CLI_DEMO}/input_4.exr --gbuffer ${BNR_CLI_DEMO}/gbuffer.exr
+  REGEX "\"images\": 3,.*\"all\": {\n    \"image\": {\"mse\": [0-9.e-]+, \"pmse_s1\": [0-9.e-]+, \"pmse_s1_48\": [0-9.e-]+, \"pmse_s2\": [0-9.e-]+, \"lf_010\": [0-9.e-]+, \"lf_025\": [0-9.e-]+, \"hf_lf_db\": [0-9.e-]+.*\"input\": {\"mse\".*\"ratio\": {\"mse\".*\"bias\": {\"pmse_s1\": [0-9.e-]+, \"noise_floor\": [0-9.e-]+, \"relative\": [0-9.e-]+, \"noise_floor_relative\": [0-9.e-]+}.*\"edge\": {.*\"bias\": {.*\"flat\": {.*\"bias\": {")
+
+# One image: no bias; no --spp: no wlf.
+bnr_cli_test(analyze_single_no_bias RC 0 REQUIRES cli_demo cli_out
+  ARGS analyze --image ${BNR_CLI_DIR}/out.exr --reference ${BNR_CLI_DEMO}/reference.exr --input ${BNR_CLI_DEMO}/input_4.exr
+  REGEX "\"ratio\": {\"mse\""
+  NOT_REGEX "bias|wlf")
+
+# Whitened LF: a reference with second moments (here the 4-spp input's own m2.R/G/B) and --spp.
+bnr_cli_test(analyze_wlf RC 0 REQUIRES cli_demo
+  ARGS analyze --image ${BNR_CLI_DEMO}/output_4.exr --reference ${BNR_CLI_DEMO}/input_4.exr --spp 4
+  REGEX "\"spp\": 4,.*\"image\": {[^}]*\"wlf\": [0-9.e-]+}")
+
+bnr_cli_test(analyze_wlf_needs_moments RC 0 REQUIRES cli_demo
+  ARGS analyze --image ${BNR_CLI_DEMO}/output_4.exr --reference ${BNR_CLI_DEMO}/reference.exr --spp 4
+  REGEX "bnr: warning: --spp is given but [^\n]*reference.exr has no second moments"
+  NOT_REGEX "\"wlf\"")
+
+# Spectrum CSV and plot, error image; then check what was written.
+bnr_cli_test(analyze_outputs RC 0 SETUP cli_analyze_out REQUIRES cli_demo
+  ARGS analyze --image ${BNR_CLI_DEMO}/output_4.exr --reference ${BNR_CLI_DEMO}/reference.exr
+       --input ${BNR_CLI_DEMO}/input_4.exr --spectrum-csv ${BNR_CLI_DIR}/spectrum.csv
+       --spectrum-png ${BNR_CLI_DIR}/spectrum.png --error-exr ${BNR_CLI_DIR}/error.exr --json ${BNR_CLI_DIR}/analyze.json
+  REGEX "wrote [^\n]*spectrum.csv\nwrote [^\n]*spectrum.png\nwrote [^\n]*error.exr")
+add_test(NAME cli.analyze_outputs_check
+  COMMAND sh -c "head -2 '${BNR_CLI_DIR}/spectrum.csv' && wc -l < '${BNR_CLI_DIR}/spectrum.csv' && head -c 8 '${BNR_CLI_DIR}/spectrum.png' | od -An -c && grep -c '\"ratio\"' '${BNR_CLI_DIR}/analyze.json'")
+set_tests_properties(cli.analyze_outputs_check PROPERTIES LABELS "cli" FIXTURES_REQUIRED cli_analyze_out
+  PASS_REGULAR_EXPRESSION "^f_lo,f_hi,frequency,image,input\n0,0.015625,0.0078125,[^\n]*\n *47\n *211 +P +N +G[^\n]*\n1\n$")
+# The error image's Y is the signed error: measured against a zero-error copy of itself it has mse 0.
+bnr_cli_test(analyze_error_exr RC 0 REQUIRES cli_analyze_out
+  ARGS analyze --image ${BNR_CLI_DIR}/error.exr --reference ${BNR_CLI_DIR}/error.exr
+  REGEX "\"image\": {\"mse\": 0,")
+
+# Failures.
+bnr_cli_test(analyze_missing_reference RC 2 REQUIRES cli_demo
+  ARGS analyze --image ${BNR_CLI_DEMO}/output_4.exr
+  REGEX "bnr: error: --reference is required")
+bnr_cli_test(analyze_reference_not_found RC 1 REQUIRES cli_demo
+  ARGS analyze --image ${BNR_CLI_DEMO}/output_4.exr --reference ${BNR_CLI_DIR}/no_reference.exr
+  REGEX "bnr: error: [^\n]*no_reference.exr: no such file")
+bnr_cli_test(analyze_size_mismatch RC 1 REQUIRES cli_demo cli_mask
+  ARGS analyze --image ${BNR_CLI_DIR}/mask.exr --reference ${BNR_CLI_DEMO}/reference.exr
+  REGEX "bnr: error: size mismatch: [^\n]*mask.exr is 32 x 32 but [^\n]*reference.exr is 64 x 64")
+bnr_cli_test(analyze_refuses_to_overwrite_input RC 2 REQUIRES cli_demo
+  ARGS analyze --image ${BNR_CLI_DEMO}/output_4.exr --reference ${BNR_CLI_DEMO}/reference.exr
+       --spectrum-csv ${BNR_CLI_DEMO}/reference.exr
+  REGEX "--spectrum-csv [^\n]*reference.exr is the same file as the input --reference")
+
 bnr_cli_test(reconstruct_poster_options RC 0 REQUIRES cli_demo
   ARGS reconstruct --input ${BNR_CLI_DEMO}/input_4.exr --gbuffer ${BNR_CLI_DEMO}/gbuffer.exr --spp 4
        --settings poster --sigma0 16 --channel-mode decorrelated --no-variance-correction --mask-offset 3,-5

@@ -16,6 +16,7 @@
 #include "bnr/analysis/metrics.hpp"
 #include "bnr/error.hpp"
 #include "bnr/image.hpp"
+#include "bnr/mask.hpp"
 
 using bnr::ImageF;
 namespace ba = bnr::analysis;
@@ -600,4 +601,143 @@ TEST(AnalysisValidation, WrongChannelsAndBadValuesThrow) {
     expect_throws_invalid_argument([&] { ba::pmse(one, 0.0); });
     expect_throws_invalid_argument([&] { ba::low_frequency_fraction(one, -0.1); });
     expect_throws_invalid_argument([&] { ba::low_frequency_fraction(one, 0.1, 60); });
+}
+
+// ---- analyze: white noise and blue-noise anchors, several images, bias, plot (report.cpp) ------------
+
+TEST(AnalysisAnalyze, WhiteNoiseErrorAnchors) {
+    // White noise against a zero reference, the way `bnr analyze` measures it.
+    const int w = 512, h = 512;
+    const ImageF n = white_noise(w, h, 21);
+    const ImageF zero(w, h, 1, 0.0f);
+    const ba::ErrorMetrics m = ba::error_metrics(n, zero);
+    std::cout << "[ measured ] analyze white 512x512: lf_010 = " << m.lf_010 << " lf_025 = " << m.lf_025
+              << " hf_lf_db = " << m.hf_lf_db << "\n";
+    // 64 px tiles: 792 of the 4095 non-DC bins lie below 0.25 (0.1934).
+    EXPECT_GT(m.lf_025, 0.19);
+    EXPECT_LT(m.lf_025, 0.20);
+    EXPECT_NEAR(m.lf_010, 0.031, 0.004);
+
+    // Whitened LF from a reference's moments: heteroscedastic noise e = sigma_MC(x) * unit noise.
+    ImageF mean(w, h, 3, 0.5f), m2(w, h, 3);
+    for (int y = 0; y < h; ++y) {
+        for (int x = 0; x < w; ++x) {
+            const double sd = 0.05 + 0.9 * static_cast<double>(x) / w;  // per-channel std of one sample
+            for (std::size_t c = 0; c < 3; ++c)
+                m2.data[(static_cast<std::size_t>(y) * w + static_cast<std::size_t>(x)) * 3 + c] =
+                    static_cast<float>(0.25 + sd * sd);
+        }
+    }
+    const double spp = 4.0;
+    const ImageF sigma = ba::mc_sigma_luminance(mean, m2, spp);
+    ImageF e(w, h, 1);
+    for (std::size_t i = 0; i < e.data.size(); ++i)
+        e.data[i] = static_cast<float>(n.data[i] * std::sqrt(12.0) * sigma.data[i]);
+    const double wlf = ba::whitened_low_frequency_fraction(e, sigma);
+    std::cout << "[ measured ] analyze whitened LF of heteroscedastic white noise = " << wlf << "\n";
+    EXPECT_NEAR(wlf, 1.0, 0.05);
+}
+
+TEST(AnalysisAnalyze, BuiltinBlueNoiseMaskIsFarBelowWhite) {
+    const bnr::Mask& mask = bnr::Mask::builtin();
+    ImageF e(mask.width(), mask.height(), 1);
+    for (int y = 0; y < mask.height(); ++y)
+        for (int x = 0; x < mask.width(); ++x)
+            e.data[static_cast<std::size_t>(y) * static_cast<std::size_t>(mask.width()) + static_cast<std::size_t>(x)] =
+                mask.at(x, y, 0) - 0.5f;
+    const ba::ErrorMetrics m = ba::error_metrics(e, ImageF(e.width, e.height, 1, 0.0f));
+    const double wlf = ba::whitened_low_frequency_fraction(e, ImageF(e.width, e.height, 1, 1.0f));
+    const std::vector<double> spec = ba::radial_power_spectrum(e);
+    std::cout << "[ measured ] builtin mask channel 0 - 0.5 (" << e.width << "x" << e.height
+              << "): lf_010 = " << m.lf_010 << " lf_025 = " << m.lf_025 << " hf_lf_db = " << m.hf_lf_db
+              << " wlf = " << wlf << " spectrum bin 2 = " << spec[2] << " bin 24 = " << spec[24] << "\n";
+    EXPECT_LT(m.lf_025, 0.05);  // white: 0.193
+    EXPECT_LT(m.lf_010, 0.005); // white: 0.031
+    EXPECT_GT(m.hf_lf_db, 12.0); // white: 6.1
+    EXPECT_LT(wlf, 0.1);        // white: 1
+    EXPECT_LT(spec[2], 0.1);
+    EXPECT_GT(spec[24], 1.0);
+    // Variance of the exact-rank uniform marginal.
+    EXPECT_NEAR(m.mse, kUniformVar, 1e-3);
+}
+
+TEST(AnalysisAnalyze, LuminanceErrorMeanAndAverage) {
+    const int w = 64, h = 64;
+    const ImageF n = white_noise(w, h, 5);
+    ImageF ref(w, h, 3, 0.25f), img(w, h, 3);
+    for (std::size_t p = 0; p < n.data.size(); ++p)
+        for (std::size_t c = 0; c < 3; ++c) img.data[p * 3 + c] = 0.25f + n.data[p];
+    const ImageF e = ba::luminance_error(img, ref);
+    ASSERT_EQ(e.channels, 1);
+    const ba::ErrorMetrics a = ba::error_metrics(img, ref);
+    const ba::ErrorMetrics b = ba::error_metrics(e, ImageF(w, h, 1, 0.0f));
+    EXPECT_NEAR(a.mse, b.mse, 1e-9);
+    EXPECT_NEAR(a.lf_025, b.lf_025, 1e-9);
+    expect_throws_invalid_input([&] { ba::luminance_error(img, ImageF(w, h + 1, 3, 0.0f)); });
+
+    const ImageF m = ba::mean_image({ImageF(w, h, 1, 1.0f), ImageF(w, h, 1, 3.0f)});
+    EXPECT_FLOAT_EQ(m.data[17], 2.0f);
+    expect_throws_invalid_argument([] { ba::mean_image({}); });
+    expect_throws_invalid_input([&] { ba::mean_image({ImageF(w, h, 1, 1.0f), ImageF(w, h + 1, 1, 1.0f)}); });
+
+    ba::ErrorMetrics x, y;
+    x.mse = 1.0;
+    y.mse = 3.0;
+    x.lf_025 = 0.1;
+    y.lf_025 = 0.3;
+    x.pixels = y.pixels = 7;
+    const ba::ErrorMetrics av = ba::average({x, y});
+    EXPECT_DOUBLE_EQ(av.mse, 2.0);
+    EXPECT_DOUBLE_EQ(av.lf_025, 0.2);
+    EXPECT_EQ(av.pixels, 7u);
+    expect_throws_invalid_argument([] { ba::average({}); });
+}
+
+TEST(AnalysisAnalyze, BiasOfIndependentSeedsAndOfAnOffset) {
+    const int w = 256, h = 256, k = 16;
+    std::vector<ImageF> errs, shifted;
+    double pmse_sum = 0.0;
+    for (int i = 0; i < k; ++i) {
+        errs.push_back(white_noise(w, h, 100 + static_cast<std::uint64_t>(i)));
+        pmse_sum += ba::pmse(errs.back(), 1.0);
+        ImageF s = errs.back();
+        for (float& v : s.data) v += 0.1f;
+        shifted.push_back(std::move(s));
+    }
+    const double pmse_mean = pmse_sum / k;
+    const double b = ba::bias_pmse(errs);
+    const double bs = ba::bias_pmse(shifted);
+    std::cout << "[ measured ] bias of " << k << " white seeds: " << b << " = " << b / pmse_mean
+              << " x pMSE (expected 1/" << k << "); with a 0.1 offset: " << bs << "\n";
+    EXPECT_NEAR(b / pmse_mean, 1.0 / k, 0.2 / k);
+    EXPECT_NEAR(bs, 0.01 + b, 1e-4);
+    // Region: the left half only.
+    ImageF region(w, h, 1, 0.0f);
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w / 2; ++x) region.data[static_cast<std::size_t>(y) * w + static_cast<std::size_t>(x)] = 1.0f;
+    EXPECT_NEAR(ba::bias_pmse(shifted, 1.0, &region), 0.01 + b, 2e-4);
+    const ImageF empty(w, h, 1, 0.0f);
+    EXPECT_TRUE(std::isnan(ba::bias_pmse(errs, 1.0, &empty)));
+    expect_throws_invalid_argument([] { ba::bias_pmse({}); });
+}
+
+TEST(AnalysisAnalyze, SpectrumPlot) {
+    const ImageF n = white_noise(128, 128, 3);
+    const std::vector<double> s = ba::radial_power_spectrum(n);
+    const std::vector<std::uint8_t> px =
+        ba::plot_radial_spectra({{s, 31, 119, 180}, {std::vector<double>(s.size(), 0.5), 214, 39, 40}}, 64, 320, 200);
+    ASSERT_EQ(px.size(), 320u * 200u * 3u);
+    std::size_t white = 0, blue = 0, red = 0, black = 0;
+    for (std::size_t i = 0; i < px.size(); i += 3) {
+        if (px[i] == 255 && px[i + 1] == 255 && px[i + 2] == 255) ++white;
+        if (px[i] == 31 && px[i + 1] == 119 && px[i + 2] == 180) ++blue;
+        if (px[i] == 214 && px[i + 1] == 39 && px[i + 2] == 40) ++red;
+        if (px[i] == 0 && px[i + 1] == 0 && px[i + 2] == 0) ++black;
+    }
+    EXPECT_GT(white, px.size() / 3 / 2);
+    EXPECT_GT(blue, 200u);
+    EXPECT_GT(red, 200u);
+    EXPECT_GT(black, 300u);  // the axes
+    expect_throws_invalid_argument([&] { ba::plot_radial_spectra({}, 64, 10, 10); });
+    expect_throws_invalid_argument([&] { ba::plot_radial_spectra({}, 48, 320, 200); });
 }

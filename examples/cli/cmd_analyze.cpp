@@ -4,11 +4,14 @@
 #include <limits>
 #include <memory>
 #include <sstream>
+#include <string>
+#include <vector>
 
 #include "bnr/analysis/metrics.hpp"
 #include "bnr/error.hpp"
 #include "bnr/io/exr.hpp"
 #include "bnr/io/layout.hpp"
+#include "bnr/io/png.hpp"
 #include "common.hpp"
 
 namespace bnr::cli {
@@ -16,7 +19,10 @@ namespace bnr::cli {
 namespace {
 
 struct Options {
-    std::string image, reference, input, gbuffer, json;
+    std::vector<std::string> images;
+    std::string reference, input, gbuffer, json, spectrum_csv, spectrum_png, error_exr;
+    double spp = 0.0;
+    bool spp_given = false;
     int edge_radius = 3;
     bool quiet = false;
 };
@@ -73,18 +79,78 @@ std::string ratio_json(const analysis::ErrorMetrics& a, const analysis::ErrorMet
     return s.str();
 }
 
+// metrics_json(m) with the whitened LF added when it was computed.
+std::string metrics_with_wlf(const analysis::ErrorMetrics& m, double wlf, bool have_wlf) {
+    std::string s = metrics_json(m);
+    if (have_wlf && !s.empty() && s.back() == '}') {
+        s.pop_back();
+        s += ", \"wlf\": " + json_number(wlf) + "}";
+    }
+    return s;
+}
+
+std::string join_paths(const std::vector<std::string>& paths) {
+    std::string s = "[";
+    for (std::size_t i = 0; i < paths.size(); ++i) s += (i ? ", \"" : "\"") + json_string(paths[i]) + "\"";
+    return s + "]";
+}
+
 void run(const Options& o) {
     check_range("--edge-radius", o.edge_radius, 0, 64);
-    NamedPaths inputs = {{"--image", o.image}, {"--reference", o.reference}, {"--input", o.input}, {"--gbuffer", o.gbuffer}};
-    check_outputs({{"--json", o.json}}, inputs);
+    if (o.spp_given) check_range("--spp", o.spp, 1, 1e9);
+    NamedPaths inputs = {{"--reference", o.reference}, {"--input", o.input}, {"--gbuffer", o.gbuffer}};
+    for (const std::string& p : o.images) inputs.push_back({"--image", p});
+    check_outputs({{"--json", o.json}, {"--spectrum-csv", o.spectrum_csv}, {"--spectrum-png", o.spectrum_png},
+                   {"--error-exr", o.error_exr}},
+                  inputs);
 
-    const ImageF image = read_colour(o.image, "--image");
     const ImageF reference = read_colour(o.reference, "--reference");
-    check_match(image, o.image, reference, o.reference);
+    std::vector<ImageF> images;
+    for (const std::string& p : o.images) {
+        images.push_back(read_colour(p, "--image"));
+        check_match(images.back(), p, reference, o.reference);
+    }
+    const bool have_input = !o.input.empty();
     ImageF input;
-    if (!o.input.empty()) {
+    if (have_input) {
         input = read_colour(o.input, "--input");
         check_match(input, o.input, reference, o.reference);
+    }
+
+    // The signed luminance errors.
+    std::vector<ImageF> errors;
+    for (const ImageF& im : images) errors.push_back(analysis::luminance_error(im, reference));
+    ImageF input_error;
+    if (have_input) input_error = analysis::luminance_error(input, reference);
+
+    // Whitened LF: sigma_MC from the reference's second moments and --spp.
+    bool have_wlf = false;
+    double wlf_image = 0.0, wlf_input = 0.0;
+    {
+        const io::ExrImage ref_exr = io::read_exr_header(o.reference);
+        const bool moments = ref_exr.has("m2.R") && ref_exr.has("m2.G") && ref_exr.has("m2.B") && reference.channels == 3;
+        if (o.spp_given && !moments)
+            warn("--spp is given but " + o.reference +
+                 " has no second moments (m2.R, m2.G, m2.B next to R, G, B): no whitened LF (wlf)");
+        if (o.spp_given && moments) {
+            const io::ExrImage full = io::read_exr(o.reference);
+            ImageF m2(reference.width, reference.height, 3);
+            const char* names[3] = {"m2.R", "m2.G", "m2.B"};
+            for (int c = 0; c < 3; ++c) {
+                const std::vector<float>& plane = full.channel(names[c]);
+                for (std::size_t i = 0; i < plane.size(); ++i) m2.data[i * 3 + static_cast<std::size_t>(c)] = plane[i];
+            }
+            ImageF sigma;
+            try {
+                sigma = analysis::mc_sigma_luminance(reference, m2, o.spp);
+            } catch (const Error& e) {
+                throw Error(e.code(), o.reference + ": " + e.what());
+            }
+            for (const ImageF& e : errors) wlf_image += analysis::whitened_low_frequency_fraction(e, sigma);
+            wlf_image /= static_cast<double>(errors.size());
+            if (have_input) wlf_input = analysis::whitened_low_frequency_fraction(input_error, sigma);
+            have_wlf = true;
+        }
     }
 
     // Regions: the whole image, and with --gbuffer the edge pixels (G-buffer discontinuity within
@@ -99,13 +165,14 @@ void run(const Options& o) {
         const io::Layout layout = io::resolve_layout(files, lo);
         const ImageF n = io::gather(files, layout, io::Role::Normal, 3);
         const ImageF d = io::gather(files, layout, io::Role::Depth, 1);
-        if (n.width != image.width || n.height != image.height)
-            throw Error(ErrorCode::InvalidInput, "size mismatch: " + o.image + " is " + std::to_string(image.width) +
-                                                     " x " + std::to_string(image.height) + " but " + o.gbuffer +
-                                                     " is " + std::to_string(n.width) + " x " + std::to_string(n.height));
+        if (n.width != reference.width || n.height != reference.height)
+            throw Error(ErrorCode::InvalidInput, "size mismatch: " + o.reference + " is " +
+                                                     std::to_string(reference.width) + " x " +
+                                                     std::to_string(reference.height) + " but " + o.gbuffer + " is " +
+                                                     std::to_string(n.width) + " x " + std::to_string(n.height));
         ImageF nd(n.width, n.height, 4);
         for (std::size_t i = 0; i < nd.pixel_count(); ++i) {
-            for (int c = 0; c < 3; ++c) nd.data[i * 4 + c] = n.data[i * 3 + c];
+            for (int c = 0; c < 3; ++c) nd.data[i * 4 + static_cast<std::size_t>(c)] = n.data[i * 3 + static_cast<std::size_t>(c)];
             nd.data[i * 4 + 3] = d.data[i];
         }
         try {
@@ -120,18 +187,82 @@ void run(const Options& o) {
     }
 
     std::ostringstream js;
-    js << "{\n  \"image\": \"" << json_string(o.image) << "\",\n  \"reference\": \"" << json_string(o.reference) << "\"";
-    if (!o.input.empty()) js << ",\n  \"input\": \"" << json_string(o.input) << "\"";
+    js << "{\n  \"image\": " << (o.images.size() == 1 ? "\"" + json_string(o.images.front()) + "\"" : join_paths(o.images))
+       << ",\n  \"images\": " << o.images.size() << ",\n  \"reference\": \"" << json_string(o.reference) << "\"";
+    if (have_input) js << ",\n  \"input\": \"" << json_string(o.input) << "\"";
+    if (have_wlf) js << ",\n  \"spp\": " << json_number(o.spp);
     for (const auto& [name, region] : regions) {
-        const analysis::ErrorMetrics mi = analysis::error_metrics(image, reference, region);
-        js << ",\n  \"" << name << "\": {\n    \"image\": " << metrics_json(mi);
-        if (!o.input.empty()) {
-            const analysis::ErrorMetrics mc = analysis::error_metrics(input, reference, region);
-            js << ",\n    \"input\": " << metrics_json(mc) << ",\n    \"ratio\": " << ratio_json(mi, mc);
+        std::vector<analysis::ErrorMetrics> per;
+        for (const ImageF& e : errors) per.push_back(analysis::error_metrics(e, ImageF(e.width, e.height, 1, 0.0f), region));
+        const analysis::ErrorMetrics mi = analysis::average(per);
+        js << ",\n  \"" << name << "\": {\n    \"image\": " << metrics_with_wlf(mi, wlf_image, have_wlf);
+        analysis::ErrorMetrics mc;
+        if (have_input) {
+            mc = analysis::error_metrics(input_error, ImageF(input_error.width, input_error.height, 1, 0.0f), region);
+            js << ",\n    \"input\": " << metrics_with_wlf(mc, wlf_input, have_wlf) << ",\n    \"ratio\": ";
+            std::string r = ratio_json(mi, mc);
+            if (have_wlf) {
+                r.pop_back();
+                r += ", \"wlf\": " + json_number(ratio(wlf_image, wlf_input)) + "}";
+            }
+            js << r;
+        }
+        if (errors.size() > 1) {
+            const double b = analysis::bias_pmse(errors, 1.0, region);
+            // An unbiased method's seeds still leave their mean with pMSE / K of noise.
+            const double floor = mi.pmse_s1 / static_cast<double>(errors.size());
+            js << ",\n    \"bias\": {\"pmse_s1\": " << json_number(b) << ", \"noise_floor\": " << json_number(floor);
+            if (have_input)
+                js << ", \"relative\": " << json_number(ratio(b, mc.pmse_s1))
+                   << ", \"noise_floor_relative\": " << json_number(ratio(floor, mc.pmse_s1));
+            js << "}";
         }
         js << "\n  }";
     }
     js << "\n}\n";
+
+    // Spectra (64 px tiles, as lf_*): the image curve is the mean over the images.
+    if (!o.spectrum_csv.empty() || !o.spectrum_png.empty()) {
+        const int tile = analysis::effective_tile(reference.width, reference.height, 64);
+        std::vector<double> spec_image;
+        for (const ImageF& e : errors) {
+            const std::vector<double> s = analysis::radial_power_spectrum(e, 64);
+            if (spec_image.empty()) spec_image.assign(s.size(), 0.0);
+            for (std::size_t b = 0; b < s.size(); ++b) spec_image[b] += s[b];
+        }
+        for (double& v : spec_image) v /= static_cast<double>(errors.size());
+        std::vector<double> spec_input;
+        if (have_input) spec_input = analysis::radial_power_spectrum(input_error, 64);
+        if (!o.spectrum_csv.empty()) {
+            std::ostringstream csv;
+            csv.precision(9);
+            csv << "f_lo,f_hi,frequency,image" << (have_input ? ",input" : "") << "\n";
+            for (std::size_t b = 0; b < spec_image.size(); ++b) {
+                const double t = static_cast<double>(tile), fb = static_cast<double>(b);
+                csv << fb / t << "," << (fb + 1.0) / t << "," << (fb + 0.5) / t << "," << json_number(spec_image[b]);
+                if (have_input) csv << "," << json_number(spec_input[b]);
+                csv << "\n";
+            }
+            io::write_file_atomic(o.spectrum_csv, csv.str());
+            info(o.quiet, "wrote " + o.spectrum_csv);
+        }
+        if (!o.spectrum_png.empty()) {
+            std::vector<analysis::PlotCurve> curves;
+            curves.push_back({spec_image, 31, 119, 180});  // image: blue
+            if (have_input) curves.push_back({spec_input, 214, 39, 40});  // input: red
+            const int pw = 640, ph = 400;
+            io::write_png(o.spectrum_png, pw, ph, 3, analysis::plot_radial_spectra(curves, tile, pw, ph));
+            info(o.quiet, "wrote " + o.spectrum_png);
+        }
+    }
+    if (!o.error_exr.empty()) {
+        io::ExrImage ex;
+        ex.add(errors.front(), {"Y"});
+        if (errors.size() > 1) ex.add(analysis::mean_image(errors), {"mean.Y"});
+        if (have_input) ex.add(input_error, {"input.Y"});
+        io::write_exr(o.error_exr, ex);
+        info(o.quiet, "wrote " + o.error_exr);
+    }
     if (!o.json.empty()) io::write_file_atomic(o.json, js.str());
     if (!o.quiet) std::cout << js.str();
 }
@@ -141,16 +272,29 @@ void run(const Options& o) {
 void add_analyze(CLI::App& app) {
     auto o = std::make_shared<Options>();
     CLI::App* sub = app.add_subcommand("analyze", "Error metrics of an image against a reference (JSON)");
-    sub->add_option("--image", o->image, "The image to measure (EXR, R,G,B or Y)")->required();
+    sub->add_option("--image", o->images,
+                    "The image to measure (EXR, R,G,B or Y); repeat it for several seeds of the same N: the "
+                    "metrics are averaged and the bias is added")
+        ->required()
+        ->take_all();
     sub->add_option("--reference", o->reference, "The converged reference (EXR, R,G,B or Y)")->required();
     sub->add_option("--input", o->input, "The plain MC input: its metrics and the ratios image / input are added");
     sub->add_option("--gbuffer", o->gbuffer,
                     "G-buffer EXR (normal, depth): adds the regions 'edge' and 'flat' beside 'all'");
     sub->add_option("--edge-radius", o->edge_radius, "Edge region: pixels within this distance of a G-buffer edge")
         ->capture_default_str();
+    CLI::Option* spp = sub->add_option("--spp", o->spp,
+                                       "The images' sample count N: with second moments m2.R,G,B in the reference, "
+                                       "adds the whitened LF (wlf)");
     sub->add_option("--json", o->json, "Also write the JSON to this file");
+    sub->add_option("--spectrum-csv", o->spectrum_csv, "Write the radially averaged power spectra as CSV");
+    sub->add_option("--spectrum-png", o->spectrum_png, "Write a plot of the radially averaged power spectra (PNG)");
+    sub->add_option("--error-exr", o->error_exr, "Write the signed luminance error as EXR (Y, mean.Y, input.Y)");
     sub->add_flag("--quiet,-q", o->quiet, "Do not print the JSON");
-    sub->callback([o] { run(*o); });
+    sub->callback([o, spp] {
+        o->spp_given = spp->count() > 0;
+        run(*o);
+    });
 }
 
 }  // namespace bnr::cli

@@ -18,6 +18,7 @@
 //   an empty region) are returned as quiet NaN, never as an exception.
 #include <complex>
 #include <cstddef>
+#include <cstdint>
 #include <vector>
 
 #include "bnr/image.hpp"
@@ -170,6 +171,41 @@ struct ErrorMetrics {
 // (tile_power, 64 px tiles). An empty region gives pixels = 0 and NaN mse / pmse.
 // hf_lf_db for white noise ~ 10 log10(0.804 / 0.196) ~ 6.1 dB; larger is bluer.
 ErrorMetrics error_metrics(const ImageF& image, const ImageF& reference, const ImageF* region = nullptr);
+
+// ---- Several images, bias, plots (report.cpp) ---------------------------------------------------------
+
+// The signed luminance error e = Y(image) - Y(reference), exactly as error_metrics computes it
+// (luminance() of both when they have >= 3 channels, 1-channel inputs taken as luminance). 1 channel.
+ImageF luminance_error(const ImageF& image, const ImageF& reference);
+
+// Per-pixel mean of one or more images of the same size and channel count (accumulated in double).
+ImageF mean_image(const std::vector<ImageF>& images);
+
+// Bias (METHOD.md "Bias"): b = mean over k of errors[k] (1-channel, same size, >= 1 of them), then the
+// mean over the region (value > 0.5; all pixels without one) of (g_sigma * b)^2, the blur computed on
+// the whole image first (clamped borders, as pmse). With K images the result still contains the
+// residual noise of the mean, about pmse(e) / K for independent seeds. NaN for an empty region.
+double bias_pmse(const std::vector<ImageF>& errors1ch, double sigma = 1.0, const ImageF* region = nullptr);
+
+// The averages of every field of several ErrorMetrics (pixels: the first one's). Throws
+// InvalidArgument for an empty list.
+ErrorMetrics average(const std::vector<ErrorMetrics>& metrics);
+
+// A line plot of radially averaged power spectra (radial_power_spectrum() values of one tile size),
+// drawn into a width x height 8-bit RGB buffer (row-major, 3 bytes a pixel, top row first):
+// white background; x axis |f| = 0 .. 0.5 sqrt(2) cycles/px with ticks every 0.05 (long ticks every
+// 0.1 and a vertical grey line at 0.5, the axis-aligned Nyquist limit); y axis linear 0 .. y_max,
+// y_max = the smallest integer >= max(2, the largest plotted value), capped at 8, with ticks every 1
+// (values above y_max are drawn at the top); a dashed grey line at 1 (white noise). Bin b is drawn at
+// its centre (b + 0.5) / tile, bin 0 (DC) is left out, consecutive bins are joined by 2 px lines, NaN
+// values are skipped. Tick labels (0, 0.1, ... and 0, 1, ...) and the axis names f and P are drawn in a
+// built-in 3 x 5 pixel font at twice its size. width >= 64 and height >= 48 (else InvalidArgument); tile a power of two >= 8.
+struct PlotCurve {
+    std::vector<double> values;
+    std::uint8_t r = 0, g = 0, b = 0;
+};
+std::vector<std::uint8_t> plot_radial_spectra(const std::vector<PlotCurve>& curves, int tile, int width = 640,
+                                              int height = 400);
 
 // ---- Validation helpers shared by the implementation files ---------------------------------------------
 namespace detail {
