@@ -248,8 +248,8 @@ void run(const Options& o) {
         }
         if (!o.spectrum_png.empty()) {
             std::vector<analysis::PlotCurve> curves;
-            curves.push_back({spec_image, 31, 119, 180});  // image: blue
-            if (have_input) curves.push_back({spec_input, 214, 39, 40});  // input: red
+            curves.push_back({spec_image, 31, 119, 180, "image"});  // blue
+            if (have_input) curves.push_back({spec_input, 214, 39, 40, "input"});  // red
             const int pw = 640, ph = 400;
             io::write_png(o.spectrum_png, pw, ph, 3, analysis::plot_radial_spectra(curves, tile, pw, ph));
             info(o.quiet, "wrote " + o.spectrum_png);

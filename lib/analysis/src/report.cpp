@@ -52,7 +52,8 @@ struct Canvas {
             }
         }
     }
-    // Text in a 3 x 5 pixel font (digits, '.', 'f', 'P'), scaled by `scale`, top-left at (x, y).
+    // Text in a 3 x 5 pixel font (digits, '.', the letters of the axis names and the legend), scaled by
+    // `scale`, top-left at (x, y).
     void text(int x, int y, const std::string& str, int scale = 2) {
         for (char ch : str) {
             const char* rows = glyph(ch);
@@ -79,6 +80,15 @@ struct Canvas {
             case '.': return "............#..";
             case 'f': return ".###..##.#..#..";
             case 'P': return "####.#####..#..";
+            case 'a': return "....###.##.#.##";
+            case 'e': return "....#.####...##";
+            case 'g': return ".###.#.##..###.";
+            case 'i': return ".#.....#..#..#.";
+            case 'm': return "...##.####.##.#";
+            case 'n': return "...##.#.##.##.#";
+            case 'p': return "...##.#.###.#..";
+            case 't': return ".#.###.#..#...#";
+            case 'u': return "...#.##.##.#.##";
             default: return "...............";
         }
     }
@@ -210,6 +220,15 @@ std::vector<std::uint8_t> plot_radial_spectra(const std::vector<PlotCurve>& curv
         cv.text(left - 16, y - 5, std::to_string(i));
     }
     cv.text(left + 6, top, "P");
+    // Legend, top right: a short line in the curve's colour and its label.
+    int legend_y = top + 4;
+    for (const PlotCurve& c : curves) {
+        if (c.label.empty()) continue;
+        const int lx = right - 16 - 8 * static_cast<int>(c.label.size()) - 24;
+        cv.line(lx, legend_y + 5, lx + 18, legend_y + 5, c.r, c.g, c.b, 2);
+        cv.text(lx + 24, legend_y, c.label);
+        legend_y += 16;
+    }
     // Curves.
     for (const PlotCurve& c : curves) {
         bool have = false;

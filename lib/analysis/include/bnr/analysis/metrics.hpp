@@ -19,6 +19,7 @@
 #include <complex>
 #include <cstddef>
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include "bnr/image.hpp"
@@ -199,10 +200,11 @@ ErrorMetrics average(const std::vector<ErrorMetrics>& metrics);
 // (values above y_max are drawn at the top); a dashed grey line at 1 (white noise). Bin b is drawn at
 // its centre (b + 0.5) / tile, bin 0 (DC) is left out, consecutive bins are joined by 2 px lines, NaN
 // values are skipped. Tick labels (0, 0.1, ... and 0, 1, ...) and the axis names f and P are drawn in a
-// built-in 3 x 5 pixel font at twice its size. width >= 64 and height >= 48 (else InvalidArgument); tile a power of two >= 8.
+// built-in 3 x 5 pixel font at twice its size, with a legend of the labelled curves at the top right. width >= 64 and height >= 48 (else InvalidArgument); tile a power of two >= 8.
 struct PlotCurve {
     std::vector<double> values;
     std::uint8_t r = 0, g = 0, b = 0;
+    std::string label;  // legend entry (letters a e g i m n p t u, digits, '.'), empty: none
 };
 std::vector<std::uint8_t> plot_radial_spectra(const std::vector<PlotCurve>& curves, int tile, int width = 640,
                                               int height = 400);
