@@ -93,7 +93,11 @@ void barrier(VkCommandBuffer cmd, VkImage image, VkImageLayout from, VkImageLayo
     vkCmdPipelineBarrier(cmd, src_stage, dst_stage, 0, 0, nullptr, 0, nullptr, 1, &b);
 }
 
+// Recorded twice into the one command buffer, as a host with two views would.
 TEST(Embedding, HostCommandBufferIsCleanUnderSynchronizationValidation) {
+#ifdef BNR_TEST_SHADER_CACHE
+    setenv("MESA_SHADER_CACHE_DIR", BNR_TEST_SHADER_CACHE, 0);
+#endif
     Host h;
     VkValidationFeatureEnableEXT enables[] = {VK_VALIDATION_FEATURE_ENABLE_SYNCHRONIZATION_VALIDATION_EXT};
     VkDebugUtilsMessengerCreateInfoEXT mci{VK_STRUCTURE_TYPE_DEBUG_UTILS_MESSENGER_CREATE_INFO_EXT};
@@ -194,8 +198,17 @@ TEST(Embedding, HostCommandBufferIsCleanUnderSynchronizationValidation) {
         bnr::Outputs outputs;
         outputs.color = {out.image, out.view, VK_FORMAT_R32G32B32A32_SFLOAT, VK_IMAGE_LAYOUT_UNDEFINED};
         outputs.final_layout = VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL;
+        bnr::Settings first_settings;
+        first_settings.mask_offset_x = 17;
+        rec.record(cmd, in, outputs, first_settings);
+        // A second reconstruction in the same command buffer (e.g. a second view or a debug pass):
+        // the images are now in the layouts the first call left them in.
+        bnr::Inputs in_again = in;
+        for (bnr::ImageRef* r : {&in_again.mean, &in_again.second_moment, &in_again.normal_depth}) r->layout = in.final_layout;
+        bnr::Outputs outputs_again = outputs;
+        outputs_again.color.layout = outputs.final_layout;
         bnr::Settings settings;
-        rec.record(cmd, in, outputs, settings);
+        rec.record(cmd, in_again, outputs_again, settings);
 
         // More of the host's own work: read the output back, which bnr left in TRANSFER_SRC_OPTIMAL
         // behind a barrier, so the host needs none of its own.

@@ -264,7 +264,8 @@ void Reconstructor::record(VkCommandBuffer cmd, const Inputs& in, const Outputs&
     barriers.clear();
     for (GpuImage* img : {&s.guide, &s.aux, &s.position_guide, &s.level_a[0], &s.level_a[1], &s.level_b[0], &s.level_b[1],
                           &s.dummy_rgba, &s.dummy_r32})
-        transition(img->image, VK_IMAGE_LAYOUT_UNDEFINED, 0, VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT);
+        transition(img->image, VK_IMAGE_LAYOUT_UNDEFINED, VK_ACCESS_SHADER_WRITE_BIT,
+                   VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT);  // after a previous record()'s writes
     fn.vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, 0, 0, nullptr, 0,
                             nullptr, static_cast<std::uint32_t>(barriers.size()), barriers.data());
 

@@ -3,6 +3,7 @@
 // synchronization validation on; a test fails if any validation message arrived while it ran.
 #include <gtest/gtest.h>
 
+#include <cstdlib>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -24,6 +25,9 @@ inline ValidationLog& validation_log() {
 
 inline std::shared_ptr<Context> gpu_context() {
     static std::shared_ptr<Context> ctx = [] {
+#ifdef BNR_TEST_SHADER_CACHE
+        setenv("MESA_SHADER_CACHE_DIR", BNR_TEST_SHADER_CACHE, 0);  // repeatable JIT timings, no ~/.cache
+#endif
         ContextOptions options;
         options.validation = true;
         options.on_validation_message = [](const std::string& m) {

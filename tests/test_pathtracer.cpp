@@ -1,0 +1,199 @@
+// The path tracer example run as a process: its outputs exist and are finite, it is clean under the
+// validation layer (with synchronization validation), and its accumulators converge: mean
+// luminance agrees across sample counts, seeds, samplers (white / BNDS) and with next-event
+// estimation on and off, and M2 >= M1^2 everywhere.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <string>
+#include <utility>
+#include <vector>
+#include <sys/wait.h>
+
+#include "bnr/io/exr.hpp"
+
+namespace {
+
+// Luminance plane of the R,G,B channels of an EXR.
+std::vector<double> luminance(const bnr::io::ExrImage& img) {
+    const auto& r = img.channel("R");
+    const auto& g = img.channel("G");
+    const auto& b = img.channel("B");
+    std::vector<double> y(r.size());
+    for (std::size_t i = 0; i < y.size(); ++i) y[i] = 0.2126 * r[i] + 0.7152 * g[i] + 0.0722 * b[i];
+    return y;
+}
+
+// Fraction of the error's energy left after a 3x3 box blur (wrap-around): about 1/9 for white
+// noise, less for blue noise (its energy is at high frequencies).
+double low_frequency_fraction(const std::vector<double>& e, int w, int h) {
+    double all = 0, low = 0;
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            double sum = 0;
+            for (int dy = -1; dy <= 1; ++dy)
+                for (int dx = -1; dx <= 1; ++dx) sum += e[static_cast<std::size_t>((y + dy + h) % h) * w + (x + dx + w) % w];
+            low += (sum / 9) * (sum / 9);
+            all += e[static_cast<std::size_t>(y) * w + x] * e[static_cast<std::size_t>(y) * w + x];
+        }
+    return low / all;
+}
+
+struct PtRun {
+    int rc = -1;
+    std::string output;
+    double mean_lum = NAN;
+    double bnr_mean_lum = NAN;
+    std::string dir;
+};
+
+PtRun run_pathtracer(const std::string& name, const std::string& args) {
+    PtRun r;
+    r.dir = std::string(BNR_PATHTRACER_OUT_DIR) + "/" + name;
+    std::filesystem::remove_all(r.dir);
+    const std::string cmd = std::string("VK_DRIVER_FILES=/usr/share/vulkan/icd.d/lvp_icd.x86_64.json MESA_SHADER_CACHE_DIR='") +
+                            BNR_PATHTRACER_SHADER_CACHE + "' '" + BNR_PATHTRACER_EXE + "' --quiet --out '" + r.dir + "' " + args + " 2>&1";
+    FILE* p = popen(cmd.c_str(), "r");
+    if (!p) return r;
+    char buf[4096];
+    while (std::fgets(buf, sizeof buf, p)) r.output += buf;
+    const int status = pclose(p);
+    r.rc = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    const auto at = r.output.find("stats:");
+    if (at != std::string::npos) {
+        const auto lum = r.output.find("mean_lum=", at);
+        const auto blum = r.output.find("bnr_mean_lum=", at);
+        if (lum != std::string::npos) r.mean_lum = std::stod(r.output.substr(lum + 9));
+        if (blum != std::string::npos) r.bnr_mean_lum = std::stod(r.output.substr(blum + 13));
+    }
+    return r;
+}
+
+// Every output exists with its channels, every value is finite, M2 >= M1^2 (up to float rounding).
+void check_outputs(const PtRun& r, int size) {
+    for (const char* f : {"frame.exr", "gbuffer.exr", "bnr.exr", "mc.png", "bnr.png"})
+        ASSERT_TRUE(std::filesystem::exists(r.dir + "/" + f)) << f << "\n" << r.output;
+    const bnr::io::ExrImage frame = bnr::io::read_exr(r.dir + "/frame.exr");
+    const bnr::io::ExrImage gb = bnr::io::read_exr(r.dir + "/gbuffer.exr");
+    const bnr::io::ExrImage out = bnr::io::read_exr(r.dir + "/bnr.exr");
+    for (const auto* img : {&frame, &gb, &out}) {
+        EXPECT_EQ(img->width, size);
+        EXPECT_EQ(img->height, size);
+        for (const auto& [name, plane] : img->channels)
+            for (float v : plane) ASSERT_TRUE(std::isfinite(v)) << name;
+    }
+    for (const char* c : {"normal.X", "normal.Y", "normal.Z", "depth", "albedo.R", "albedo.G", "albedo.B", "position.X",
+                          "position.Y", "position.Z"})
+        EXPECT_TRUE(gb.has(c)) << c;
+    for (float d : gb.channel("depth")) ASSERT_GT(d, 0.0f);
+    int violations = 0;
+    for (const char* c : {"R", "G", "B"}) {
+        const auto& m1 = frame.channel(c);
+        const auto& m2 = frame.channel(std::string("m2.") + c);
+        for (std::size_t i = 0; i < m1.size(); ++i) {
+            ASSERT_GE(m1[i], 0.0f);
+            const double var = double(m2[i]) - double(m1[i]) * m1[i];
+            if (var < -1e-4 * std::max(1e-6, double(m2[i]))) ++violations;
+        }
+    }
+    EXPECT_EQ(violations, 0) << "pixels with M2 < M1^2";
+}
+
+void expect_close(double a, double b, double rel, const std::string& what) {
+    ASSERT_TRUE(std::isfinite(a) && std::isfinite(b)) << what;
+    EXPECT_LT(std::abs(a - b), rel * b) << what << ": " << a << " vs " << b;
+}
+
+void validation_run(const std::string& name, const std::string& args) {
+    const PtRun r = run_pathtracer("validation_" + name, "--validation --size 32 --spp 7 " + args);
+    ASSERT_EQ(r.rc, 0) << r.output;
+    EXPECT_NE(r.output.find("validation_messages=0"), std::string::npos) << r.output;
+    EXPECT_EQ(r.output.find("validation:"), std::string::npos) << r.output;
+    check_outputs(r, 32);
+    EXPECT_GT(r.mean_lum, 0.0);
+}
+
+TEST(PathtracerValidation, Cornell) { validation_run("cornell", "--scene cornell"); }
+TEST(PathtracerValidation, Fog) { validation_run("fog", "--scene fog"); }
+TEST(PathtracerValidation, Caustics) { validation_run("caustics", "--scene caustics"); }
+TEST(PathtracerValidation, CornellBnds) { validation_run("cornell_bnds", "--scene cornell --sampler bnds"); }
+TEST(PathtracerValidation, CornellNoNee) { validation_run("cornell_no_nee", "--scene cornell --nee off --bnr-every 2"); }
+// several frames, each with its reconstruction, in one command buffer
+TEST(PathtracerValidation, FramesPerSubmit) { validation_run("frames_per_submit", "--scene cornell --frames-per-submit 3"); }
+
+TEST(Pathtracer, ConvergesAcrossSampleCountsSeedsAndSamplers) {
+    const PtRun ref = run_pathtracer("converge_ref", "--scene cornell --size 64 --spp 256 --seed 2 --bnr-every 0");
+    ASSERT_EQ(ref.rc, 0) << ref.output;
+    check_outputs(ref, 64);
+    const PtRun white = run_pathtracer("converge_white", "--scene cornell --size 64 --spp 64 --seed 1 --bnr-every 0");
+    ASSERT_EQ(white.rc, 0) << white.output;
+    check_outputs(white, 64);
+    const PtRun bnds = run_pathtracer("converge_bnds", "--scene cornell --size 64 --spp 64 --seed 1 --sampler bnds --bnr-every 0");
+    ASSERT_EQ(bnds.rc, 0) << bnds.output;
+    check_outputs(bnds, 64);
+    expect_close(white.mean_lum, ref.mean_lum, 0.02, "white 64 spp vs 256 spp");
+    expect_close(bnds.mean_lum, ref.mean_lum, 0.02, "bnds 64 spp vs white 256 spp");
+
+    // BNDS puts the low-sample-count error at high frequencies: less of its energy survives a blur
+    // than with the white sampler (error against the 256 spp reference).
+    const auto ref_y = luminance(bnr::io::read_exr(ref.dir + "/frame.exr"));
+    double fraction[2] = {0, 0};
+    for (int k = 0; k < 2; ++k) {
+        const PtRun low = run_pathtracer(k == 0 ? "lowspp_white" : "lowspp_bnds",
+                                         std::string("--scene cornell --size 64 --spp 2 --seed 5 --bnr-every 0 --sampler ") +
+                                             (k == 0 ? "white" : "bnds"));
+        ASSERT_EQ(low.rc, 0) << low.output;
+        auto y = luminance(bnr::io::read_exr(low.dir + "/frame.exr"));
+        for (std::size_t i = 0; i < y.size(); ++i) y[i] -= ref_y[i];
+        fraction[k] = low_frequency_fraction(y, 64, 64);
+    }
+    std::printf("low-frequency error fraction at 2 spp: white %.4f, bnds %.4f\n", fraction[0], fraction[1]);
+    EXPECT_LT(fraction[1], 0.8 * fraction[0]) << "white " << fraction[0] << ", bnds " << fraction[1];
+
+    // bnr moves error, it does not change the mean
+    expect_close(ref.bnr_mean_lum, ref.mean_lum, 0.02, "bnr output vs M1");
+    expect_close(white.bnr_mean_lum, white.mean_lum, 0.02, "bnr output vs M1");
+}
+
+TEST(Pathtracer, NextEventEstimationAgreesWithPlainPathTracing) {
+    // (plain path tracing in fog is the noisiest estimator here: a looser bound)
+    for (const auto& [scene, tolerance] : {std::pair{"cornell", 0.03}, std::pair{"fog", 0.05}}) {
+        const std::string s = scene;
+        const PtRun nee = run_pathtracer("nee_on_" + s, "--scene " + s + " --size 32 --spp 128 --seed 3 --bnr-every 0");
+        const PtRun plain = run_pathtracer("nee_off_" + s, "--scene " + s + " --size 32 --spp 128 --seed 4 --nee off --bnr-every 0");
+        ASSERT_EQ(nee.rc, 0) << nee.output;
+        ASSERT_EQ(plain.rc, 0) << plain.output;
+        expect_close(plain.mean_lum, nee.mean_lum, tolerance, s + ": NEE off vs on");
+    }
+}
+
+#ifdef BNR_CLI_EXE
+// The EXRs are the generic layout: `bnr reconstruct` on them gives what the embedded record gave.
+TEST(Pathtracer, OfflineReconstructionMatchesEmbedded) {
+    const PtRun r = run_pathtracer("offline", "--scene cornell --size 48 --spp 8 --bnr-every 0");
+    ASSERT_EQ(r.rc, 0) << r.output;
+    const std::string cmd = std::string("VK_DRIVER_FILES=/usr/share/vulkan/icd.d/lvp_icd.x86_64.json '") + BNR_CLI_EXE +
+                            "' reconstruct --input '" + r.dir + "/frame.exr' --gbuffer '" + r.dir + "/gbuffer.exr' --spp 8 -o '" +
+                            r.dir + "/cli.exr' > '" + r.dir + "/cli.log' 2>&1";
+    ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+    const bnr::io::ExrImage embedded = bnr::io::read_exr(r.dir + "/bnr.exr");
+    const bnr::io::ExrImage offline = bnr::io::read_exr(r.dir + "/cli.exr");
+    double max_diff = 0, max_value = 0;
+    for (const char* c : {"R", "G", "B"}) {
+        const auto& a = embedded.channel(c);
+        const auto& b = offline.channel(c);
+        ASSERT_EQ(a.size(), b.size());
+        for (std::size_t i = 0; i < a.size(); ++i) {
+            max_diff = std::max(max_diff, double(std::abs(a[i] - b[i])));
+            max_value = std::max(max_value, double(std::abs(a[i])));
+        }
+    }
+    EXPECT_LT(max_diff, 1e-4 * std::max(1.0, max_value)) << "max |embedded - offline| = " << max_diff;
+}
+#endif
+
+}  // namespace
