@@ -150,25 +150,12 @@ ImageF mc_sigma_luminance(const ImageF& ref_mean, const ImageF& ref_m2, double n
 }
 
 ErrorMetrics error_metrics(const ImageF& image, const ImageF& reference, const ImageF* region) {
-    detail::check_image(image, "error_metrics image", 0);
-    detail::check_image(reference, "error_metrics reference", 0);
-    detail::check_same_size(image, "image", reference, "reference");
-    if (image.channels != reference.channels) {
-        throw Error(ErrorCode::InvalidInput, "error_metrics: channel count mismatch (image " +
-                                                 std::to_string(image.channels) + ", reference " +
-                                                 std::to_string(reference.channels) + ")");
-    }
-    if (image.channels == 2) {
-        throw Error(ErrorCode::InvalidInput,
-                    "error_metrics: images need 1 (luminance) or >= 3 (RGB...) channels, got 2");
-    }
+    const ImageF e = luminance_error(image, reference);  // checks sizes and channel counts
     if (region) {
         detail::check_image(*region, "error_metrics region", 1);
         detail::check_same_size(image, "image", *region, "region");
         detail::check_finite(*region, "error_metrics region");
     }
-    const ImageF e = image.channels == 1 ? difference(image, reference)
-                                         : difference(luminance(image), luminance(reference));
 
     ErrorMetrics m;
     m.mse = masked_mean_square(e, region, m.pixels);
