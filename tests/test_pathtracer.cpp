@@ -171,6 +171,62 @@ TEST(Pathtracer, NextEventEstimationAgreesWithPlainPathTracing) {
     }
 }
 
+// `compare` (the main job as a mode of the path tracer): MC, BNDS and MC + bnr at each N against a
+// cached converged reference; files present, the table has the three methods at both N, clean under
+// validation, and the second run reuses the cached reference.
+TEST(PathtracerCompare, WritesComparisonAndReusesCachedReference) {
+    const std::string dir = std::string(BNR_PATHTRACER_OUT_DIR) + "/compare";
+    std::filesystem::remove_all(dir);
+    auto run_compare = [&]() {
+        PtRun r;
+        const std::string cmd = std::string("VK_DRIVER_FILES=/usr/share/vulkan/icd.d/lvp_icd.x86_64.json MESA_SHADER_CACHE_DIR='") +
+                                BNR_PATHTRACER_SHADER_CACHE + "' '" + BNR_PATHTRACER_EXE + "' compare --validation --size 32 --spp 2,4 " +
+                                "--ref-spp 64 --out '" + dir + "' 2>&1";
+        FILE* p = popen(cmd.c_str(), "r");
+        if (!p) return r;
+        char buf[4096];
+        while (std::fgets(buf, sizeof buf, p)) r.output += buf;
+        const int status = pclose(p);
+        r.rc = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+        return r;
+    };
+    const PtRun first = run_compare();
+    ASSERT_EQ(first.rc, 0) << first.output;
+    EXPECT_EQ(first.output.find("validation:"), std::string::npos) << first.output;
+    EXPECT_NE(first.output.find("reference: 64/64"), std::string::npos) << first.output;
+    EXPECT_EQ(first.output.find("reference: cached"), std::string::npos) << first.output;
+    for (const char* f : {"reference.exr", "compare_n2.png", "compare_n4.png", "spectra_n2.png", "spectra_n4.png", "mc_n2.exr",
+                          "mc_n4.exr", "bnds_n2.exr", "bnds_n4.exr", "ours_n2.exr", "ours_n4.exr"})
+        EXPECT_TRUE(std::filesystem::exists(dir + "/" + f)) << f << "\n" << first.output;
+    EXPECT_TRUE(std::filesystem::exists(dir + "/cache")) << first.output;
+    // the table: one row per N and method, "N method mse pmse_s1 lf_025 ratios..."
+    for (const char* n : {"2", "4"})
+        for (const char* method : {"mc", "bnds", "ours"}) {
+            bool found = false;
+            std::size_t at = 0;
+            while ((at = first.output.find("\n", at)) != std::string::npos) {
+                ++at;
+                char row_n[16] = {}, row_m[16] = {};
+                double mse = NAN;
+                if (std::sscanf(first.output.c_str() + at, "%15s %15s %lf", row_n, row_m, &mse) == 3 &&
+                    std::string(row_n) == n && std::string(row_m) == method) {
+                    found = true;
+                    EXPECT_TRUE(std::isfinite(mse) && mse > 0) << n << " " << method;
+                }
+            }
+            EXPECT_TRUE(found) << "no row for N=" << n << " " << method << "\n" << first.output;
+        }
+    const bnr::io::ExrImage ref = bnr::io::read_exr(dir + "/reference.exr");
+    EXPECT_EQ(ref.width, 32);
+    for (float v : ref.channel("G")) ASSERT_TRUE(std::isfinite(v));
+
+    const PtRun second = run_compare();
+    ASSERT_EQ(second.rc, 0) << second.output;
+    EXPECT_NE(second.output.find("reference: cached"), std::string::npos) << second.output;
+    EXPECT_EQ(second.output.find("reference: 64/64"), std::string::npos) << second.output;
+    EXPECT_EQ(second.output.find("validation:"), std::string::npos) << second.output;
+}
+
 #ifdef BNR_CLI_EXE
 // The EXRs are the generic layout: `bnr reconstruct` on them gives what the embedded record gave.
 TEST(Pathtracer, OfflineReconstructionMatchesEmbedded) {

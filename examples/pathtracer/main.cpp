@@ -9,6 +9,8 @@
 //   bnr_pathtracer --scene cornell|fog|caustics --size 256 --spp 64 --out DIR
 //                  [--sampler white|bnds] [--seed S] [--max-depth 6] [--bnr-every K] [--frames-per-submit F]
 //                  [--nee on|off] [--validation] [--quiet]
+//   bnr_pathtracer compare [--scene cornell] [--size 128] [--spp 4,16] [--ref-spp 1024] [--out bnr-compare]
+//                  [--cache DIR]   (MC | BNDS | MC + bnr against a cached reference; see README.md)
 //
 // Output in DIR: frame.exr (R,G,B, m2.R,m2.G,m2.B), gbuffer.exr (normal.X/Y/Z, depth, albedo.R/G/B,
 // position.X/Y/Z, emission.R/G/B, object_id), bnr.exr (R,G,B), mc.png and bnr.png (previews).
@@ -23,10 +25,12 @@
 #include <filesystem>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <vulkan/vulkan.h>
 
+#include "bnr/analysis/metrics.hpp"
 #include "bnr/bnr.hpp"
 #include "bnr/io/exr.hpp"
 #include "bnr/io/png.hpp"
@@ -283,6 +287,20 @@ struct Options {
     bool quiet = false;
     bool nee = true;  // next-event estimation at diffuse vertices
     int frames_per_submit = 1;
+    // Used by `compare` (not command-line options of the plain mode):
+    std::vector<int> snapshots;     // frame counts N at which M1, M2 and bnr's output are read back
+    std::string progress = "frame"; // progress line prefix
+    bool inner = false;             // a run inside `compare`: no files, no stats line
+};
+
+// What a run hands back to `compare`: per snapshot N, the mean (M1), M2 and bnr's output at N.
+struct Snapshot {
+    int n = 0;
+    bnr::ImageF m1, m2, recon;
+};
+struct RunResult {
+    std::vector<Snapshot> snapshots;
+    bnr::ImageF m1;  // the final mean
 };
 
 Options parse(int argc, char** argv) {
@@ -323,7 +341,8 @@ Options parse(int argc, char** argv) {
                 "usage: bnr_pathtracer [--scene cornell|fog|caustics] [--size N] [--spp K] [--out DIR]\n"
                 "                      [--sampler white|bnds] [--seed S] [--max-depth D] [--bnr-every K]\n"
                 "                      [--frames-per-submit F]\n"
-                "                      [--nee on|off] [--validation] [--quiet]\n");
+                "                      [--nee on|off] [--validation] [--quiet]\n"
+                "       bnr_pathtracer compare --help\n");
             std::exit(0);
         } else
             throw std::runtime_error("unknown option '" + a + "' (see --help)");
@@ -345,7 +364,7 @@ std::vector<float> plane(const bnr::ImageF& img, int c) {
     return p;
 }
 
-int run(const Options& opt) {
+int run(const Options& opt, RunResult* result = nullptr) {
     const std::vector<Object> scene = make_scene(opt.scene);
     const std::uint32_t w = opt.size, h = opt.size;
     Host host(opt.validation);
@@ -362,7 +381,10 @@ int run(const Options& opt) {
     Buffer mask_buffer = host.make_buffer(sizeof(float) * mask.values().size(), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
     std::memcpy(mask_buffer.mapped, mask.values().data(), sizeof(float) * mask.values().size());
     const VkDeviceSize image_bytes = VkDeviceSize(w) * h * 4 * sizeof(float);
-    Buffer readback = host.make_buffer(image_bytes * kImages, VK_BUFFER_USAGE_TRANSFER_DST_BIT);
+    // The final read-back (every image), then per snapshot M1, M2 and bnr's output.
+    const std::size_t snapshot_count = opt.snapshots.size();
+    Buffer readback = host.make_buffer(image_bytes * (kImages + 3 * snapshot_count), VK_BUFFER_USAGE_TRANSFER_DST_BIT);
+    std::size_t next_snapshot = 0;
 
     // The trace pipeline.
     std::array<VkDescriptorSetLayoutBinding, 8> bindings{};
@@ -536,7 +558,9 @@ int run(const Options& opt) {
             const bool last = frame + 1 == opt.spp;
             const bool batch_end = last || (frame + 1) % opt.frames_per_submit == 0;
             if (opt.bnr_every > 0 && (frame + 1) % opt.bnr_every == 0) bnr_due = true;
-            if (batch_end && (last || bnr_due)) {
+            const bool snapshot = next_snapshot < snapshot_count && opt.snapshots[next_snapshot] == frame + 1;
+            if (snapshot && !batch_end) throw std::runtime_error("snapshots need one frame per submit");
+            if (batch_end && (last || bnr_due || snapshot)) {
                 bnr_due = false;
                 VkImageMemoryBarrier to_bnr[kTraced];
                 for (int i = 0; i < kTraced; ++i) {
@@ -562,6 +586,44 @@ int run(const Options& opt) {
                 out.final_layout = VK_IMAGE_LAYOUT_GENERAL;
                 reconstructor.record(cmd, in, out, settings);
                 bnr_recorded = true;
+            }
+
+            if (snapshot) {
+                // The accumulators at exactly N samples and bnr's reconstruction of them; the render
+                // goes on in the same images, back in GENERAL after the copies.
+                const int src_images[3] = {0, 1, 6};
+                VkImageMemoryBarrier to_copy[3], back[3];
+                for (int k = 0; k < 3; ++k) {
+                    to_copy[k] = {VK_STRUCTURE_TYPE_IMAGE_MEMORY_BARRIER};
+                    to_copy[k].srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT;
+                    to_copy[k].dstAccessMask = VK_ACCESS_TRANSFER_READ_BIT;
+                    to_copy[k].oldLayout = VK_IMAGE_LAYOUT_GENERAL;
+                    to_copy[k].newLayout = VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL;
+                    to_copy[k].srcQueueFamilyIndex = to_copy[k].dstQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED;
+                    to_copy[k].image = images[src_images[k]].image;
+                    to_copy[k].subresourceRange = color_range;
+                    back[k] = to_copy[k];
+                    back[k].srcAccessMask = 0;  // the copies only read: an execution dependency suffices
+                    back[k].dstAccessMask = VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT;
+                    back[k].oldLayout = VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL;
+                    back[k].newLayout = VK_IMAGE_LAYOUT_GENERAL;
+                }
+                vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_TRANSFER_BIT, 0, 0, nullptr, 0,
+                                     nullptr, 3, to_copy);
+                for (int k = 0; k < 3; ++k) {
+                    VkBufferImageCopy region{};
+                    region.bufferOffset = image_bytes * static_cast<VkDeviceSize>(kImages + 3 * next_snapshot + k);
+                    region.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
+                    region.imageExtent = {w, h, 1};
+                    vkCmdCopyImageToBuffer(cmd, images[src_images[k]].image, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, readback.buffer, 1,
+                                           &region);
+                }
+                VkMemoryBarrier to_host{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
+                to_host.srcAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT;
+                to_host.dstAccessMask = VK_ACCESS_HOST_READ_BIT;
+                vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_HOST_BIT,
+                                     0, 1, &to_host, 0, nullptr, 3, back);
+                ++next_snapshot;
             }
 
             if (last) {
@@ -602,7 +664,11 @@ int run(const Options& opt) {
                 cmd = VK_NULL_HANDLE;
                 ++submits;
             }
-            if (!opt.quiet && (frame + 1) % 16 == 0) std::printf("frame %d/%d\n", frame + 1, opt.spp);
+            const int progress_every = opt.inner ? std::max(16, opt.spp / 16) : 16;
+            if (!opt.quiet && ((frame + 1) % progress_every == 0 || (opt.inner && last))) {
+                std::printf("%s: %d/%d\n", opt.progress.c_str(), frame + 1, opt.spp);
+                std::fflush(stdout);
+            }
         }
         check(vkWaitForFences(dev, kRing, fences.data(), VK_TRUE, UINT64_MAX), "vkWaitForFences");
         frames_time = std::chrono::steady_clock::now() - t_start;
@@ -616,6 +682,14 @@ int run(const Options& opt) {
                       nd = read_image(readback, 2, w, h), albedo = read_image(readback, 3, w, h),
                       position = read_image(readback, 4, w, h), emission = read_image(readback, 5, w, h),
                       recon = read_image(readback, 6, w, h);
+    if (result) {
+        result->m1 = m1;
+        for (std::size_t k = 0; k < snapshot_count; ++k)
+            result->snapshots.push_back(Snapshot{opt.snapshots[k], read_image(readback, kImages + 3 * k, w, h),
+                                                 read_image(readback, kImages + 3 * k + 1, w, h),
+                                                 read_image(readback, kImages + 3 * k + 2, w, h)});
+    }
+    if (!opt.inner) {
     std::filesystem::create_directories(opt.out);
     bnr::io::ExrImage frame_exr;
     frame_exr.add(m1, {"R", "G", "B"});
@@ -635,6 +709,7 @@ int run(const Options& opt) {
     bnr::io::write_exr(opt.out + "/bnr.exr", out_exr);
     bnr::io::write_png_preview(opt.out + "/mc.png", m1);
     bnr::io::write_png_preview(opt.out + "/bnr.png", recon);
+    }
 
     // Summary values for the tests: mean luminance of M1 and of bnr's output, non-finite counts,
     // the smallest M2 - M1^2 (relative), frame time.
@@ -670,11 +745,223 @@ int run(const Options& opt) {
     host.destroy(readback);
     for (auto& img : images) host.destroy(img);
 
-    std::printf("stats: scene=%s sampler=%s size=%u spp=%d frame_ms=%.3f record_ms=%.3f mean_lum=%.6f bnr_mean_lum=%.6f "
+    if (!opt.inner)
+        std::printf("stats: scene=%s sampler=%s size=%u spp=%d frame_ms=%.3f record_ms=%.3f mean_lum=%.6f bnr_mean_lum=%.6f "
                 "nonfinite=%zu min_rel_var=%.3g validation_messages=%d\n",
                 opt.scene.c_str(), opt.sampler.c_str(), w, opt.spp, total_ms / opt.spp, record_ms / opt.spp, lum, lum_bnr,
                 nonfinite, min_var, g_validation_messages);
     return nonfinite == 0 ? 0 : 3;
+}
+
+// ---------------------------------------------------------------- compare: the main job
+// MC (white sampler) and BNDS rendered progressively, MC + bnr ("ours") reconstructed at each N from
+// the accumulators at exactly N samples, against a converged reference rendered by the same tracer
+// (white, another seed) and cached.
+struct CompareOptions {
+    std::string scene = "cornell";
+    std::uint32_t size = 128;
+    std::vector<int> spp = {4, 16};
+    int ref_spp = 1024;
+    std::string out = "bnr-compare";
+    std::string cache;  // default <out>/cache
+    std::uint32_t seed = 1;
+    int max_depth = 6;
+    bool validation = false;
+    bool quiet = false;
+};
+constexpr const char* kReferenceVersion = "pt1";  // bump when the tracer's output changes
+
+CompareOptions parse_compare(int argc, char** argv) {
+    CompareOptions o;
+    for (int i = 2; i < argc; ++i) {
+        std::string a = argv[i];
+        auto value = [&]() -> std::string {
+            if (i + 1 >= argc) throw std::runtime_error("missing value after " + a);
+            return argv[++i];
+        };
+        auto to_int = [&](const std::string& v, long lo, long hi) {
+            char* end = nullptr;
+            long x = std::strtol(v.c_str(), &end, 10);
+            if (v.empty() || *end != '\0' || x < lo || x > hi)
+                throw std::runtime_error(a + ": expected an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) +
+                                         "], got '" + v + "'");
+            return static_cast<int>(x);
+        };
+        if (a == "--scene") o.scene = value();
+        else if (a == "--size") o.size = static_cast<std::uint32_t>(to_int(value(), 8, 4096));
+        else if (a == "--ref-spp") o.ref_spp = to_int(value(), 1, 1 << 20);
+        else if (a == "--out") o.out = value();
+        else if (a == "--cache") o.cache = value();
+        else if (a == "--seed") o.seed = static_cast<std::uint32_t>(to_int(value(), 0, 1 << 29));
+        else if (a == "--max-depth") o.max_depth = to_int(value(), 1, 64);
+        else if (a == "--validation") o.validation = true;
+        else if (a == "--quiet") o.quiet = true;
+        else if (a == "--spp") {
+            o.spp.clear();
+            const std::string v = value();
+            std::size_t start = 0;
+            while (start <= v.size()) {
+                const std::size_t comma = std::min(v.find(',', start), v.size());
+                o.spp.push_back(to_int(v.substr(start, comma - start), 1, 1 << 20));
+                start = comma + 1;
+            }
+            std::sort(o.spp.begin(), o.spp.end());
+            o.spp.erase(std::unique(o.spp.begin(), o.spp.end()), o.spp.end());
+        } else if (a == "--help" || a == "-h") {
+            std::printf(
+                "usage: bnr_pathtracer compare [--scene cornell|fog|caustics] [--size 128] [--spp 4,16] [--ref-spp 1024]\n"
+                "                              [--out bnr-compare] [--cache DIR] [--seed S] [--max-depth D]\n"
+                "                              [--validation] [--quiet]\n");
+            std::exit(0);
+        } else
+            throw std::runtime_error("compare: unknown option '" + a + "' (see compare --help)");
+    }
+    make_scene(o.scene);  // validates the name
+    if (o.cache.empty()) o.cache = o.out + "/cache";
+    return o;
+}
+
+bnr::ImageF rgb_of(const bnr::ImageF& img) {
+    bnr::ImageF out(img.width, img.height, 3);
+    for (std::size_t i = 0; i < img.pixel_count(); ++i)
+        for (int c = 0; c < 3; ++c) out.data[i * 3 + c] = img.data[i * static_cast<std::size_t>(img.channels) + c];
+    return out;
+}
+
+void write_rgb_exr(const std::string& path, const bnr::ImageF& img) {
+    bnr::io::ExrImage e;
+    e.add(img, {"R", "G", "B"});
+    bnr::io::write_exr(path, e);
+}
+
+// MC | BNDS | ours | reference at the same exposure, and below each a 3x nearest-neighbour inset of
+// the region around the light and the ceiling.
+void write_side_by_side(const std::string& path, const std::vector<const bnr::ImageF*>& panels) {
+    const int s = panels[0]->width, gap = 4, zoom = 3;
+    const int crop = std::max(4, s / zoom);
+    const int cx0 = std::clamp(s / 2 - crop / 2, 0, s - crop), cy0 = std::clamp(s / 5 - crop / 2, 0, s - crop);
+    const int n = static_cast<int>(panels.size());
+    const int W = n * s + (n - 1) * gap, H = s + gap + crop * zoom;
+    std::vector<std::uint8_t> px(static_cast<std::size_t>(W) * H * 3, 48);
+    for (int p = 0; p < n; ++p) {
+        const std::vector<std::uint8_t> t = bnr::io::tonemap_srgb8(*panels[p], 0.0f);
+        const int ch = panels[p]->channels >= 3 ? 3 : 1;
+        auto put = [&](int x, int y, int sx, int sy) {
+            for (int c = 0; c < 3; ++c)
+                px[(static_cast<std::size_t>(y) * W + x) * 3 + c] = t[(static_cast<std::size_t>(sy) * s + sx) * ch + (ch == 3 ? c : 0)];
+        };
+        const int x0 = p * (s + gap);
+        for (int y = 0; y < s; ++y)
+            for (int x = 0; x < s; ++x) put(x0 + x, y, x, y);
+        for (int y = 0; y < crop * zoom; ++y)
+            for (int x = 0; x < crop * zoom; ++x) put(x0 + x, s + gap + y, cx0 + x / zoom, cy0 + y / zoom);
+        // the inset's region outlined in the full view (not on the reference's pixels under it: a 1 px frame)
+        for (int k = 0; k < crop; ++k)
+            for (auto [x, y] : {std::pair{cx0 + k, cy0}, std::pair{cx0 + k, cy0 + crop - 1}, std::pair{cx0, cy0 + k},
+                                std::pair{cx0 + crop - 1, cy0 + k}})
+                for (int c = 0; c < 3; ++c) px[(static_cast<std::size_t>(y) * W + x0 + x) * 3 + c] = c == 0 ? 255 : 200;
+    }
+    bnr::io::write_png(path, W, H, 3, px);
+}
+
+int run_compare(const CompareOptions& co) {
+    const auto t0 = std::chrono::steady_clock::now();
+    std::filesystem::create_directories(co.out);
+    std::filesystem::create_directories(co.cache);
+    Options base;
+    base.scene = co.scene;
+    base.size = co.size;
+    base.seed = co.seed;
+    base.max_depth = co.max_depth;
+    base.validation = co.validation;
+    base.quiet = co.quiet;
+    base.inner = true;
+    base.bnr_every = 0;
+    base.out = co.out;
+
+    // The reference: cached by scene, size, sample count, depth and tracer version.
+    char key[256];
+    std::snprintf(key, sizeof key, "reference_%s_s%u_spp%d_d%d_%s.exr", co.scene.c_str(), co.size, co.ref_spp, co.max_depth,
+                  kReferenceVersion);
+    const std::string cached = co.cache + "/" + key;
+    bnr::ImageF reference;
+    if (std::filesystem::exists(cached)) {
+        const bnr::io::ExrImage e = bnr::io::read_exr(cached);
+        if (e.width != static_cast<int>(co.size) || e.height != static_cast<int>(co.size))
+            throw std::runtime_error(cached + ": unexpected size");
+        reference = bnr::ImageF(e.width, e.height, 3);
+        for (int c = 0; c < 3; ++c) {
+            const auto& pl = e.channel(std::string(1, "RGB"[c]));
+            for (std::size_t i = 0; i < pl.size(); ++i) reference.data[i * 3 + c] = pl[i];
+        }
+        std::printf("reference: cached (%s)\n", cached.c_str());
+    } else {
+        Options ro = base;
+        ro.sampler = "white";
+        ro.spp = co.ref_spp;
+        ro.seed = co.seed + 7919;  // independent of the compared renders
+        ro.progress = "reference";
+        RunResult rr;
+        const int rc = run(ro, &rr);
+        if (rc != 0) return rc;
+        reference = rgb_of(rr.m1);
+        write_rgb_exr(cached, reference);
+        std::printf("reference: rendered %d spp, cached as %s\n", co.ref_spp, cached.c_str());
+    }
+    std::fflush(stdout);
+    write_rgb_exr(co.out + "/reference.exr", reference);
+
+    // MC and BNDS, progressively, snapshot at each N.
+    RunResult renders[2];
+    const char* samplers[2] = {"white", "bnds"};
+    for (int k = 0; k < 2; ++k) {
+        Options o = base;
+        o.sampler = samplers[k];
+        o.spp = co.spp.back();
+        o.snapshots = co.spp;
+        o.progress = k == 0 ? "mc" : "bnds";
+        const int rc = run(o, &renders[k]);
+        if (rc != 0) return rc;
+    }
+
+    const int tile = bnr::analysis::effective_tile(static_cast<int>(co.size), static_cast<int>(co.size), 64);
+    std::printf("\n%-6s %-6s %12s %12s %8s %8s %10s %9s\n", "N", "method", "mse", "pmse_s1", "lf_025", "mse/mc", "pmse_s1/mc",
+                "lf_025/mc");
+    for (std::size_t k = 0; k < co.spp.size(); ++k) {
+        const int n = co.spp[k];
+        const bnr::ImageF mc = rgb_of(renders[0].snapshots[k].m1);
+        const bnr::ImageF bnds = rgb_of(renders[1].snapshots[k].m1);
+        const bnr::ImageF ours = rgb_of(renders[0].snapshots[k].recon);
+        const std::string suffix = "_n" + std::to_string(n);
+        write_rgb_exr(co.out + "/mc" + suffix + ".exr", mc);
+        write_rgb_exr(co.out + "/bnds" + suffix + ".exr", bnds);
+        write_rgb_exr(co.out + "/ours" + suffix + ".exr", ours);
+        write_side_by_side(co.out + "/compare" + suffix + ".png", {&mc, &bnds, &ours, &reference});
+
+        const bnr::ImageF* methods[3] = {&mc, &bnds, &ours};
+        const char* names[3] = {"mc", "bnds", "ours"};
+        const std::uint8_t colours[3][3] = {{200, 40, 40}, {40, 110, 220}, {20, 150, 60}};
+        std::vector<bnr::analysis::PlotCurve> curves;
+        bnr::analysis::ErrorMetrics m[3];
+        for (int j = 0; j < 3; ++j) {
+            m[j] = bnr::analysis::error_metrics(*methods[j], reference);
+            bnr::analysis::PlotCurve curve;
+            curve.values = bnr::analysis::radial_power_spectrum(bnr::analysis::luminance_error(*methods[j], reference), tile);
+            curve.r = colours[j][0];
+            curve.g = colours[j][1];
+            curve.b = colours[j][2];
+            curve.label = names[j];
+            curves.push_back(std::move(curve));
+            std::printf("%-6d %-6s %12.5g %12.5g %8.4f %8.3f %10.3f %9.3f\n", n, names[j], m[j].mse, m[j].pmse_s1, m[j].lf_025,
+                        m[j].mse / m[0].mse, m[j].pmse_s1 / m[0].pmse_s1, m[j].lf_025 / m[0].lf_025);
+        }
+        const int pw = 640, ph = 400;
+        bnr::io::write_png(co.out + "/spectra" + suffix + ".png", pw, ph, 3, bnr::analysis::plot_radial_spectra(curves, tile, pw, ph));
+    }
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    std::printf("\ncompare: scene=%s size=%u ref_spp=%d time_s=%.1f validation_messages=%d out=%s\n", co.scene.c_str(), co.size,
+                co.ref_spp, seconds, g_validation_messages, co.out.c_str());
+    return 0;
 }
 
 }  // namespace
@@ -682,9 +969,18 @@ int run(const Options& opt) {
 int main(int argc, char** argv) {
     int status = 0;
     try {
-        const Options opt = parse(argc, argv);
-        status = run(opt);
-        if (opt.validation && g_validation_messages > 0) {
+        const bool compare = argc > 1 && std::string(argv[1]) == "compare";
+        bool validation = false;
+        if (compare) {
+            const CompareOptions co = parse_compare(argc, argv);
+            validation = co.validation;
+            status = run_compare(co);
+        } else {
+            const Options opt = parse(argc, argv);
+            validation = opt.validation;
+            status = run(opt);
+        }
+        if (validation && g_validation_messages > 0) {
             std::fprintf(stderr, "bnr_pathtracer: %d validation message(s)\n", g_validation_messages);
             status = 2;
         }

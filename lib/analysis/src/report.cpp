@@ -81,14 +81,22 @@ struct Canvas {
             case 'f': return ".###..##.#..#..";
             case 'P': return "####.#####..#..";
             case 'a': return "....###.##.#.##";
+            case 'b': return "#..#..##.#.###.";
+            case 'c': return "....###..#...##";
+            case 'd': return "..#..#.###.#.##";
             case 'e': return "....#.####...##";
             case 'g': return ".###.#.##..###.";
+            case 'h': return "#..#..##.#.##.#";
             case 'i': return ".#.....#..#..#.";
             case 'm': return "...##.####.##.#";
             case 'n': return "...##.#.##.##.#";
+            case 'o': return "....#.#.##.#.#.";
             case 'p': return "...##.#.###.#..";
+            case 'r': return "...#.###.#..#..";
+            case 's': return "....###....###.";
             case 't': return ".#.###.#..#...#";
             case 'u': return "...#.##.##.#.##";
+            case 'w': return "...#.##.####.#.";
             default: return "...............";
         }
     }

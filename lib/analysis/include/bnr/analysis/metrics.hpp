@@ -204,7 +204,7 @@ ErrorMetrics average(const std::vector<ErrorMetrics>& metrics);
 struct PlotCurve {
     std::vector<double> values;
     std::uint8_t r = 0, g = 0, b = 0;
-    std::string label;  // legend entry (letters a e g i m n p t u, digits, '.'), empty: none
+    std::string label;  // legend entry (letters a b c d e g h i m n o p r s t u w, digits, '.'), empty: none
 };
 std::vector<std::uint8_t> plot_radial_spectra(const std::vector<PlotCurve>& curves, int tile, int width = 640,
                                               int height = 400);
