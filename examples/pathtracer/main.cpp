@@ -303,6 +303,16 @@ struct RunResult {
     bnr::ImageF m1;  // the final mean
 };
 
+// The integer value of option `flag`, which must lie in [lo, hi].
+int parse_int(const std::string& flag, const std::string& v, long lo, long hi) {
+    char* end = nullptr;
+    long x = std::strtol(v.c_str(), &end, 10);
+    if (v.empty() || *end != '\0' || x < lo || x > hi)
+        throw std::runtime_error(flag + ": expected an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) +
+                                 "], got '" + v + "'");
+    return static_cast<int>(x);
+}
+
 Options parse(int argc, char** argv) {
     Options o;
     for (int i = 1; i < argc; ++i) {
@@ -311,15 +321,7 @@ Options parse(int argc, char** argv) {
             if (i + 1 >= argc) throw std::runtime_error("missing value after " + a);
             return argv[++i];
         };
-        auto integer = [&](int lo, int hi) {
-            std::string v = value();
-            char* end = nullptr;
-            long x = std::strtol(v.c_str(), &end, 10);
-            if (v.empty() || *end != '\0' || x < lo || x > hi)
-                throw std::runtime_error(a + ": expected an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) +
-                                         "], got '" + v + "'");
-            return static_cast<int>(x);
-        };
+        auto integer = [&](int lo, int hi) { return parse_int(a, value(), lo, hi); };
         if (a == "--scene") o.scene = value();
         else if (a == "--sampler") o.sampler = value();
         else if (a == "--out") o.out = value();
@@ -779,14 +781,7 @@ CompareOptions parse_compare(int argc, char** argv) {
             if (i + 1 >= argc) throw std::runtime_error("missing value after " + a);
             return argv[++i];
         };
-        auto to_int = [&](const std::string& v, long lo, long hi) {
-            char* end = nullptr;
-            long x = std::strtol(v.c_str(), &end, 10);
-            if (v.empty() || *end != '\0' || x < lo || x > hi)
-                throw std::runtime_error(a + ": expected an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) +
-                                         "], got '" + v + "'");
-            return static_cast<int>(x);
-        };
+        auto to_int = [&](const std::string& v, long lo, long hi) { return parse_int(a, v, lo, hi); };
         if (a == "--scene") o.scene = value();
         else if (a == "--size") o.size = static_cast<std::uint32_t>(to_int(value(), 8, 4096));
         else if (a == "--ref-spp") o.ref_spp = to_int(value(), 1, 1 << 20);
