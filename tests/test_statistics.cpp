@@ -96,7 +96,7 @@ TEST_F(GpuTest, RmseFallsWithSampleCountLikeMc) {
     double previous = 1e30;
     for (int spp = 1; spp <= 4096; spp *= 4) {
         Measured m = measure(ctx, spp, 13, Settings{}, 128);
-        EXPECT_NEAR(m.rmse_ours / m.rmse_mc, 1.0, 0.05) << "N = " << spp;  // measured within 1.1%
+        EXPECT_NEAR(m.rmse_ours / m.rmse_mc, 1.0, 0.05) << "N = " << spp;  // measured 0.988-1.025
         EXPECT_LT(m.rmse_ours, previous) << "N = " << spp;
         previous = m.rmse_ours;
     }
