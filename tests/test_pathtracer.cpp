@@ -51,18 +51,25 @@ struct PtRun {
     std::string dir;
 };
 
-PtRun run_pathtracer(const std::string& name, const std::string& args) {
+// Runs bnr_pathtracer with `args` on lavapipe; fills rc and output.
+PtRun run_pathtracer_command(const std::string& args) {
     PtRun r;
-    r.dir = std::string(BNR_PATHTRACER_OUT_DIR) + "/" + name;
-    std::filesystem::remove_all(r.dir);
     const std::string cmd = std::string("VK_DRIVER_FILES=/usr/share/vulkan/icd.d/lvp_icd.x86_64.json MESA_SHADER_CACHE_DIR='") +
-                            BNR_PATHTRACER_SHADER_CACHE + "' '" + BNR_PATHTRACER_EXE + "' --quiet --out '" + r.dir + "' " + args + " 2>&1";
+                            BNR_PATHTRACER_SHADER_CACHE + "' '" + BNR_PATHTRACER_EXE + "' " + args + " 2>&1";
     FILE* p = popen(cmd.c_str(), "r");
     if (!p) return r;
     char buf[4096];
     while (std::fgets(buf, sizeof buf, p)) r.output += buf;
     const int status = pclose(p);
     r.rc = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    return r;
+}
+
+PtRun run_pathtracer(const std::string& name, const std::string& args) {
+    const std::string dir = std::string(BNR_PATHTRACER_OUT_DIR) + "/" + name;
+    std::filesystem::remove_all(dir);
+    PtRun r = run_pathtracer_command("--quiet --out '" + dir + "' " + args);
+    r.dir = dir;
     const auto at = r.output.find("stats:");
     if (at != std::string::npos) {
         const auto lum = r.output.find("mean_lum=", at);
@@ -178,17 +185,7 @@ TEST(PathtracerCompare, WritesComparisonAndReusesCachedReference) {
     const std::string dir = std::string(BNR_PATHTRACER_OUT_DIR) + "/compare";
     std::filesystem::remove_all(dir);
     auto run_compare = [&]() {
-        PtRun r;
-        const std::string cmd = std::string("VK_DRIVER_FILES=/usr/share/vulkan/icd.d/lvp_icd.x86_64.json MESA_SHADER_CACHE_DIR='") +
-                                BNR_PATHTRACER_SHADER_CACHE + "' '" + BNR_PATHTRACER_EXE + "' compare --validation --size 32 --spp 2,4 " +
-                                "--ref-spp 64 --out '" + dir + "' 2>&1";
-        FILE* p = popen(cmd.c_str(), "r");
-        if (!p) return r;
-        char buf[4096];
-        while (std::fgets(buf, sizeof buf, p)) r.output += buf;
-        const int status = pclose(p);
-        r.rc = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-        return r;
+        return run_pathtracer_command("compare --validation --size 32 --spp 2,4 --ref-spp 64 --out '" + dir + "'");
     };
     const PtRun first = run_compare();
     ASSERT_EQ(first.rc, 0) << first.output;
