@@ -3,7 +3,15 @@
 if(NOT COMMAND bnr_embed_shaders)
   include(EmbedShaders)
 endif()
+
+# The tracer as a component (scenes, the trace pipeline, Vulkan helpers): used by the
+# command-line tool below and by the viewer.
+add_library(bnr_pathtracer_core STATIC scene.cpp tracer.cpp vk_util.cpp headless_device.cpp)
+bnr_embed_shaders(bnr_pathtracer_core ${CMAKE_CURRENT_SOURCE_DIR}/pt_trace.comp)
+target_include_directories(bnr_pathtracer_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(bnr_pathtracer_core PUBLIC bnr::bnr Vulkan::Vulkan)
+bnr_set_warnings(bnr_pathtracer_core)
+
 add_executable(bnr_pathtracer main.cpp)
-bnr_embed_shaders(bnr_pathtracer ${CMAKE_CURRENT_SOURCE_DIR}/pt_trace.comp)
-target_link_libraries(bnr_pathtracer PRIVATE bnr::bnr bnr_io bnr_analysis)
+target_link_libraries(bnr_pathtracer PRIVATE bnr_pathtracer_core bnr_io bnr_analysis)
 bnr_set_warnings(bnr_pathtracer)

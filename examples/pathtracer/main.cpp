@@ -34,245 +34,11 @@
 #include "bnr/bnr.hpp"
 #include "bnr/io/exr.hpp"
 #include "bnr/io/png.hpp"
-#include "spirv/pt_trace.h"
+#include "headless_device.hpp"
+#include "scene.hpp"
+#include "tracer.hpp"
 
 namespace {
-
-void check(VkResult r, const char* what) {
-    if (r != VK_SUCCESS) throw std::runtime_error(std::string(what) + " failed (VkResult " + std::to_string(r) + ")");
-}
-
-// ---------------------------------------------------------------- scenes
-struct Object {
-    float a[4];
-    float b[4];
-    float albedo[4];    // w: material 0 diffuse, 1 dielectric, 2 checkered
-    float emission[4];  // w: shape 0 sphere, 1 box
-};
-
-Object box(float x0, float y0, float z0, float x1, float y1, float z1, float r, float g, float b, float material = 0,
-           float er = 0, float eg = 0, float eb = 0) {
-    return Object{{x0, y0, z0, 0}, {x1, y1, z1, 1.5f}, {r, g, b, material}, {er, eg, eb, 1}};
-}
-Object sphere(float x, float y, float z, float radius, float r, float g, float b, float material, float ior = 1.5f) {
-    return Object{{x, y, z, radius}, {0, 0, 0, ior}, {r, g, b, material}, {0, 0, 0, 0}};
-}
-
-// The Cornell room: [-1, 1]^3, open towards +z where the camera is.
-std::vector<Object> cornell_room(bool with_boxes) {
-    const float t = 0.05f;  // wall thickness (outside the room)
-    std::vector<Object> o;
-    o.push_back(box(-1 - t, -1, -1, -1, 1, 1, 0.63f, 0.065f, 0.05f));   // left: red
-    o.push_back(box(1, -1, -1, 1 + t, 1, 1, 0.14f, 0.45f, 0.091f));     // right: green
-    o.push_back(box(-1 - t, -1 - t, -1, 1 + t, -1, 1, 0.73f, 0.73f, 0.73f));  // floor
-    o.push_back(box(-1 - t, 1, -1, 1 + t, 1 + t, 1, 0.73f, 0.73f, 0.73f));    // ceiling
-    o.push_back(box(-1 - t, -1 - t, -1 - t, 1 + t, 1 + t, -1, 0.73f, 0.73f, 0.73f));  // back
-    // the area light: a thin panel slightly below the ceiling, visible to the camera
-    o.push_back(box(-0.3f, 0.94f, -0.3f, 0.3f, 0.95f, 0.3f, 0.78f, 0.78f, 0.78f, 0, 17.0f, 12.0f, 4.0f));
-    if (with_boxes) {
-        o.push_back(box(-0.65f, -1, -0.7f, -0.05f, 0.2f, -0.1f, 0.73f, 0.73f, 0.73f));  // tall box
-        o.push_back(box(0.1f, -1, -0.1f, 0.7f, -0.4f, 0.5f, 0.73f, 0.73f, 0.73f));     // short box
-    }
-    return o;
-}
-
-std::vector<Object> make_scene(const std::string& name) {
-    if (name == "cornell" || name == "fog") return cornell_room(true);
-    if (name == "caustics") {
-        std::vector<Object> o;
-        o.push_back(box(-4, -1.05f, -4, 4, -1, 4, 0.8f, 0.8f, 0.8f, 2));                  // checkered floor
-        o.push_back(box(-4, -1.05f, -2.05f, 4, 4, -2, 0.5f, 0.5f, 0.55f));                // back wall
-        o.push_back(sphere(0.0f, -0.4f, -0.2f, 0.6f, 1, 1, 1, 1, 1.5f));                  // glass sphere
-        o.push_back(box(0.5f, 1.6f, -0.2f, 0.9f, 1.62f, 0.2f, 0.8f, 0.8f, 0.8f, 0, 60, 56, 50));  // small light
-        return o;
-    }
-    throw std::runtime_error("unknown scene '" + name + "' (cornell, fog, caustics)");
-}
-
-// ---------------------------------------------------------------- Vulkan helpers
-struct PushConstants {
-    std::int32_t width, height, frame;
-    std::uint32_t seed;
-    std::int32_t sampler_kind, max_depth, object_count, use_medium;
-    float sigma_t, medium_albedo;
-    std::int32_t mask_width, mask_height, mask_channels;
-    float tan_half_fov, cam_z, environment;
-    std::int32_t use_nee, pad1, pad2, pad3;
-    float medium_min[4];
-    float medium_max[4];
-};
-static_assert(sizeof(PushConstants) == 112, "push constant layout");
-
-struct Image {
-    VkImage image = VK_NULL_HANDLE;
-    VkImageView view = VK_NULL_HANDLE;
-    VkDeviceMemory memory = VK_NULL_HANDLE;
-};
-struct Buffer {
-    VkBuffer buffer = VK_NULL_HANDLE;
-    VkDeviceMemory memory = VK_NULL_HANDLE;
-    void* mapped = nullptr;
-    VkDeviceSize size = 0;
-};
-
-int g_validation_messages = 0;
-
-VKAPI_ATTR VkBool32 VKAPI_CALL debug_callback(VkDebugUtilsMessageSeverityFlagBitsEXT severity,
-                                              VkDebugUtilsMessageTypeFlagsEXT, const VkDebugUtilsMessengerCallbackDataEXT* data,
-                                              void*) {
-    if (severity >= VK_DEBUG_UTILS_MESSAGE_SEVERITY_WARNING_BIT_EXT) {
-        ++g_validation_messages;
-        std::fprintf(stderr, "validation: %s\n", data->pMessage);
-    }
-    return VK_FALSE;
-}
-
-class Host {
-public:
-    VkInstance instance = VK_NULL_HANDLE;
-    VkPhysicalDevice pd = VK_NULL_HANDLE;
-    VkDevice device = VK_NULL_HANDLE;
-    VkQueue queue = VK_NULL_HANDLE;
-    std::uint32_t family = 0;
-    VkDebugUtilsMessengerEXT messenger = VK_NULL_HANDLE;
-
-    explicit Host(bool validation) {
-        VkApplicationInfo app{VK_STRUCTURE_TYPE_APPLICATION_INFO};
-        app.pApplicationName = "bnr_pathtracer";
-        app.apiVersion = VK_API_VERSION_1_1;
-        VkInstanceCreateInfo ici{VK_STRUCTURE_TYPE_INSTANCE_CREATE_INFO};
-        ici.pApplicationInfo = &app;
-        const char* layer = "VK_LAYER_KHRONOS_validation";
-        const char* ext = VK_EXT_DEBUG_UTILS_EXTENSION_NAME;
-        VkValidationFeatureEnableEXT enables[] = {VK_VALIDATION_FEATURE_ENABLE_SYNCHRONIZATION_VALIDATION_EXT};
-        VkValidationFeaturesEXT features{VK_STRUCTURE_TYPE_VALIDATION_FEATURES_EXT};
-        features.enabledValidationFeatureCount = 1;
-        features.pEnabledValidationFeatures = enables;
-        VkDebugUtilsMessengerCreateInfoEXT mci{VK_STRUCTURE_TYPE_DEBUG_UTILS_MESSENGER_CREATE_INFO_EXT};
-        mci.messageSeverity = VK_DEBUG_UTILS_MESSAGE_SEVERITY_WARNING_BIT_EXT | VK_DEBUG_UTILS_MESSAGE_SEVERITY_ERROR_BIT_EXT;
-        mci.messageType = VK_DEBUG_UTILS_MESSAGE_TYPE_GENERAL_BIT_EXT | VK_DEBUG_UTILS_MESSAGE_TYPE_VALIDATION_BIT_EXT |
-                          VK_DEBUG_UTILS_MESSAGE_TYPE_PERFORMANCE_BIT_EXT;
-        mci.pfnUserCallback = debug_callback;
-        if (validation) {
-            ici.enabledLayerCount = 1;
-            ici.ppEnabledLayerNames = &layer;
-            ici.enabledExtensionCount = 1;
-            ici.ppEnabledExtensionNames = &ext;
-            features.pNext = &mci;  // also reports during vkCreateInstance / vkDestroyInstance
-            ici.pNext = &features;
-        }
-        check(vkCreateInstance(&ici, nullptr, &instance), "vkCreateInstance");
-        if (validation) {
-            auto create = reinterpret_cast<PFN_vkCreateDebugUtilsMessengerEXT>(
-                vkGetInstanceProcAddr(instance, "vkCreateDebugUtilsMessengerEXT"));
-            if (!create) throw std::runtime_error("vkCreateDebugUtilsMessengerEXT not available");
-            check(create(instance, &mci, nullptr, &messenger), "vkCreateDebugUtilsMessengerEXT");
-        }
-        std::uint32_t count = 0;
-        vkEnumeratePhysicalDevices(instance, &count, nullptr);
-        if (count == 0) throw std::runtime_error("no Vulkan device");
-        std::vector<VkPhysicalDevice> devices(count);
-        vkEnumeratePhysicalDevices(instance, &count, devices.data());
-        pd = devices[0];
-        std::uint32_t nf = 0;
-        vkGetPhysicalDeviceQueueFamilyProperties(pd, &nf, nullptr);
-        std::vector<VkQueueFamilyProperties> families(nf);
-        vkGetPhysicalDeviceQueueFamilyProperties(pd, &nf, families.data());
-        family = nf;
-        for (std::uint32_t i = 0; i < nf; ++i)
-            if (families[i].queueFlags & VK_QUEUE_COMPUTE_BIT) {
-                family = i;
-                break;
-            }
-        if (family == nf) throw std::runtime_error("no compute queue");
-        float priority = 1.0f;
-        VkDeviceQueueCreateInfo qci{VK_STRUCTURE_TYPE_DEVICE_QUEUE_CREATE_INFO};
-        qci.queueFamilyIndex = family;
-        qci.queueCount = 1;
-        qci.pQueuePriorities = &priority;
-        VkDeviceCreateInfo dci{VK_STRUCTURE_TYPE_DEVICE_CREATE_INFO};
-        dci.queueCreateInfoCount = 1;
-        dci.pQueueCreateInfos = &qci;
-        check(vkCreateDevice(pd, &dci, nullptr, &device), "vkCreateDevice");
-        vkGetDeviceQueue(device, family, 0, &queue);
-    }
-    ~Host() {
-        if (device) vkDestroyDevice(device, nullptr);
-        if (messenger) {
-            auto destroy = reinterpret_cast<PFN_vkDestroyDebugUtilsMessengerEXT>(
-                vkGetInstanceProcAddr(instance, "vkDestroyDebugUtilsMessengerEXT"));
-            if (destroy) destroy(instance, messenger, nullptr);
-        }
-        if (instance) vkDestroyInstance(instance, nullptr);
-    }
-    Host(const Host&) = delete;
-    Host& operator=(const Host&) = delete;
-
-    std::uint32_t memory_type(std::uint32_t bits, VkMemoryPropertyFlags flags) const {
-        VkPhysicalDeviceMemoryProperties mp;
-        vkGetPhysicalDeviceMemoryProperties(pd, &mp);
-        for (std::uint32_t i = 0; i < mp.memoryTypeCount; ++i)
-            if ((bits & (1u << i)) && (mp.memoryTypes[i].propertyFlags & flags) == flags) return i;
-        throw std::runtime_error("no suitable memory type");
-    }
-
-    Image make_image(std::uint32_t w, std::uint32_t h) const {
-        Image img;
-        VkImageCreateInfo ici{VK_STRUCTURE_TYPE_IMAGE_CREATE_INFO};
-        ici.imageType = VK_IMAGE_TYPE_2D;
-        ici.format = VK_FORMAT_R32G32B32A32_SFLOAT;
-        ici.extent = {w, h, 1};
-        ici.mipLevels = ici.arrayLayers = 1;
-        ici.samples = VK_SAMPLE_COUNT_1_BIT;
-        ici.usage = VK_IMAGE_USAGE_STORAGE_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT;
-        check(vkCreateImage(device, &ici, nullptr, &img.image), "vkCreateImage");
-        VkMemoryRequirements req;
-        vkGetImageMemoryRequirements(device, img.image, &req);
-        VkMemoryAllocateInfo mai{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
-        mai.allocationSize = req.size;
-        mai.memoryTypeIndex = memory_type(req.memoryTypeBits, VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT);
-        check(vkAllocateMemory(device, &mai, nullptr, &img.memory), "vkAllocateMemory");
-        check(vkBindImageMemory(device, img.image, img.memory, 0), "vkBindImageMemory");
-        VkImageViewCreateInfo vci{VK_STRUCTURE_TYPE_IMAGE_VIEW_CREATE_INFO};
-        vci.image = img.image;
-        vci.viewType = VK_IMAGE_VIEW_TYPE_2D;
-        vci.format = ici.format;
-        vci.subresourceRange = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 1, 0, 1};
-        check(vkCreateImageView(device, &vci, nullptr, &img.view), "vkCreateImageView");
-        return img;
-    }
-    void destroy(Image& img) const {
-        vkDestroyImageView(device, img.view, nullptr);
-        vkDestroyImage(device, img.image, nullptr);
-        vkFreeMemory(device, img.memory, nullptr);
-        img = Image{};
-    }
-
-    // Host-visible, coherent: small uploads (scene, mask) and the final read-back.
-    Buffer make_buffer(VkDeviceSize size, VkBufferUsageFlags usage) const {
-        Buffer b;
-        b.size = size;
-        VkBufferCreateInfo bci{VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO};
-        bci.size = size;
-        bci.usage = usage;
-        check(vkCreateBuffer(device, &bci, nullptr, &b.buffer), "vkCreateBuffer");
-        VkMemoryRequirements req;
-        vkGetBufferMemoryRequirements(device, b.buffer, &req);
-        VkMemoryAllocateInfo mai{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
-        mai.allocationSize = req.size;
-        mai.memoryTypeIndex =
-            memory_type(req.memoryTypeBits, VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | VK_MEMORY_PROPERTY_HOST_COHERENT_BIT);
-        check(vkAllocateMemory(device, &mai, nullptr, &b.memory), "vkAllocateMemory");
-        check(vkBindBufferMemory(device, b.buffer, b.memory, 0), "vkBindBufferMemory");
-        check(vkMapMemory(device, b.memory, 0, VK_WHOLE_SIZE, 0, &b.mapped), "vkMapMemory");
-        return b;
-    }
-    void destroy(Buffer& b) const {
-        vkDestroyBuffer(device, b.buffer, nullptr);
-        vkFreeMemory(device, b.memory, nullptr);
-        b = Buffer{};
-    }
-};
 
 struct Options {
     std::string scene = "cornell";
@@ -353,7 +119,7 @@ Options parse(int argc, char** argv) {
     return o;
 }
 
-bnr::ImageF read_image(const Buffer& b, std::size_t index, std::uint32_t w, std::uint32_t h) {
+bnr::ImageF read_image(const bnr::pt::GpuBuffer& b, std::size_t index, std::uint32_t w, std::uint32_t h) {
     bnr::ImageF img(static_cast<int>(w), static_cast<int>(h), 4);
     const std::size_t n = static_cast<std::size_t>(w) * h * 4;
     std::memcpy(img.data.data(), static_cast<const float*>(b.mapped) + index * n, n * sizeof(float));
@@ -366,145 +132,97 @@ std::vector<float> plane(const bnr::ImageF& img, int c) {
     return p;
 }
 
-int run(const Options& opt, RunResult* result = nullptr) {
-    const std::vector<Object> scene = make_scene(opt.scene);
-    const std::uint32_t w = opt.size, h = opt.size;
-    Host host(opt.validation);
-    VkDevice dev = host.device;
-
-    // Images: 0 M1, 1 M2, 2 normal+depth, 3 albedo, 4 position, 5 emission+id, 6 bnr output.
-    constexpr int kImages = 7, kTraced = 6;
-    std::array<Image, kImages> images;
-    for (auto& img : images) img = host.make_image(w, h);
-
-    Buffer objects = host.make_buffer(sizeof(Object) * scene.size(), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
-    std::memcpy(objects.mapped, scene.data(), sizeof(Object) * scene.size());
-    const bnr::Mask& mask = bnr::Mask::builtin();
-    Buffer mask_buffer = host.make_buffer(sizeof(float) * mask.values().size(), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
-    std::memcpy(mask_buffer.mapped, mask.values().data(), sizeof(float) * mask.values().size());
+// Records copies of `images` into `readback` at image slots first_slot, first_slot + 1, ... The
+// images go GENERAL -> TRANSFER_SRC -> GENERAL; the copies are visible to the host afterwards.
+void record_copies(VkCommandBuffer cmd, const std::vector<VkImage>& images, const bnr::pt::GpuBuffer& readback,
+                   std::size_t first_slot, std::uint32_t w, std::uint32_t h) {
     const VkDeviceSize image_bytes = VkDeviceSize(w) * h * 4 * sizeof(float);
-    // The final read-back (every image), then per snapshot M1, M2 and bnr's output.
+    const VkImageSubresourceRange color_range{VK_IMAGE_ASPECT_COLOR_BIT, 0, 1, 0, 1};
+    std::vector<VkImageMemoryBarrier> to_copy(images.size()), back(images.size());
+    for (std::size_t k = 0; k < images.size(); ++k) {
+        to_copy[k] = {VK_STRUCTURE_TYPE_IMAGE_MEMORY_BARRIER};
+        to_copy[k].srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT;
+        to_copy[k].dstAccessMask = VK_ACCESS_TRANSFER_READ_BIT;
+        to_copy[k].oldLayout = VK_IMAGE_LAYOUT_GENERAL;
+        to_copy[k].newLayout = VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL;
+        to_copy[k].srcQueueFamilyIndex = to_copy[k].dstQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED;
+        to_copy[k].image = images[k];
+        to_copy[k].subresourceRange = color_range;
+        back[k] = to_copy[k];
+        back[k].srcAccessMask = 0;  // the copies only read: an execution dependency suffices
+        back[k].dstAccessMask = VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT;
+        back[k].oldLayout = VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL;
+        back[k].newLayout = VK_IMAGE_LAYOUT_GENERAL;
+    }
+    const auto count = static_cast<std::uint32_t>(images.size());
+    vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_TRANSFER_BIT, 0, 0, nullptr, 0, nullptr, count,
+                         to_copy.data());
+    for (std::size_t k = 0; k < images.size(); ++k) {
+        VkBufferImageCopy region{};
+        region.bufferOffset = image_bytes * static_cast<VkDeviceSize>(first_slot + k);
+        region.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
+        region.imageExtent = {w, h, 1};
+        vkCmdCopyImageToBuffer(cmd, images[k], VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, readback.buffer, 1, &region);
+    }
+    VkMemoryBarrier to_host{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
+    to_host.srcAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT;
+    to_host.dstAccessMask = VK_ACCESS_HOST_READ_BIT;
+    vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_HOST_BIT, 0,
+                         1, &to_host, 0, nullptr, count, back.data());
+}
+
+int run(const Options& opt, RunResult* result = nullptr) {
+    using bnr::pt::Tracer;
+    const std::uint32_t w = opt.size, h = opt.size;
+    bnr::pt::HeadlessDevice host(opt.validation);
+    const VkDevice dev = host.device;
+
+    bnr::pt::TracerConfig tc;
+    tc.scene = opt.scene;
+    tc.sampler = bnr::pt::parse_sampler(opt.sampler);
+    tc.width = w;
+    tc.height = h;
+    tc.seed = opt.seed;
+    tc.max_depth = opt.max_depth;
+    tc.nee = opt.nee;
+
+    // Read-back slots: the tracer's images and bnr's output, then per snapshot M1, M2 and bnr's output.
+    constexpr std::size_t kRecon = Tracer::kImageCount, kFinalSlots = Tracer::kImageCount + 1;
     const std::size_t snapshot_count = opt.snapshots.size();
-    Buffer readback = host.make_buffer(image_bytes * (kImages + 3 * snapshot_count), VK_BUFFER_USAGE_TRANSFER_DST_BIT);
+    const VkDeviceSize image_bytes = VkDeviceSize(w) * h * 4 * sizeof(float);
+    bnr::pt::GpuBuffer readback =
+        bnr::pt::make_host_buffer(host.ref(), image_bytes * (kFinalSlots + 3 * snapshot_count), VK_BUFFER_USAGE_TRANSFER_DST_BIT);
+    bnr::pt::GpuImage recon_image = bnr::pt::make_storage_image(host.ref(), w, h);
     std::size_t next_snapshot = 0;
-
-    // The trace pipeline.
-    std::array<VkDescriptorSetLayoutBinding, 8> bindings{};
-    for (std::uint32_t i = 0; i < 8; ++i) {
-        bindings[i].binding = i;
-        bindings[i].descriptorType = i < 6 ? VK_DESCRIPTOR_TYPE_STORAGE_IMAGE : VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
-        bindings[i].descriptorCount = 1;
-        bindings[i].stageFlags = VK_SHADER_STAGE_COMPUTE_BIT;
-    }
-    VkDescriptorSetLayoutCreateInfo dslci{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_LAYOUT_CREATE_INFO};
-    dslci.bindingCount = static_cast<std::uint32_t>(bindings.size());
-    dslci.pBindings = bindings.data();
-    VkDescriptorSetLayout set_layout;
-    check(vkCreateDescriptorSetLayout(dev, &dslci, nullptr, &set_layout), "vkCreateDescriptorSetLayout");
-    VkPushConstantRange range{VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof(PushConstants)};
-    VkPipelineLayoutCreateInfo plci{VK_STRUCTURE_TYPE_PIPELINE_LAYOUT_CREATE_INFO};
-    plci.setLayoutCount = 1;
-    plci.pSetLayouts = &set_layout;
-    plci.pushConstantRangeCount = 1;
-    plci.pPushConstantRanges = &range;
-    VkPipelineLayout pipeline_layout;
-    check(vkCreatePipelineLayout(dev, &plci, nullptr, &pipeline_layout), "vkCreatePipelineLayout");
-    VkShaderModuleCreateInfo smci{VK_STRUCTURE_TYPE_SHADER_MODULE_CREATE_INFO};
-    smci.codeSize = sizeof(bnr_spirv_pt_trace);
-    smci.pCode = bnr_spirv_pt_trace;
-    VkShaderModule module;
-    check(vkCreateShaderModule(dev, &smci, nullptr, &module), "vkCreateShaderModule");
-    VkComputePipelineCreateInfo cpci{VK_STRUCTURE_TYPE_COMPUTE_PIPELINE_CREATE_INFO};
-    cpci.stage = {VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO};
-    cpci.stage.stage = VK_SHADER_STAGE_COMPUTE_BIT;
-    cpci.stage.module = module;
-    cpci.stage.pName = "main";
-    cpci.layout = pipeline_layout;
-    VkPipeline pipeline;
-    check(vkCreateComputePipelines(dev, VK_NULL_HANDLE, 1, &cpci, nullptr, &pipeline), "vkCreateComputePipelines");
-    vkDestroyShaderModule(dev, module, nullptr);
-
-    VkDescriptorPoolSize pool_sizes[2] = {{VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, 6}, {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 2}};
-    VkDescriptorPoolCreateInfo dpci{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
-    dpci.maxSets = 1;
-    dpci.poolSizeCount = 2;
-    dpci.pPoolSizes = pool_sizes;
-    VkDescriptorPool descriptor_pool;
-    check(vkCreateDescriptorPool(dev, &dpci, nullptr, &descriptor_pool), "vkCreateDescriptorPool");
-    VkDescriptorSetAllocateInfo dsai{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_ALLOCATE_INFO};
-    dsai.descriptorPool = descriptor_pool;
-    dsai.descriptorSetCount = 1;
-    dsai.pSetLayouts = &set_layout;
-    VkDescriptorSet set;
-    check(vkAllocateDescriptorSets(dev, &dsai, &set), "vkAllocateDescriptorSets");
-    std::array<VkDescriptorImageInfo, kTraced> image_infos{};
-    std::array<VkDescriptorBufferInfo, 2> buffer_infos{{{objects.buffer, 0, VK_WHOLE_SIZE}, {mask_buffer.buffer, 0, VK_WHOLE_SIZE}}};
-    std::array<VkWriteDescriptorSet, 8> writes{};
-    for (std::uint32_t i = 0; i < 8; ++i) {
-        writes[i] = {VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET};
-        writes[i].dstSet = set;
-        writes[i].dstBinding = i;
-        writes[i].descriptorCount = 1;
-        writes[i].descriptorType = bindings[i].descriptorType;
-        if (i < 6) {
-            image_infos[i] = {VK_NULL_HANDLE, images[i].view, VK_IMAGE_LAYOUT_GENERAL};
-            writes[i].pImageInfo = &image_infos[i];
-        } else {
-            writes[i].pBufferInfo = &buffer_infos[i - 6];
-        }
-    }
-    vkUpdateDescriptorSets(dev, 8, writes.data(), 0, nullptr);
 
     // Command buffers: a ring of two, so the CPU records frame n+1 while the GPU runs frame n.
     VkCommandPoolCreateInfo cpoolci{VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO};
     cpoolci.flags = VK_COMMAND_POOL_CREATE_RESET_COMMAND_BUFFER_BIT;
-    cpoolci.queueFamilyIndex = host.family;
+    cpoolci.queueFamilyIndex = host.queue_family;
     VkCommandPool pool;
-    check(vkCreateCommandPool(dev, &cpoolci, nullptr, &pool), "vkCreateCommandPool");
+    bnr::pt::check(vkCreateCommandPool(dev, &cpoolci, nullptr, &pool), "vkCreateCommandPool");
     constexpr std::uint32_t kRing = 2;
     std::array<VkCommandBuffer, kRing> cmds{};
     VkCommandBufferAllocateInfo cbai{VK_STRUCTURE_TYPE_COMMAND_BUFFER_ALLOCATE_INFO};
     cbai.commandPool = pool;
     cbai.commandBufferCount = kRing;
-    check(vkAllocateCommandBuffers(dev, &cbai, cmds.data()), "vkAllocateCommandBuffers");
+    bnr::pt::check(vkAllocateCommandBuffers(dev, &cbai, cmds.data()), "vkAllocateCommandBuffers");
     std::array<VkFence, kRing> fences{};
     for (auto& f : fences) {
         VkFenceCreateInfo fci{VK_STRUCTURE_TYPE_FENCE_CREATE_INFO};
         fci.flags = VK_FENCE_CREATE_SIGNALED_BIT;
-        check(vkCreateFence(dev, &fci, nullptr, &f), "vkCreateFence");
+        bnr::pt::check(vkCreateFence(dev, &fci, nullptr, &f), "vkCreateFence");
     }
 
-    PushConstants pc{};
-    pc.width = static_cast<std::int32_t>(w);
-    pc.height = static_cast<std::int32_t>(h);
-    pc.seed = opt.seed;
-    pc.sampler_kind = opt.sampler == "bnds" ? 1 : 0;
-    pc.max_depth = opt.max_depth;
-    pc.object_count = static_cast<std::int32_t>(scene.size());
-    pc.use_medium = opt.scene == "fog" ? 1 : 0;
-    pc.sigma_t = 0.5f;
-    pc.medium_albedo = 0.85f;
-    pc.mask_width = mask.width();
-    pc.mask_height = mask.height();
-    pc.mask_channels = mask.channels();
-    pc.tan_half_fov = std::tan(0.5f * 38.0f * 3.14159265f / 180.0f);
-    pc.cam_z = 3.8f;
-    pc.use_nee = opt.nee ? 1 : 0;
-    pc.environment = opt.scene == "caustics" ? 0.03f : 0.0f;  // a dim uniform sky where rays escape
-    const float mmin[4] = {-1, -1, -1, 0}, mmax[4] = {1, 1, 1, 0};
-    std::memcpy(pc.medium_min, mmin, sizeof mmin);
-    std::memcpy(pc.medium_max, mmax, sizeof mmax);
-
-    const VkImageSubresourceRange color_range{VK_IMAGE_ASPECT_COLOR_BIT, 0, 1, 0, 1};
-    const VkFormat f32 = VK_FORMAT_R32G32B32A32_SFLOAT;
     double record_ms = 0;
-    bool bnr_recorded = false;
-    int messages_before = 0;
     std::chrono::steady_clock::duration frames_time{};
     {
-        bnr::ExternalDevice ext{host.instance, host.pd, dev, host.family, host.queue, vkGetInstanceProcAddr, vkGetDeviceProcAddr};
-        bnr::Reconstructor reconstructor(bnr::Context::borrow(ext), w, h, mask);
+        Tracer tracer(host.ref(), tc);
+        bnr::ExternalDevice ext{host.instance, host.physical, dev, host.queue_family, host.queue, vkGetInstanceProcAddr,
+                                vkGetDeviceProcAddr};
+        bnr::Reconstructor reconstructor(bnr::Context::borrow(ext), w, h);
         const bnr::Settings settings{};
+        bool bnr_recorded = false;
 
         const auto t_start = std::chrono::steady_clock::now();
         // Frames are recorded `frames_per_submit` at a time into one command buffer (default 1:
@@ -517,46 +235,20 @@ int run(const Options& opt, RunResult* result = nullptr) {
         for (int frame = 0; frame < opt.spp; ++frame) {
             if (cmd == VK_NULL_HANDLE) {
                 slot = submits % kRing;
-                check(vkWaitForFences(dev, 1, &fences[slot], VK_TRUE, UINT64_MAX), "vkWaitForFences");
-                check(vkResetFences(dev, 1, &fences[slot]), "vkResetFences");
+                bnr::pt::check(vkWaitForFences(dev, 1, &fences[slot], VK_TRUE, UINT64_MAX), "vkWaitForFences");
+                bnr::pt::check(vkResetFences(dev, 1, &fences[slot]), "vkResetFences");
                 t_rec = std::chrono::steady_clock::now();
                 cmd = cmds[slot];
-                check(vkResetCommandBuffer(cmd, 0), "vkResetCommandBuffer");
+                bnr::pt::check(vkResetCommandBuffer(cmd, 0), "vkResetCommandBuffer");
                 VkCommandBufferBeginInfo begin{VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO};
                 begin.flags = VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT;
-                check(vkBeginCommandBuffer(cmd, &begin), "vkBeginCommandBuffer");
+                bnr::pt::check(vkBeginCommandBuffer(cmd, &begin), "vkBeginCommandBuffer");
             }
-
-            // The accumulators: UNDEFINED -> GENERAL on the first frame; afterwards, the previous
-            // frame's trace writes and bnr's reads come before this frame's reads and writes.
-            std::array<VkImageMemoryBarrier, kTraced> barriers{};
-            for (int i = 0; i < kTraced; ++i) {
-                VkImageMemoryBarrier& b = barriers[i];
-                b = {VK_STRUCTURE_TYPE_IMAGE_MEMORY_BARRIER};
-                b.srcAccessMask = frame == 0 ? 0 : VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_SHADER_READ_BIT;
-                b.dstAccessMask = VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT;
-                b.oldLayout = frame == 0 ? VK_IMAGE_LAYOUT_UNDEFINED : VK_IMAGE_LAYOUT_GENERAL;
-                b.newLayout = VK_IMAGE_LAYOUT_GENERAL;
-                b.srcQueueFamilyIndex = b.dstQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED;
-                b.image = images[i].image;
-                b.subresourceRange = color_range;
-            }
-            vkCmdPipelineBarrier(cmd, frame == 0 ? VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT : VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
-                                 VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, 0, 0, nullptr, 0, nullptr, kTraced, barriers.data());
 
             // 1 sample per pixel into the running means.
-            pc.frame = frame;
-            vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline);
-            vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline_layout, 0, 1, &set, 0, nullptr);
-            vkCmdPushConstants(cmd, pipeline_layout, VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof(pc), &pc);
-            vkCmdDispatch(cmd, (w + 7) / 8, (h + 7) / 8, 1);
+            tracer.record_frame(cmd);
 
-            // bnr reconstructs the frame so far, in the same command buffer. Its first barrier
-            // orders it after the trace dispatch (the inputs are "in GENERAL when the commands
-            // start"; bnr chains from all earlier compute writes).
-            // With several frames per command buffer, bnr is recorded once, at the end of the batch
-            // (recording it twice in one command buffer trips synchronization validation on
-            // bnr's internal images with this version of the library).
+            // bnr reconstructs the frame so far, in the same command buffer, once per batch.
             const bool last = frame + 1 == opt.spp;
             const bool batch_end = last || (frame + 1) % opt.frames_per_submit == 0;
             if (opt.bnr_every > 0 && (frame + 1) % opt.bnr_every == 0) bnr_due = true;
@@ -564,105 +256,39 @@ int run(const Options& opt, RunResult* result = nullptr) {
             if (snapshot && !batch_end) throw std::runtime_error("snapshots need one frame per submit");
             if (batch_end && (last || bnr_due || snapshot)) {
                 bnr_due = false;
-                VkImageMemoryBarrier to_bnr[kTraced];
-                for (int i = 0; i < kTraced; ++i) {
-                    to_bnr[i] = barriers[i];
-                    to_bnr[i].srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT;
-                    to_bnr[i].dstAccessMask = VK_ACCESS_SHADER_READ_BIT;
-                    to_bnr[i].oldLayout = VK_IMAGE_LAYOUT_GENERAL;
-                }
-                vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, 0, 0,
-                                     nullptr, 0, nullptr, kTraced, to_bnr);
-                bnr::Inputs in;
-                in.mean = {images[0].image, images[0].view, f32, VK_IMAGE_LAYOUT_GENERAL};
-                in.second_moment = {images[1].image, images[1].view, f32, VK_IMAGE_LAYOUT_GENERAL};
-                in.normal_depth = {images[2].image, images[2].view, f32, VK_IMAGE_LAYOUT_GENERAL};
-                in.albedo = {images[3].image, images[3].view, f32, VK_IMAGE_LAYOUT_GENERAL};
-                in.position = {images[4].image, images[4].view, f32, VK_IMAGE_LAYOUT_GENERAL};
-                in.spp = static_cast<float>(frame + 1);
-                in.final_layout = VK_IMAGE_LAYOUT_GENERAL;
+                tracer.record_visibility(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_READ_BIT);
                 bnr::Outputs out;
-                // UNDEFINED only the first time: a later record in the same command buffer must
-                // chain from the previous reconstruction's writes (GENERAL).
-                out.color = {images[6].image, images[6].view, f32, bnr_recorded ? VK_IMAGE_LAYOUT_GENERAL : VK_IMAGE_LAYOUT_UNDEFINED};
+                // UNDEFINED only the first time: a later record must chain from the previous
+                // reconstruction's writes (GENERAL).
+                out.color = {recon_image.image, recon_image.view, VK_FORMAT_R32G32B32A32_SFLOAT,
+                             bnr_recorded ? VK_IMAGE_LAYOUT_GENERAL : VK_IMAGE_LAYOUT_UNDEFINED};
                 out.final_layout = VK_IMAGE_LAYOUT_GENERAL;
-                reconstructor.record(cmd, in, out, settings);
+                reconstructor.record(cmd, tracer.bnr_inputs(), out, settings);
                 bnr_recorded = true;
             }
 
             if (snapshot) {
                 // The accumulators at exactly N samples and bnr's reconstruction of them; the render
-                // goes on in the same images, back in GENERAL after the copies.
-                const int src_images[3] = {0, 1, 6};
-                VkImageMemoryBarrier to_copy[3], back[3];
-                for (int k = 0; k < 3; ++k) {
-                    to_copy[k] = {VK_STRUCTURE_TYPE_IMAGE_MEMORY_BARRIER};
-                    to_copy[k].srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT;
-                    to_copy[k].dstAccessMask = VK_ACCESS_TRANSFER_READ_BIT;
-                    to_copy[k].oldLayout = VK_IMAGE_LAYOUT_GENERAL;
-                    to_copy[k].newLayout = VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL;
-                    to_copy[k].srcQueueFamilyIndex = to_copy[k].dstQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED;
-                    to_copy[k].image = images[src_images[k]].image;
-                    to_copy[k].subresourceRange = color_range;
-                    back[k] = to_copy[k];
-                    back[k].srcAccessMask = 0;  // the copies only read: an execution dependency suffices
-                    back[k].dstAccessMask = VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT;
-                    back[k].oldLayout = VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL;
-                    back[k].newLayout = VK_IMAGE_LAYOUT_GENERAL;
-                }
-                vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_TRANSFER_BIT, 0, 0, nullptr, 0,
-                                     nullptr, 3, to_copy);
-                for (int k = 0; k < 3; ++k) {
-                    VkBufferImageCopy region{};
-                    region.bufferOffset = image_bytes * static_cast<VkDeviceSize>(kImages + 3 * next_snapshot + k);
-                    region.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
-                    region.imageExtent = {w, h, 1};
-                    vkCmdCopyImageToBuffer(cmd, images[src_images[k]].image, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, readback.buffer, 1,
-                                           &region);
-                }
-                VkMemoryBarrier to_host{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
-                to_host.srcAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT;
-                to_host.dstAccessMask = VK_ACCESS_HOST_READ_BIT;
-                vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_HOST_BIT,
-                                     0, 1, &to_host, 0, nullptr, 3, back);
+                // goes on in the same images.
+                record_copies(cmd,
+                              {tracer.image(Tracer::kMean).image, tracer.image(Tracer::kSecondMoment).image, recon_image.image},
+                              readback, kFinalSlots + 3 * next_snapshot, w, h);
                 ++next_snapshot;
             }
-
             if (last) {
-                // The one read-back: every image into the host-visible buffer.
-                std::array<VkImageMemoryBarrier, kImages> to_copy{};
-                for (int i = 0; i < kImages; ++i) {
-                    to_copy[i] = {VK_STRUCTURE_TYPE_IMAGE_MEMORY_BARRIER};
-                    to_copy[i].srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT;
-                    to_copy[i].dstAccessMask = VK_ACCESS_TRANSFER_READ_BIT;
-                    to_copy[i].oldLayout = VK_IMAGE_LAYOUT_GENERAL;
-                    to_copy[i].newLayout = VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL;
-                    to_copy[i].srcQueueFamilyIndex = to_copy[i].dstQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED;
-                    to_copy[i].image = images[i].image;
-                    to_copy[i].subresourceRange = color_range;
-                }
-                vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_TRANSFER_BIT, 0, 0, nullptr, 0,
-                                     nullptr, kImages, to_copy.data());
-                for (int i = 0; i < kImages; ++i) {
-                    VkBufferImageCopy region{};
-                    region.bufferOffset = image_bytes * static_cast<VkDeviceSize>(i);
-                    region.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
-                    region.imageExtent = {w, h, 1};
-                    vkCmdCopyImageToBuffer(cmd, images[i].image, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, readback.buffer, 1, &region);
-                }
-                VkMemoryBarrier to_host{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
-                to_host.srcAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT;
-                to_host.dstAccessMask = VK_ACCESS_HOST_READ_BIT;
-                vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_HOST_BIT, 0, 1, &to_host, 0, nullptr, 0,
-                                     nullptr);
+                // The one final read-back: every image into the host-visible buffer.
+                std::vector<VkImage> all;
+                for (int i = 0; i < Tracer::kImageCount; ++i) all.push_back(tracer.image(static_cast<Tracer::ImageId>(i)).image);
+                all.push_back(recon_image.image);
+                record_copies(cmd, all, readback, 0, w, h);
             }
             if (batch_end) {
-                check(vkEndCommandBuffer(cmd), "vkEndCommandBuffer");
+                bnr::pt::check(vkEndCommandBuffer(cmd), "vkEndCommandBuffer");
                 record_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t_rec).count();
                 VkSubmitInfo si{VK_STRUCTURE_TYPE_SUBMIT_INFO};
                 si.commandBufferCount = 1;
                 si.pCommandBuffers = &cmd;
-                check(vkQueueSubmit(host.queue, 1, &si, fences[slot]), "vkQueueSubmit");
+                bnr::pt::check(vkQueueSubmit(host.queue, 1, &si, fences[slot]), "vkQueueSubmit");
                 cmd = VK_NULL_HANDLE;
                 ++submits;
             }
@@ -672,45 +298,48 @@ int run(const Options& opt, RunResult* result = nullptr) {
                 std::fflush(stdout);
             }
         }
-        check(vkWaitForFences(dev, kRing, fences.data(), VK_TRUE, UINT64_MAX), "vkWaitForFences");
+        bnr::pt::check(vkWaitForFences(dev, kRing, fences.data(), VK_TRUE, UINT64_MAX), "vkWaitForFences");
         frames_time = std::chrono::steady_clock::now() - t_start;
-        messages_before = g_validation_messages;
-    }  // the reconstructor goes before the device
-    (void)bnr_recorded;
-    (void)messages_before;
+    }  // the tracer and the reconstructor go before the device
 
     // ---- outputs
-    const bnr::ImageF m1 = read_image(readback, 0, w, h), m2 = read_image(readback, 1, w, h),
-                      nd = read_image(readback, 2, w, h), albedo = read_image(readback, 3, w, h),
-                      position = read_image(readback, 4, w, h), emission = read_image(readback, 5, w, h),
-                      recon = read_image(readback, 6, w, h);
+    const bnr::ImageF m1 = read_image(readback, Tracer::kMean, w, h), m2 = read_image(readback, Tracer::kSecondMoment, w, h),
+                      nd = read_image(readback, Tracer::kNormalDepth, w, h), albedo = read_image(readback, Tracer::kAlbedo, w, h),
+                      position = read_image(readback, Tracer::kPosition, w, h),
+                      emission = read_image(readback, Tracer::kEmissionId, w, h),
+                      emission_m2 = read_image(readback, Tracer::kEmissionSecondMoment, w, h),
+                      recon = read_image(readback, kRecon, w, h);
     if (result) {
         result->m1 = m1;
         for (std::size_t k = 0; k < snapshot_count; ++k)
-            result->snapshots.push_back(Snapshot{opt.snapshots[k], read_image(readback, kImages + 3 * k, w, h),
-                                                 read_image(readback, kImages + 3 * k + 1, w, h),
-                                                 read_image(readback, kImages + 3 * k + 2, w, h)});
+            result->snapshots.push_back(Snapshot{opt.snapshots[k], read_image(readback, kFinalSlots + 3 * k, w, h),
+                                                 read_image(readback, kFinalSlots + 3 * k + 1, w, h),
+                                                 read_image(readback, kFinalSlots + 3 * k + 2, w, h)});
     }
     if (!opt.inner) {
-    std::filesystem::create_directories(opt.out);
-    bnr::io::ExrImage frame_exr;
-    frame_exr.add(m1, {"R", "G", "B"});
-    for (int c = 0; c < 3; ++c) frame_exr.set(std::string("m2.") + "RGB"[c], plane(m2, c));
-    bnr::io::write_exr(opt.out + "/frame.exr", frame_exr);
-    bnr::io::ExrImage gb;
-    gb.add(nd, {"normal.X", "normal.Y", "normal.Z", "depth"});
-    for (int c = 0; c < 3; ++c) {
-        gb.set(std::string("albedo.") + "RGB"[c], plane(albedo, c));
-        gb.set(std::string("position.") + "XYZ"[c], plane(position, c));
-        gb.set(std::string("emission.") + "RGB"[c], plane(emission, c));
-    }
-    gb.set("object_id", plane(emission, 3));
-    bnr::io::write_exr(opt.out + "/gbuffer.exr", gb);
-    bnr::io::ExrImage out_exr;
-    out_exr.add(recon, {"R", "G", "B"});
-    bnr::io::write_exr(opt.out + "/bnr.exr", out_exr);
-    bnr::io::write_png_preview(opt.out + "/mc.png", m1);
-    bnr::io::write_png_preview(opt.out + "/bnr.png", recon);
+        std::filesystem::create_directories(opt.out);
+        bnr::io::ExrImage frame_exr;
+        frame_exr.add(m1, {"R", "G", "B"});
+        for (int c = 0; c < 3; ++c) {
+            frame_exr.set(std::string("m2.") + "RGB"[c], plane(m2, c));
+            // the frame's own directly visible emission (mean and second moment over its samples)
+            frame_exr.set(std::string("emission.") + "RGB"[c], plane(emission, c));
+            frame_exr.set(std::string("m2.emission.") + "RGB"[c], plane(emission_m2, c));
+        }
+        bnr::io::write_exr(opt.out + "/frame.exr", frame_exr);
+        bnr::io::ExrImage gb;
+        gb.add(nd, {"normal.X", "normal.Y", "normal.Z", "depth"});
+        for (int c = 0; c < 3; ++c) {
+            gb.set(std::string("albedo.") + "RGB"[c], plane(albedo, c));
+            gb.set(std::string("position.") + "XYZ"[c], plane(position, c));
+        }
+        gb.set("object_id", plane(emission, 3));
+        bnr::io::write_exr(opt.out + "/gbuffer.exr", gb);
+        bnr::io::ExrImage out_exr;
+        out_exr.add(recon, {"R", "G", "B"});
+        bnr::io::write_exr(opt.out + "/bnr.exr", out_exr);
+        bnr::io::write_png_preview(opt.out + "/mc.png", m1);
+        bnr::io::write_png_preview(opt.out + "/bnr.png", recon);
     }
 
     // Summary values for the tests: mean luminance of M1 and of bnr's output, non-finite counts,
@@ -738,20 +367,14 @@ int run(const Options& opt, RunResult* result = nullptr) {
     // ---- teardown
     for (auto& fe : fences) vkDestroyFence(dev, fe, nullptr);
     vkDestroyCommandPool(dev, pool, nullptr);
-    vkDestroyDescriptorPool(dev, descriptor_pool, nullptr);
-    vkDestroyPipeline(dev, pipeline, nullptr);
-    vkDestroyPipelineLayout(dev, pipeline_layout, nullptr);
-    vkDestroyDescriptorSetLayout(dev, set_layout, nullptr);
-    host.destroy(objects);
-    host.destroy(mask_buffer);
-    host.destroy(readback);
-    for (auto& img : images) host.destroy(img);
+    bnr::pt::destroy(host.ref(), readback);
+    bnr::pt::destroy(host.ref(), recon_image);
 
     if (!opt.inner)
         std::printf("stats: scene=%s sampler=%s size=%u spp=%d frame_ms=%.3f record_ms=%.3f mean_lum=%.6f bnr_mean_lum=%.6f "
-                "nonfinite=%zu min_rel_var=%.3g validation_messages=%d\n",
-                opt.scene.c_str(), opt.sampler.c_str(), w, opt.spp, total_ms / opt.spp, record_ms / opt.spp, lum, lum_bnr,
-                nonfinite, min_var, g_validation_messages);
+                    "nonfinite=%zu min_rel_var=%.3g validation_messages=%d\n",
+                    opt.scene.c_str(), opt.sampler.c_str(), w, opt.spp, total_ms / opt.spp, record_ms / opt.spp, lum, lum_bnr,
+                    nonfinite, min_var, bnr::pt::HeadlessDevice::validation_messages());
     return nonfinite == 0 ? 0 : 3;
 }
 
@@ -811,7 +434,7 @@ CompareOptions parse_compare(int argc, char** argv) {
         } else
             throw std::runtime_error("compare: unknown option '" + a + "' (see compare --help)");
     }
-    make_scene(o.scene);  // validates the name
+    bnr::pt::make_scene(o.scene);  // validates the name
     if (o.cache.empty()) o.cache = o.out + "/cache";
     return o;
 }
@@ -955,7 +578,7 @@ int run_compare(const CompareOptions& co) {
     }
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     std::printf("\ncompare: scene=%s size=%u ref_spp=%d time_s=%.1f validation_messages=%d out=%s\n", co.scene.c_str(), co.size,
-                co.ref_spp, seconds, g_validation_messages, co.out.c_str());
+                co.ref_spp, seconds, bnr::pt::HeadlessDevice::validation_messages(), co.out.c_str());
     return 0;
 }
 
@@ -975,8 +598,8 @@ int main(int argc, char** argv) {
             validation = opt.validation;
             status = run(opt);
         }
-        if (validation && g_validation_messages > 0) {
-            std::fprintf(stderr, "bnr_pathtracer: %d validation message(s)\n", g_validation_messages);
+        if (validation && bnr::pt::HeadlessDevice::validation_messages() > 0) {
+            std::fprintf(stderr, "bnr_pathtracer: %d validation message(s)\n", bnr::pt::HeadlessDevice::validation_messages());
             status = 2;
         }
     } catch (const std::exception& e) {

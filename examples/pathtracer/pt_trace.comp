@@ -11,6 +11,7 @@ layout(binding = 2, rgba32f) uniform image2D img_normal_depth;
 layout(binding = 3, rgba32f) uniform image2D img_albedo;
 layout(binding = 4, rgba32f) uniform image2D img_position;
 layout(binding = 5, rgba32f) uniform image2D img_emission_id;
+layout(binding = 8, rgba32f) uniform image2D img_emission_m2;  // second moment of the visible emission
 
 struct Object {
     vec4 a;         // sphere: center, radius; box: min corner
@@ -352,6 +353,7 @@ void main() {
         imageStore(img_albedo, px, vec4(g_albedo, 1));
         imageStore(img_position, px, vec4(g_position, 1));
         imageStore(img_emission_id, px, vec4(g_emission, g_id));
+        imageStore(img_emission_m2, px, vec4(g_emission * g_emission, 1));
     } else {
         float w = 1.0 / float(pc.frame + 1);
         vec4 m1 = imageLoad(img_m1, px);
@@ -367,5 +369,7 @@ void main() {
         imageStore(img_position, px, vec4(gp.rgb + (g_position - gp.rgb) * w, 1));
         // object id: the first sample's (an id is not averaged)
         imageStore(img_emission_id, px, vec4(ge.rgb + (g_emission - ge.rgb) * w, ge.a));
+        vec4 ge2 = imageLoad(img_emission_m2, px);
+        imageStore(img_emission_m2, px, vec4(ge2.rgb + (g_emission * g_emission - ge2.rgb) * w, 1));
     }
 }

@@ -1,0 +1,62 @@
+#include "scene.hpp"
+
+#include <stdexcept>
+
+namespace bnr::pt {
+namespace {
+
+SceneObject box(float x0, float y0, float z0, float x1, float y1, float z1, float r, float g, float b, float material = 0,
+                float er = 0, float eg = 0, float eb = 0) {
+    return SceneObject{{x0, y0, z0, 0}, {x1, y1, z1, 1.5f}, {r, g, b, material}, {er, eg, eb, 1}};
+}
+SceneObject sphere(float x, float y, float z, float radius, float r, float g, float b, float material, float ior = 1.5f) {
+    return SceneObject{{x, y, z, radius}, {0, 0, 0, ior}, {r, g, b, material}, {0, 0, 0, 0}};
+}
+
+// The Cornell room: [-1, 1]^3, open towards +z where the camera is.
+std::vector<SceneObject> cornell_room(bool with_boxes) {
+    const float t = 0.05f;  // wall thickness (outside the room)
+    std::vector<SceneObject> o;
+    o.push_back(box(-1 - t, -1, -1, -1, 1, 1, 0.63f, 0.065f, 0.05f));         // left: red
+    o.push_back(box(1, -1, -1, 1 + t, 1, 1, 0.14f, 0.45f, 0.091f));           // right: green
+    o.push_back(box(-1 - t, -1 - t, -1, 1 + t, -1, 1, 0.73f, 0.73f, 0.73f));  // floor
+    o.push_back(box(-1 - t, 1, -1, 1 + t, 1 + t, 1, 0.73f, 0.73f, 0.73f));    // ceiling
+    o.push_back(box(-1 - t, -1 - t, -1 - t, 1 + t, 1 + t, -1, 0.73f, 0.73f, 0.73f));  // back
+    // the area light: a thin panel slightly below the ceiling, visible to the camera
+    o.push_back(box(-0.3f, 0.94f, -0.3f, 0.3f, 0.95f, 0.3f, 0.78f, 0.78f, 0.78f, 0, 17.0f, 12.0f, 4.0f));
+    if (with_boxes) {
+        o.push_back(box(-0.65f, -1, -0.7f, -0.05f, 0.2f, -0.1f, 0.73f, 0.73f, 0.73f));  // tall box
+        o.push_back(box(0.1f, -1, -0.1f, 0.7f, -0.4f, 0.5f, 0.73f, 0.73f, 0.73f));     // short box
+    }
+    return o;
+}
+
+}  // namespace
+
+const std::vector<std::string>& scene_names() {
+    static const std::vector<std::string> names = {"cornell", "fog", "caustics"};
+    return names;
+}
+
+Scene make_scene(const std::string& name) {
+    Scene s;
+    s.name = name;
+    if (name == "cornell" || name == "fog") {
+        s.objects = cornell_room(true);
+        s.medium = name == "fog";
+        return s;
+    }
+    if (name == "caustics") {
+        s.objects.push_back(box(-4, -1.05f, -4, 4, -1, 4, 0.8f, 0.8f, 0.8f, 2));    // checkered floor
+        s.objects.push_back(box(-4, -1.05f, -2.05f, 4, 4, -2, 0.5f, 0.5f, 0.55f));  // back wall
+        s.objects.push_back(sphere(0.0f, -0.4f, -0.2f, 0.6f, 1, 1, 1, 1, 1.5f));    // glass sphere
+        s.objects.push_back(box(0.5f, 1.6f, -0.2f, 0.9f, 1.62f, 0.2f, 0.8f, 0.8f, 0.8f, 0, 60, 56, 50));  // small light
+        s.environment = 0.03f;  // a dim sky where rays escape
+        return s;
+    }
+    std::string valid;
+    for (const auto& n : scene_names()) valid += (valid.empty() ? "" : ", ") + n;
+    throw std::runtime_error("unknown scene '" + name + "' (" + valid + ")");
+}
+
+}  // namespace bnr::pt
