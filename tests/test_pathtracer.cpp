@@ -108,6 +108,20 @@ void check_outputs(const PtRun& r, int size) {
         }
     }
     EXPECT_EQ(violations, 0) << "pixels with M2 < M1^2";
+    // The frame's visible emission is a part of every sample: 0 <= mean e <= M1, and its share of
+    // M2, mean(L^2 - (L - e)^2) = mean(e (2L - e)), lies in [0, M2].
+    int emission_violations = 0;
+    for (const char* c : {"R", "G", "B"}) {
+        const auto& m1 = frame.channel(c);
+        const auto& m2 = frame.channel(std::string("m2.") + c);
+        const auto& e1 = frame.channel(std::string("emission.") + c);
+        const auto& e2 = frame.channel(std::string("m2.emission.") + c);
+        for (std::size_t i = 0; i < m1.size(); ++i) {
+            const float tol1 = 1e-5f * std::max(1.0f, m1[i]), tol2 = 1e-5f * std::max(1.0f, m2[i]);
+            if (e1[i] < 0 || e1[i] > m1[i] + tol1 || e2[i] < -tol2 || e2[i] > m2[i] + tol2) ++emission_violations;
+        }
+    }
+    EXPECT_EQ(emission_violations, 0) << "pixels whose visible emission is not a part of their radiance";
 }
 
 void expect_close(double a, double b, double rel, const std::string& what) {
@@ -127,9 +141,32 @@ void validation_run(const std::string& name, const std::string& args) {
 TEST(PathtracerValidation, Cornell) { validation_run("cornell", "--scene cornell"); }
 TEST(PathtracerValidation, Fog) { validation_run("fog", "--scene fog"); }
 TEST(PathtracerValidation, Caustics) { validation_run("caustics", "--scene caustics"); }
+TEST(PathtracerValidation, Textures) { validation_run("textures", "--scene textures"); }
 TEST(PathtracerValidation, CornellBnds) { validation_run("cornell_bnds", "--scene cornell --sampler bnds"); }
 TEST(PathtracerValidation, CornellNoNee) { validation_run("cornell_no_nee", "--scene cornell --nee off --bnr-every 2"); }
 // several frames, each with its reconstruction, in one command buffer
+// The emission-only pass (what a renderer's G-buffer pass gives) converges to the expected visible
+// emission of the full render's own samples; in the fog only unscattered camera rays see the light,
+// which the emission-only pass accounts for with the medium's transmittance.
+void expect_emission_pass_matches(const std::string& scene) {
+    const PtRun full = run_pathtracer("emission_full_" + scene, "--size 32 --spp 256 --seed 5 --scene " + scene);
+    const PtRun only = run_pathtracer("emission_only_" + scene, "--size 32 --spp 64 --seed 6 --emission-only --scene " + scene);
+    ASSERT_EQ(full.rc, 0) << full.output;
+    ASSERT_EQ(only.rc, 0) << only.output;
+    const bnr::io::ExrImage frame = bnr::io::read_exr(full.dir + "/frame.exr");
+    double e = 0;
+    const auto& r = frame.channel("emission.R");
+    const auto& g = frame.channel("emission.G");
+    const auto& b = frame.channel("emission.B");
+    for (std::size_t i = 0; i < r.size(); ++i) e += 0.2126 * r[i] + 0.7152 * g[i] + 0.0722 * b[i];
+    e /= double(r.size());
+    ASSERT_GT(e, 0.0);
+    expect_close(only.mean_lum, e, scene == "fog" ? 0.05 : 0.02, scene + ": emission-only mean vs the frame's visible emission");
+    EXPECT_LT(only.mean_lum, 0.9 * full.mean_lum) << "the emission pass must not contain the reflected light";
+}
+TEST(Pathtracer, EmissionOnlyPassMatchesVisibleEmissionCornell) { expect_emission_pass_matches("cornell"); }
+TEST(Pathtracer, EmissionOnlyPassMatchesVisibleEmissionFog) { expect_emission_pass_matches("fog"); }
+
 TEST(PathtracerValidation, FramesPerSubmit) { validation_run("frames_per_submit", "--scene cornell --frames-per-submit 3"); }
 
 TEST(Pathtracer, ConvergesAcrossSampleCountsSeedsAndSamplers) {

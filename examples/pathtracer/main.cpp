@@ -8,7 +8,7 @@
 //
 //   bnr_pathtracer --scene cornell|fog|caustics --size 256 --spp 64 --out DIR
 //                  [--sampler white|bnds] [--seed S] [--max-depth 6] [--bnr-every K] [--frames-per-submit F]
-//                  [--nee on|off] [--validation] [--quiet]
+//                  [--nee on|off] [--emission-only] [--validation] [--quiet]
 //   bnr_pathtracer compare [--scene cornell] [--size 128] [--spp 4,16] [--ref-spp 1024] [--out bnr-compare]
 //                  [--cache DIR]   (MC | BNDS | MC + bnr against a cached reference; see README.md)
 //
@@ -52,6 +52,7 @@ struct Options {
     bool validation = false;
     bool quiet = false;
     bool nee = true;  // next-event estimation at diffuse vertices
+    bool emission_only = false;  // only the directly visible emission (a G-buffer emission pass)
     int frames_per_submit = 1;
     // Used by `compare` (not command-line options of the plain mode):
     std::vector<int> snapshots;     // frame counts N at which M1, M2 and bnr's output are read back
@@ -99,6 +100,7 @@ Options parse(int argc, char** argv) {
         else if (a == "--frames-per-submit") o.frames_per_submit = integer(1, 1024);
         else if (a == "--validation") o.validation = true;
         else if (a == "--quiet") o.quiet = true;
+        else if (a == "--emission-only") o.emission_only = true;
         else if (a == "--nee") {
             const std::string v = value();
             if (v != "on" && v != "off") throw std::runtime_error("--nee: on or off, got '" + v + "'");
@@ -109,7 +111,7 @@ Options parse(int argc, char** argv) {
                 "usage: bnr_pathtracer [--scene cornell|fog|caustics] [--size N] [--spp K] [--out DIR]\n"
                 "                      [--sampler white|bnds] [--seed S] [--max-depth D] [--bnr-every K]\n"
                 "                      [--frames-per-submit F]\n"
-                "                      [--nee on|off] [--validation] [--quiet]\n"
+                "                      [--nee on|off] [--emission-only] [--validation] [--quiet]\n"
                 "       bnr_pathtracer compare --help\n");
             std::exit(0);
         } else
@@ -185,6 +187,7 @@ int run(const Options& opt, RunResult* result = nullptr) {
     tc.seed = opt.seed;
     tc.max_depth = opt.max_depth;
     tc.nee = opt.nee;
+    tc.emission_only = opt.emission_only;
 
     // Read-back slots: the tracer's images and bnr's output, then per snapshot M1, M2 and bnr's output.
     constexpr std::size_t kRecon = Tracer::kImageCount, kFinalSlots = Tracer::kImageCount + 1;
@@ -482,6 +485,34 @@ void write_side_by_side(const std::string& path, const std::vector<const bnr::Im
     bnr::io::write_png(path, W, H, 3, px);
 }
 
+// The fraction of pixels with a negative channel and the mean luminance (RGB, 3 or 4 channels).
+struct PixelStats {
+    double negative_fraction = 0, mean_luminance = 0;
+};
+PixelStats pixel_stats(const bnr::ImageF& img) {
+    PixelStats s;
+    const auto ch = static_cast<std::size_t>(img.channels);
+    std::size_t negative = 0;
+    for (std::size_t i = 0; i < img.pixel_count(); ++i) {
+        const float* p = &img.data[i * ch];
+        if (p[0] < 0 || p[1] < 0 || p[2] < 0) ++negative;
+        s.mean_luminance += 0.2126 * p[0] + 0.7152 * p[1] + 0.0722 * p[2];
+    }
+    s.negative_fraction = double(negative) / double(img.pixel_count());
+    s.mean_luminance /= double(img.pixel_count());
+    return s;
+}
+
+// Writes `text` to `path` through a temporary file and a rename (never a half-written file).
+void write_text_file(const std::string& path, const std::string& text) {
+    const std::string tmp = path + ".tmp";
+    FILE* f = std::fopen(tmp.c_str(), "wb");
+    if (!f) throw std::runtime_error("cannot write " + tmp);
+    const bool ok = std::fwrite(text.data(), 1, text.size(), f) == text.size();
+    if (std::fclose(f) != 0 || !ok) throw std::runtime_error("cannot write " + tmp);
+    std::filesystem::rename(tmp, path);
+}
+
 int run_compare(const CompareOptions& co) {
     const auto t0 = std::chrono::steady_clock::now();
     std::filesystem::create_directories(co.out);
@@ -543,8 +574,11 @@ int run_compare(const CompareOptions& co) {
     }
 
     const int tile = bnr::analysis::effective_tile(static_cast<int>(co.size), static_cast<int>(co.size), 64);
-    std::printf("\n%-6s %-6s %12s %12s %8s %8s %10s %9s\n", "N", "method", "mse", "pmse_s1", "lf_025", "mse/mc", "pmse_s1/mc",
-                "lf_025/mc");
+    std::printf("\n%-6s %-6s %12s %12s %8s %8s %10s %9s %8s %8s\n", "N", "method", "mse", "pmse_s1", "lf_025", "mse/mc", "pmse_s1/mc",
+                "lf_025/mc", "neg_px", "energy");
+    std::string json = "{\n  \"scene\": \"" + co.scene + "\",\n  \"size\": " + std::to_string(co.size) +
+                       ",\n  \"ref_spp\": " + std::to_string(co.ref_spp) + ",\n  \"rows\": [";
+    bool first_row = true;
     for (std::size_t k = 0; k < co.spp.size(); ++k) {
         const int n = co.spp[k];
         const bnr::ImageF mc = rgb_of(renders[0].snapshots[k].m1);
@@ -570,12 +604,26 @@ int run_compare(const CompareOptions& co) {
             curve.b = colours[j][2];
             curve.label = names[j];
             curves.push_back(std::move(curve));
-            std::printf("%-6d %-6s %12.5g %12.5g %8.4f %8.3f %10.3f %9.3f\n", n, names[j], m[j].mse, m[j].pmse_s1, m[j].lf_025,
-                        m[j].mse / m[0].mse, m[j].pmse_s1 / m[0].pmse_s1, m[j].lf_025 / m[0].lf_025);
+            const PixelStats ps = pixel_stats(*methods[j]), ps_mc = pixel_stats(mc);
+            const double energy = ps.mean_luminance / ps_mc.mean_luminance - 1.0;  // against the MC input
+            std::printf("%-6d %-6s %12.5g %12.5g %8.4f %8.3f %10.3f %9.3f %7.2f%% %+7.2f%%\n", n, names[j], m[j].mse, m[j].pmse_s1,
+                        m[j].lf_025, m[j].mse / m[0].mse, m[j].pmse_s1 / m[0].pmse_s1, m[j].lf_025 / m[0].lf_025,
+                        100.0 * ps.negative_fraction, 100.0 * energy);
+            char row[512];
+            std::snprintf(row, sizeof row,
+                          "%s\n    {\"n\": %d, \"method\": \"%s\", \"mse\": %.6g, \"pmse_s1\": %.6g, \"pmse_s1_48\": %.6g, "
+                          "\"pmse_s2\": %.6g, \"lf_010\": %.6g, \"lf_025\": %.6g, \"hf_lf_db\": %.6g, \"negative_fraction\": %.6g, "
+                          "\"energy\": %.6g}",
+                          first_row ? "" : ",", n, names[j], m[j].mse, m[j].pmse_s1, m[j].pmse_s1_48, m[j].pmse_s2, m[j].lf_010,
+                          m[j].lf_025, m[j].hf_lf_db, ps.negative_fraction, energy);
+            json += row;
+            first_row = false;
         }
         const int pw = 640, ph = 400;
         bnr::io::write_png(co.out + "/spectra" + suffix + ".png", pw, ph, 3, bnr::analysis::plot_radial_spectra(curves, tile, pw, ph));
     }
+    json += "\n  ]\n}\n";
+    write_text_file(co.out + "/metrics.json", json);
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     std::printf("\ncompare: scene=%s size=%u ref_spp=%d time_s=%.1f validation_messages=%d out=%s\n", co.scene.c_str(), co.size,
                 co.ref_spp, seconds, bnr::pt::HeadlessDevice::validation_messages(), co.out.c_str());

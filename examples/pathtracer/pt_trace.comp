@@ -11,12 +11,12 @@ layout(binding = 2, rgba32f) uniform image2D img_normal_depth;
 layout(binding = 3, rgba32f) uniform image2D img_albedo;
 layout(binding = 4, rgba32f) uniform image2D img_position;
 layout(binding = 5, rgba32f) uniform image2D img_emission_id;
-layout(binding = 8, rgba32f) uniform image2D img_emission_m2;  // second moment of the visible emission
+layout(binding = 8, rgba32f) uniform image2D img_emission_m2;  // the visible emission's share of M2 (see below)
 
 struct Object {
     vec4 a;         // sphere: center, radius; box: min corner
     vec4 b;         // box: max corner; w: index of refraction (dielectric)
-    vec4 albedo;    // rgb, w: material (0 diffuse, 1 dielectric, 2 checkered diffuse)
+    vec4 albedo;    // rgb, w: material (0 diffuse, 1 dielectric, 2 checkered diffuse, 3 fine checkered diffuse)
     vec4 emission;  // rgb, w: shape (0 sphere, 1 box)
 };
 layout(std430, binding = 6) readonly buffer Objects { Object objects[]; };
@@ -40,7 +40,7 @@ layout(push_constant) uniform Params {
     float cam_z;
     float environment;  // uniform radiance of escaping rays
     int use_nee;        // next-event estimation at diffuse vertices (emitters: boxes lit on their -y face)
-    int pad1;
+    int emission_only;  // only the directly visible emission, times the medium's transmittance (no bounces)
     int pad2;
     int pad3;
     vec4 medium_min;
@@ -227,8 +227,9 @@ vec3 direct_light(vec3 p, vec3 n, bool in_medium, float u_pick, float u1, float 
 
 vec3 surface_albedo(int id, vec3 p) {
     vec3 a = objects[id].albedo.rgb;
-    if (int(objects[id].albedo.w + 0.5) == 2) {
-        ivec3 c = ivec3(floor(p * 4.0));
+    int material = int(objects[id].albedo.w + 0.5);
+    if (material == 2 || material == 3) {  // checkered: 4 or (high-frequency) 16 checks per unit
+        ivec3 c = ivec3(floor(p * (material == 3 ? 16.0 : 4.0)));
         if (((c.x + c.y + c.z) & 1) != 0) a *= 0.2;
     }
     return a;
@@ -260,7 +261,6 @@ void main() {
 
     vec3 radiance = vec3(0);
     vec3 throughput = vec3(1);
-    bool first = true;
     bool count_emission = true;  // camera ray, specular bounce or medium scattering: no NEE covered it
     vec3 g_normal = -dir, g_albedo = vec3(0), g_position = origin + FAR * dir, g_emission = vec3(0);
     float g_depth = FAR;
@@ -268,6 +268,24 @@ void main() {
 
     for (int depth = 0; depth < pc.max_depth; ++depth) {
         Hit h = trace(origin, dir);
+        if (pc.emission_only != 0) {
+            // The expected visible emission of this camera ray: what a renderer's G-buffer pass gives.
+            vec3 e0 = h.id < 0 ? vec3(pc.environment) : emitted(h.id, h.n);
+            radiance = e0 * transmittance(origin, dir, h.t);
+            g_emission = radiance;
+            if (h.id < 0) break;
+        }
+        if (depth == 0 && h.id >= 0) {
+            // The G-buffer: the camera ray's first surface, whether or not the medium scatters first.
+            vec3 p0 = origin + h.t * dir;
+            int material0 = int(objects[h.id].albedo.w + 0.5);
+            g_normal = h.n;
+            g_depth = max(pc.cam_z - p0.z, 1e-3);  // linear depth along the view axis
+            g_albedo = material0 == 1 ? vec3(1) : surface_albedo(h.id, p0);
+            g_position = p0;
+            g_id = float(h.id);
+        }
+        if (pc.emission_only != 0) break;
         float u_dist = rnd();
         float u_choice = rnd();
         float u1 = rnd(), u2 = rnd();
@@ -296,6 +314,7 @@ void main() {
         }
         if (h.id < 0) {
             radiance += throughput * pc.environment;
+            if (depth == 0) g_emission = vec3(pc.environment);  // the sky, seen directly
             break;
         }
 
@@ -303,15 +322,9 @@ void main() {
         vec3 e = emitted(h.id, h.n);
         vec3 alb = surface_albedo(h.id, p);
         int material = int(objects[h.id].albedo.w + 0.5);
-        if (first) {
-            first = false;
-            g_normal = h.n;
-            g_depth = max(pc.cam_z - p.z, 1e-3);  // linear depth along the view axis
-            g_albedo = material == 1 ? vec3(1) : alb;
-            g_position = p;
-            g_emission = e;
-            g_id = float(h.id);
-        }
+        // The directly visible emission of this sample: what the camera ray adds at its first
+        // surface when it gets there unscattered (throughput 1).
+        if (depth == 0) g_emission = e;
         if (count_emission || pc.use_nee == 0) radiance += throughput * e;
 
         if (material == 1) {
@@ -345,6 +358,11 @@ void main() {
 
     // Running means over the samples 0..frame.
     vec3 r2 = radiance * radiance;
+    // The emission's share of the second moment, L^2 - (L - e)^2 = e^2 + 2 e (L - e): with it,
+    // M2 minus this image is exactly the second moment of the non-emitted radiance, also where the
+    // emitter's surface reflects light.
+    vec3 rest = radiance - g_emission;
+    vec3 e2 = r2 - rest * rest;
     vec4 nd = vec4(g_normal, g_depth);
     if (pc.frame == 0) {
         imageStore(img_m1, px, vec4(radiance, 1));
@@ -353,7 +371,7 @@ void main() {
         imageStore(img_albedo, px, vec4(g_albedo, 1));
         imageStore(img_position, px, vec4(g_position, 1));
         imageStore(img_emission_id, px, vec4(g_emission, g_id));
-        imageStore(img_emission_m2, px, vec4(g_emission * g_emission, 1));
+        imageStore(img_emission_m2, px, vec4(e2, 1));
     } else {
         float w = 1.0 / float(pc.frame + 1);
         vec4 m1 = imageLoad(img_m1, px);
@@ -370,6 +388,6 @@ void main() {
         // object id: the first sample's (an id is not averaged)
         imageStore(img_emission_id, px, vec4(ge.rgb + (g_emission - ge.rgb) * w, ge.a));
         vec4 ge2 = imageLoad(img_emission_m2, px);
-        imageStore(img_emission_m2, px, vec4(ge2.rgb + (g_emission * g_emission - ge2.rgb) * w, 1));
+        imageStore(img_emission_m2, px, vec4(ge2.rgb + (e2 - ge2.rgb) * w, 1));
     }
 }

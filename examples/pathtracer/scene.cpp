@@ -34,7 +34,7 @@ std::vector<SceneObject> cornell_room(bool with_boxes) {
 }  // namespace
 
 const std::vector<std::string>& scene_names() {
-    static const std::vector<std::string> names = {"cornell", "fog", "caustics"};
+    static const std::vector<std::string> names = {"cornell", "fog", "caustics", "textures"};
     return names;
 }
 
@@ -52,6 +52,28 @@ Scene make_scene(const std::string& name) {
         s.objects.push_back(sphere(0.0f, -0.4f, -0.2f, 0.6f, 1, 1, 1, 1, 1.5f));    // glass sphere
         s.objects.push_back(box(0.5f, 1.6f, -0.2f, 0.9f, 1.62f, 0.2f, 0.8f, 0.8f, 0.8f, 0, 60, 56, 50));  // small light
         s.environment = 0.03f;  // a dim sky where rays escape
+        return s;
+    }
+    if (name == "textures") {
+        // High-frequency texture and many geometric edges: a finely checkered floor and back wall
+        // (16 checks per unit: a few pixels per check at 128 px), a grid of small blocks of varying
+        // heights and colours, three spheres, a visible area light and a dim sky.
+        s.objects.push_back(box(-3, -1.05f, -3, 3, -1, 3, 0.8f, 0.75f, 0.7f, 3));          // floor
+        s.objects.push_back(box(-3, -1.05f, -1.55f, 3, 3, -1.5f, 0.6f, 0.65f, 0.7f, 3));  // back wall
+        const float colours[5][3] = {{0.75f, 0.2f, 0.15f}, {0.2f, 0.6f, 0.25f}, {0.2f, 0.3f, 0.75f},
+                                     {0.8f, 0.7f, 0.2f}, {0.7f, 0.7f, 0.7f}};
+        for (int i = 0; i < 5; ++i)
+            for (int j = 0; j < 4; ++j) {
+                const float x = -1.0f + 0.5f * float(i), z = -1.1f + 0.55f * float(j);
+                const float height = 0.15f + 0.12f * float((i * 3 + j * 2) % 5);
+                const float* c = colours[(i + 2 * j) % 5];
+                s.objects.push_back(box(x - 0.11f, -1, z - 0.11f, x + 0.11f, -1 + height, z + 0.11f, c[0], c[1], c[2]));
+            }
+        s.objects.push_back(sphere(-0.75f, -0.75f, -0.6f, 0.25f, 0.9f, 0.9f, 0.9f, 0));
+        s.objects.push_back(sphere(0.3f, -0.82f, 0.25f, 0.18f, 1, 1, 1, 1, 1.5f));
+        s.objects.push_back(sphere(0.85f, -0.78f, -0.9f, 0.22f, 0.3f, 0.5f, 0.8f, 2));
+        s.objects.push_back(box(-0.5f, 1.5f, -0.6f, 0.5f, 1.52f, 0.2f, 0.8f, 0.8f, 0.8f, 0, 12, 11, 9));  // area light
+        s.environment = 0.15f;
         return s;
     }
     std::string valid;

@@ -11,7 +11,7 @@ namespace bnr::pt {
 struct SceneObject {
     float a[4];         // sphere: centre, radius; box: min corner
     float b[4];         // box: max corner; w: index of refraction (dielectric)
-    float albedo[4];    // rgb; w: material (0 diffuse, 1 dielectric, 2 checkered diffuse)
+    float albedo[4];    // rgb; w: material (0 diffuse, 1 dielectric, 2 checkered, 3 finely checkered diffuse)
     float emission[4];  // rgb; w: shape (0 sphere, 1 box)
 };
 

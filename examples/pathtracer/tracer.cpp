@@ -19,7 +19,7 @@ struct PushConstants {
     float sigma_t, medium_albedo;
     std::int32_t mask_width, mask_height, mask_channels;
     float tan_half_fov, cam_z, environment;
-    std::int32_t use_nee, pad1, pad2, pad3;
+    std::int32_t use_nee, emission_only, pad2, pad3;
     float medium_min[4];
     float medium_max[4];
 };
@@ -179,6 +179,7 @@ void Tracer::record_frame(VkCommandBuffer cmd) {
     pc.cam_z = scene_.camera_z;
     pc.environment = scene_.environment;
     pc.use_nee = config_.nee ? 1 : 0;
+    pc.emission_only = config_.emission_only ? 1 : 0;
     for (int c = 0; c < 3; ++c) {
         pc.medium_min[c] = scene_.medium_min[c];
         pc.medium_max[c] = scene_.medium_max[c];

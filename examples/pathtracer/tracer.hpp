@@ -28,6 +28,9 @@ struct TracerConfig {
     std::uint32_t seed = 1;
     int max_depth = 6;  // path vertices after the camera
     bool nee = true;    // next-event estimation at diffuse vertices
+    // Trace only the directly visible emission of the camera rays (times the medium's
+    // transmittance), no bounces: the converged emission image a renderer's G-buffer pass gives.
+    bool emission_only = false;
 };
 
 class Tracer {
