@@ -25,6 +25,12 @@ averaged. The row "mean" averages the per-scene values (ratios included) over th
 The reconstruction command is a template with {input}, {gbuffer}, {spp}, {output} (and {scene},
 {seed}); --extra is appended to it (split like a shell would). --identity replaces it with a copy of
 the MC input, which must give ratios of exactly 1 (a self-test of this script).
+
+Emission inputs: render_scenes.py writes emission.R/G/B and m2.emission.R/G/B into the frames and
+emission.R/G/B into the G-buffer; bnr finds them by name. By default the files are passed as they
+are (with emission); --no-emission passes copies without those channels (written once per run under
+<work>/<scene>/no_emission/, every other channel bit for bit), so the two runs differ only in the
+emission inputs. The lines of the command's output that mention "emission" are kept in the JSON.
 """
 
 import argparse
@@ -45,6 +51,9 @@ DEFAULT_CMD = ("build/examples/cli/bnr reconstruct --input {input} --gbuffer {gb
                "--spp {spp} -o {output}")
 LUM = np.array([0.2126, 0.7152, 0.0722])
 FRAME_RE = re.compile(r"frame_n(\d+)_s(\d+)\.exr$")
+EMISSION_RE = re.compile(r"^(m2\.)?emission\.")  # emission.R/G/B, m2.emission.R/G/B
+# "emission" in the command's output, but not inside a path (.../no_emission/..., bnr_noemission)
+EMISSION_WORD_RE = re.compile(r"(?<![A-Za-z_/-])emission", re.IGNORECASE)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -70,6 +79,24 @@ def read_exr(path):
     if a.ndim == 2:
         a = a[..., None]
     return {n: a[..., i].astype(np.float64) for i, n in enumerate(names)}
+
+
+def write_exr(path, ch):
+    """Writes {name: HxW array} as float32 (temp file, then rename)."""
+    mi = _mitsuba()
+    names = list(ch)
+    a = np.ascontiguousarray(np.stack([ch[n] for n in names], -1), dtype=np.float32)
+    tmp = path + ".tmp.exr"
+    mi.Bitmap(a, pixel_format=mi.Bitmap.PixelFormat.MultiChannel, channel_names=names).write(tmp)
+    os.replace(tmp, path)
+
+
+def strip_emission(src, dst):
+    """Copies src to dst without its emission channels; returns the names removed."""
+    ch = read_exr(src)
+    gone = [n for n in ch if EMISSION_RE.match(n)]
+    write_exr(dst, {n: v for n, v in ch.items() if n not in gone})
+    return gone
 
 
 def rgb(ch, path=""):
@@ -156,6 +183,7 @@ def metrics(img, ref_y, mc_in, sigma_mc):
 # ---------------------------------------------------------------------------------------------
 
 def reconstruct(args, scene, frame, gbuffer, n, seed, out):
+    args.emission_messages = []
     if args.identity:
         shutil.copyfile(frame, out)
         return 0.0
@@ -172,6 +200,8 @@ def reconstruct(args, scene, frame, gbuffer, n, seed, out):
         raise SystemExit(1)
     if p.stderr.strip() and args.verbose:
         sys.stderr.write(p.stderr)
+    args.emission_messages = sorted({ln.strip() for ln in (p.stdout + p.stderr).splitlines()
+                                     if EMISSION_WORD_RE.search(ln)})
     return dt
 
 
@@ -184,6 +214,13 @@ def evaluate_scene(args, scene):
     gbuffer = os.path.join(sdir, "gbuffer.exr")
     odir = os.path.join(args.work, scene)
     os.makedirs(odir, exist_ok=True)
+    stripped = {}
+    if not args.emission:
+        sdir_ne = os.path.join(odir, "no_emission")
+        os.makedirs(sdir_ne, exist_ok=True)
+        g_ne = os.path.join(sdir_ne, "gbuffer.exr")
+        stripped["gbuffer.exr"] = strip_emission(gbuffer, g_ne)
+        gbuffer = g_ne
     frames = []
     for p in sorted(glob.glob(os.path.join(sdir, "frame_n*_s*.exr"))):
         mt = FRAME_RE.search(os.path.basename(p))
@@ -194,14 +231,20 @@ def evaluate_scene(args, scene):
     per_frame, by_n = {}, {}
     for n, seed, p in sorted(frames):
         out = os.path.join(odir, f"out_n{n}_s{seed}.exr")
-        dt = reconstruct(args, scene, p, gbuffer, n, seed, out)
+        src = p
+        if not args.emission:
+            src = os.path.join(odir, "no_emission", os.path.basename(p))
+            stripped[os.path.basename(p)] = strip_emission(p, src)
+        dt = reconstruct(args, scene, src, gbuffer, n, seed, out)
         mc = rgb(read_exr(p), p)
         ours = rgb(read_exr(out), out)
         if ours.shape != mc.shape:
             raise SystemExit(f"{out}: size {ours.shape} differs from the input's {mc.shape}")
         sigma_mc = np.sqrt(ref_var / n) @ LUM
         r = {"n": n, "seed": seed, "time_s": round(dt, 3),
-             "mc": metrics(mc, ref_y, mc, sigma_mc), "ours": metrics(ours, ref_y, mc, sigma_mc)}
+             "mc": metrics(mc, ref_y, mc, sigma_mc), "ours": metrics(ours, ref_y, mc, sigma_mc),
+             "emission_inputs": args.emission and has_emission(p),
+             "cli_emission_messages": args.emission_messages}
         per_frame[os.path.basename(p)] = r
         by_n.setdefault(n, []).append(r)
         if args.verbose:
@@ -222,7 +265,11 @@ def evaluate_scene(args, scene):
         s["nonfinite_ours"] = int(sum(r["ours"]["nonfinite"] for r in rs))
         s["time_s"] = float(np.mean([r["time_s"] for r in rs]))
         summary[n] = s
-    return {"per_frame": per_frame, "per_n": summary}
+    return {"per_frame": per_frame, "per_n": summary, "stripped_channels": stripped}
+
+
+def has_emission(path):
+    return any(EMISSION_RE.match(n) for n in read_exr(path))
 
 
 COLUMNS = [("MSE ratio", "mse_ratio", "{:.4f}"), ("pMSE ratio σ=1", "pmse_ratio", "{:.4f}"),
@@ -266,14 +313,19 @@ def main():
     ap.add_argument("--extra", default="", help="extra arguments appended to the command")
     ap.add_argument("--identity", action="store_true",
                     help="stand-in reconstruction: copy the MC input (ratios must be exactly 1)")
+    ap.add_argument("--emission", action=argparse.BooleanOptionalAction, default=True,
+                    help="pass the frames' and G-buffer's emission channels to the command "
+                         "(default); --no-emission: copies without them")
     ap.add_argument("--work", default="",
-                    help="where the reconstructions go (default /tmp/bnr-eval/<identity|bnr>)")
+                    help="where the reconstructions go (default /tmp/bnr-eval/<identity|bnr>, "
+                         "with --no-emission <identity|bnr>_noemission)")
     ap.add_argument("--json", default="", help="write all results to this JSON file")
     ap.add_argument("--verbose", "-v", action="store_true")
     args = ap.parse_args()
     args.spp = [int(s) for s in args.spp.split(",") if s.strip()]
     if not args.work:
-        args.work = os.path.join("/tmp/bnr-eval", "identity" if args.identity else "bnr")
+        args.work = os.path.join("/tmp/bnr-eval", ("identity" if args.identity else "bnr")
+                                 + ("" if args.emission else "_noemission"))
     if not args.identity:
         prog = shlex.split(args.cmd)[0]
         if not (shutil.which(prog) or os.path.exists(os.path.join(REPO, prog))):
@@ -286,12 +338,19 @@ def main():
     md, mean = table(results)
     print(md)
     what = "identity stand-in" if args.identity else (args.cmd + " " + args.extra).strip()
-    print(f"\n({what}; {time.time() - t:.1f} s)")
+    print(f"\n({what}; emission inputs {'passed' if args.emission else 'stripped'}; "
+          f"{time.time() - t:.1f} s)")
+    msgs = sorted({m for r in results.values() for f in r["per_frame"].values()
+                   for m in f["cli_emission_messages"]})
+    for m in msgs[:5]:
+        print(f"  command output: {m}")
     if args.json:
         doc = {"command": "identity" if args.identity else args.cmd, "extra": args.extra,
-               "renders": args.renders,
+               "renders": args.renders, "emission_inputs": args.emission,
                "scenes": {s: {"per_n": {str(n): v for n, v in r["per_n"].items()},
-                              "per_frame": r["per_frame"]} for s, r in results.items()},
+                              "per_frame": r["per_frame"],
+                              "stripped_channels": r["stripped_channels"]}
+                          for s, r in results.items()},
                "mean_over_scenes": {str(n): v for n, v in mean.items()},
                "markdown": md}
         with open(args.json, "w") as fh:

@@ -4,11 +4,17 @@
 For every scene this writes, under OUT/<scene>/ (generic layout, float32 EXR):
 
   frame_n<N>_s<seed>.exr  R,G,B = mean of the pixel's N samples,
-                          m2.R,m2.G,m2.B = mean of their squares (RGB second moment)
+                          m2.R,m2.G,m2.B = mean of their squares (RGB second moment),
+                          emission.R/G/B = mean of the same samples' directly visible emission e
+                          (emitted by the camera ray's first surface; 0 where it scattered in the
+                          fog first), m2.emission.R/G/B = mean of L^2 - (L - e)^2 = e (2L - e)
+                          (exact, per sample; --emission-m2 e2: mean of e^2 instead)
   gbuffer.exr             normal.X/Y/Z (shading normal), depth (planar view-space depth, computed
                           from the position; Mitsuba's own "depth" AOV, kept in the raw file, is
                           the distance along the camera ray; 0 on a miss), albedo.R/G/B,
-                          position.X/Y/Z (world space); antialiased (box filter, --spp-gbuffer)
+                          position.X/Y/Z (world space); antialiased (box filter, --spp-gbuffer);
+                          emission.R/G/B: converged directly visible emission (--spp-emission,
+                          one ray per sample; the fog's transmittance to the surface included)
   reference.exr           R,G,B and m2.R,m2.G,m2.B from --spp-ref samples
   mitsuba_raw_frame_n4.exr  the N = 4, seed 0 frame exactly as Mitsuba's film writes it
                           for moment(aov(path))
@@ -20,6 +26,18 @@ moments are those of its own samples. The integrator is moment(aov(path)): Mitsu
 integrator squares the XYZ colour of its nested integrator, but it also squares every AOV channel,
 so an aov integrator that passes the path tracer's RGB through ("img") yields true RGB moments
 (channels nested.img.R/G/B and m2_nested.img.R/G/B).
+
+With --emission (the default) the aov integrator is replaced by bnr_emission_split (a Python
+integrator defined here) that yields the same channels plus the emission ones: it clones the
+sampler, runs the light-transport integrator on the original (so R,G,B and m2 are bit for bit those
+of moment(aov(path)): checked against the previous file whenever a frame is re-rendered), then the
+same integrator with max_depth = 1 on the clone, i.e. on the same camera ray with the same random
+numbers (for the fog: the same free-flight distance), which gives exactly that sample's directly
+visible emission e. It also outputs e (2L - e) per sample, whose mean is the exact m2.emission.
+(An aov integrator with a second nested max_depth = 1 integrator gets the same camera ray but the
+sampler as the first one left it: right for surfaces, wrong for the fog, where it draws its own
+free-flight distance.) --only-emission re-renders just the frames (same seeds) and the G-buffer's
+emission channels of existing scene folders; reference.exr is never touched in that mode.
 
 Everything is deterministic: each (N, seed) frame, each reference chunk and the G-buffer uses its
 own fixed Mitsuba sampler seed (see mitsuba_seed()), so all outputs are statistically independent
@@ -64,6 +82,9 @@ FRAME_SPPS = (1, 4, 16, 64)
 EXTRA_SEEDS_AT_4 = (1, 2, 3)  # seeds 0..3 at N = 4; seed 0 for every N
 
 FRAME_CHANNELS = ["R", "G", "B", "m2.R", "m2.G", "m2.B"]
+EMISSION_CHANNELS = ["emission.R", "emission.G", "emission.B",
+                     "m2.emission.R", "m2.emission.G", "m2.emission.B"]
+GBUFFER_EMISSION_CHANNELS = ["emission.R", "emission.G", "emission.B"]
 GBUFFER_CHANNELS = ["normal.X", "normal.Y", "normal.Z", "depth",
                     "albedo.R", "albedo.G", "albedo.B",
                     "position.X", "position.Y", "position.Z"]
@@ -80,6 +101,7 @@ LUM = np.array([0.2126, 0.7152, 0.0722])
 # Fog medium (homogeneous, isotropic): mean free path 1/sigma_t = 2 scene units (the box is 2 wide)
 FOG_SIGMA_T = 0.5
 FOG_ALBEDO = 0.85
+FOG_CUBE_HALF = 1.001  # the fog cube: Mitsuba's cube [-1, 1]^3 scaled by 1.001
 
 
 def mitsuba_seed(kind, n=0, s=0, chunk=0):
@@ -90,6 +112,8 @@ def mitsuba_seed(kind, n=0, s=0, chunk=0):
         return 999_999
     if kind == "reference":
         return 1_000_000 + chunk
+    if kind == "gbuffer_emission":
+        return 2_000_000 + chunk
     raise ValueError(kind)
 
 
@@ -121,7 +145,7 @@ def scene_dict(name, size, for_gbuffer=False):
         if not for_gbuffer:
             d["fog"] = {
                 "type": "cube",
-                "to_world": T().scale([1.001, 1.001, 1.001]),
+                "to_world": T().scale([FOG_CUBE_HALF] * 3),
                 "bsdf": {"type": "null"},
                 "interior": {
                     "type": "homogeneous",
@@ -164,8 +188,99 @@ def scene_dict(name, size, for_gbuffer=False):
     raise ValueError(f"unknown scene {name!r}")
 
 
-def moment_integrator(inner):
-    return {"type": "moment", "nested": {"type": "aov", "aovs": "", "img": inner}}
+def moment_integrator(inner, emission=False):
+    if not emission:
+        return {"type": "moment", "nested": {"type": "aov", "aovs": "", "img": inner}}
+    return {"type": "moment", "nested": {"type": "bnr_emission_split", "img": inner,
+                                         "emission": {**inner, "max_depth": 1}}}
+
+
+def gbuffer_emission_integrator(name, inner):
+    """Converged directly visible emission, one ray per sample. Surfaces only: the light-transport
+    integrator with max_depth = 1. Fog: e times the exact transmittance exp(-sigma_t d) over the
+    camera ray's path d inside the fog cube (bnr_visible_emission, on the scene without the cube);
+    the expectation of what volpath with max_depth = 1 gives, without its free-flight noise."""
+    if name == "fog":
+        return {"type": "bnr_visible_emission", "sigma_t": FOG_SIGMA_T, "cube_half": FOG_CUBE_HALF}
+    return {**inner, "max_depth": 1}
+
+
+_PLUGINS_REGISTERED = False
+
+
+def register_plugins():
+    """Registers the Python integrators (after mi.set_variant)."""
+    global _PLUGINS_REGISTERED
+    if _PLUGINS_REGISTERED:
+        return
+    import drjit as dr
+
+    class EmissionSplit(mi.SamplingIntegrator):
+        """L from the nested 'img' integrator and, on a clone of the sampler (same state, hence the
+        same random numbers) and the same ray, e from the nested 'emission' integrator (the same
+        kind with max_depth = 1). AOVs: img.R/G/B/A (as the aov integrator names them),
+        emission.R/G/B/A, emcross.R/G/B = e (2L - e) = L^2 - (L - e)^2."""
+
+        def __init__(self, props):
+            super().__init__(props)
+            self.img = props["img"]
+            self.emission = props["emission"]
+
+        def sample(self, scene, sampler, ray, medium=None, active=True):
+            clone = sampler.clone()
+            L, valid, _ = self.img.sample(scene, sampler, ray, medium, active)
+            e, e_valid, _ = self.emission.sample(scene, clone, ray, medium, active)
+            L, e = mi.Color3f(L), mi.Color3f(e)
+            x = e * (2.0 * L - e)
+            one = mi.Float(1.0)
+            a = dr.select(valid, one, 0.0)
+            ae = dr.select(e_valid, one, 0.0)
+            return L, valid, [L.x, L.y, L.z, a, e.x, e.y, e.z, ae, x.x, x.y, x.z]
+
+        def aov_names(self):
+            return ["img.R", "img.G", "img.B", "img.A", "emission.R", "emission.G", "emission.B",
+                    "emission.A", "emcross.R", "emcross.G", "emcross.B"]
+
+        def to_string(self):
+            return "EmissionSplit[]"
+
+    class VisibleEmission(mi.SamplingIntegrator):
+        """Emission of the camera ray's first surface times exp(-sigma_t d), d the ray's length
+        inside the axis-aligned cube [-cube_half, cube_half]^3 before that surface."""
+
+        def __init__(self, props):
+            super().__init__(props)
+            self.sigma_t = props.get("sigma_t", 0.0)
+            self.half = props.get("cube_half", 1.0)
+
+        def sample(self, scene, sampler, ray, medium=None, active=True):
+            si = scene.ray_intersect(mi.Ray3f(ray), active)
+            hit = active & si.is_valid()
+            em = si.emitter(scene, hit)  # scalar variants: None where no emitter
+            e = mi.Color3f(0.0) if em is None else mi.Color3f(em.eval(si, hit))
+            e = dr.select(hit, e, 0.0)
+            if self.sigma_t > 0:
+                inv = dr.rcp(ray.d)
+                t1 = (-self.half - ray.o) * inv
+                t2 = (self.half - ray.o) * inv
+                lo, hi = dr.minimum(t1, t2), dr.maximum(t1, t2)
+                tmin = dr.maximum(dr.maximum(lo.x, lo.y), lo.z)
+                tmax = dr.minimum(dr.minimum(hi.x, hi.y), hi.z)
+                t_in = dr.maximum(tmin, 0.0)
+                t_out = dr.minimum(tmax, si.t)
+                d = dr.select(tmax >= t_in, dr.maximum(t_out - t_in, 0.0), 0.0)
+                e = e * dr.exp(-self.sigma_t * d)
+            return e, hit, []
+
+        def aov_names(self):
+            return []
+
+        def to_string(self):
+            return "VisibleEmission[]"
+
+    mi.register_integrator("bnr_emission_split", lambda props: EmissionSplit(props))
+    mi.register_integrator("bnr_visible_emission", lambda props: VisibleEmission(props))
+    _PLUGINS_REGISTERED = True
 
 
 def gbuffer_integrator():
@@ -200,15 +315,42 @@ def film_channels(scene):
     return bm, names, np.array(bm)
 
 
-def render_moments(scene, spp, seed):
-    """Renders with the moment(aov(path)) integrator; returns (raw bitmap, names, m1, m2) with
-    m1, m2 HxWx3 float64 (RGB first and second moments of the pixel's samples)."""
+def render_moments(scene, spp, seed, emission=False):
+    """Renders with the moment(aov(path)) or moment(bnr_emission_split) integrator; returns
+    (raw bitmap, names, m1, m2) with m1, m2 HxWx3 float64 (RGB first and second moments of the
+    pixel's samples), and with emission=True also a dict of HxWx3 float64 arrays: e (mean emission),
+    e2 (mean of e^2), cross (mean of e (2L - e) = L^2 - (L - e)^2)."""
     mi.render(scene, spp=spp, seed=seed)
     bm, names, a = film_channels(scene)
     idx = {n: i for i, n in enumerate(names)}
-    m1 = np.stack([a[..., idx["nested.img." + c]] for c in "RGB"], -1).astype(np.float64)
-    m2 = np.stack([a[..., idx["m2_nested.img." + c]] for c in "RGB"], -1).astype(np.float64)
-    return bm, names, m1, m2
+
+    def get(prefix):
+        return np.stack([a[..., idx[prefix + c]] for c in "RGB"], -1).astype(np.float64)
+
+    m1, m2 = get("nested.img."), get("m2_nested.img.")
+    if not emission:
+        return bm, names, m1, m2
+    em = {"e": get("nested.emission."), "e2": get("m2_nested.emission."),
+          "cross": get("nested.emcross.")}
+    return bm, names, m1, m2, em
+
+
+def render_gbuffer_emission(scene, spp, chunk):
+    """Converged emission: mean of spp samples in passes of `chunk` spp (float64 sums), pass k with
+    seed mitsuba_seed('gbuffer_emission', chunk=k). Returns (HxWx3 float64, seeds description)."""
+    chunk = min(chunk, spp)
+    if spp % chunk:
+        raise SystemExit("--spp-emission must be a multiple of --ref-chunk (or smaller than it)")
+    acc = None
+    for k in range(spp // chunk):
+        mi.render(scene, spp=chunk, seed=mitsuba_seed("gbuffer_emission", chunk=k))
+        _, names, a = film_channels(scene)
+        idx = {n: i for i, n in enumerate(names)}
+        img = np.stack([a[..., idx[c]] for c in "RGB"], -1).astype(np.float64)
+        acc = img if acc is None else acc + img
+    n = spp // chunk
+    return acc / n, (f"{mitsuba_seed('gbuffer_emission', chunk=0)} + k, k = 0..{n - 1} "
+                     f"({chunk} spp each)")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -216,6 +358,20 @@ def render_moments(scene, spp, seed):
 
 def lum(rgb):
     return rgb @ LUM
+
+
+def emission_frame_stats(em, n):
+    """From a freshly rendered frame (its film also holds mean e^2): the image mean of the G
+    emission and its standard error (from the pixels' sample variances; None at N = 1), and how much
+    m2.emission's cross term adds: mean Y of e (2L - e) over mean Y of e^2, minus 1."""
+    e, e2 = em["e"][..., 1], em["e2"][..., 1]
+    out = {"mean_G": float(e.mean()), "mean_G_std": None}
+    if n > 1:
+        var = np.maximum(e2 - e * e, 0.0) * n / (n - 1)
+        out["mean_G_std"] = float(np.sqrt(var.sum() / n) / e.size)
+    y2 = lum(em["e2"]).mean()
+    out["cross_over_e2_minus_1"] = float(lum(em["cross"]).mean() / y2 - 1.0) if y2 > 0 else 0.0
+    return out
 
 
 def check_moments(m1, m2):
@@ -239,6 +395,32 @@ def load_moments(path):
     return m1, m2
 
 
+def emission_checks(path, conv):
+    """Checks of a frame's emission channels (None if it has none); conv: the G-buffer's converged
+    emission (or None)."""
+    ch = read_exr(path)
+    if not all(c in ch for c in EMISSION_CHANNELS):
+        return None
+    g = lambda names: np.stack([ch[c] for c in names], -1).astype(np.float64)  # noqa: E731
+    L, m2 = g(["R", "G", "B"]), g(["m2.R", "m2.G", "m2.B"])
+    e, me = g(EMISSION_CHANNELS[:3]), g(EMISSION_CHANNELS[3:])
+    tol = 1e-5
+    out = {
+        "nonfinite_pixels": int((~np.isfinite(e)).any(-1).sum() + (~np.isfinite(me)).any(-1).sum()),
+        "negative_pixels": int(((e < 0) | (me < 0)).any(-1).sum()),
+        "emitting_pixels": int((e > 0).any(-1).sum()),
+        # per pixel, the emission is part of the radiance: e <= L, and e (2L - e) <= L^2
+        "emission_gt_rgb_pixels": int((e > L * (1 + tol) + 1e-7).any(-1).sum()),
+        "m2emission_gt_m2_pixels": int((me > m2 * (1 + tol) + 1e-7).any(-1).sum()),
+        # mean[e (2L - e)] >= mean[e^2] >= mean[e]^2
+        "m2emission_lt_emission_sq_pixels": int((me < e * e * (1 - tol) - 1e-7).any(-1).sum()),
+    }
+    if conv is not None:
+        out["emitting_where_converged_is_0_pixels"] = int(((e > 0) & (conv <= 0)).any(-1).sum())
+        out["mean_luminance_rel_diff_vs_gbuffer"] = float(lum(e).mean() / lum(conv).mean() - 1.0)
+    return out
+
+
 def scene_checks(sdir, frames):
     out = {"files": {}}
     for f in frames + ["reference.exr"]:
@@ -249,6 +431,24 @@ def scene_checks(sdir, frames):
     out["files"]["gbuffer.exr"] = {
         "nonfinite_pixels": int(sum((~np.isfinite(v)).sum() for v in g.values())),
         "channels": sorted(g.keys())}
+    conv = None
+    if all(c in g for c in GBUFFER_EMISSION_CHANNELS):
+        conv = np.stack([g[c] for c in GBUFFER_EMISSION_CHANNELS], -1).astype(np.float64)
+        out["files"]["gbuffer.exr"]["emission"] = {
+            "negative_pixels": int((conv < 0).any(-1).sum()),
+            "emitting_pixels": int((conv > 0).any(-1).sum()),
+            "mean_luminance": float(lum(conv).mean())}
+    em = {}
+    for f in frames:
+        p = os.path.join(sdir, f)
+        if os.path.exists(p):
+            c = emission_checks(p, conv)
+            if c is not None:
+                em[f] = c
+    if em:
+        out["emission"] = em
+    if not os.path.exists(os.path.join(sdir, "reference.exr")):
+        return out
     ref1, _ = load_moments(os.path.join(sdir, "reference.exr"))
     yref = lum(ref1).mean()
     out["reference_mean_luminance"] = float(yref)
@@ -282,33 +482,72 @@ def render_scene(name, args, log):
     def need(fname):
         return args.force or not os.path.exists(os.path.join(sdir, fname))
 
+    def has_channels(fname, names):
+        p = os.path.join(sdir, fname)
+        return os.path.exists(p) and all(c in read_exr(p) for c in names)
+
     sd, inner = scene_dict(name, args.size)
-    info["integrator"] = moment_integrator(inner)
+    info["integrator"] = moment_integrator(inner)  # the reference's (and the frames' R,G,B, m2)
+    if args.emission:
+        info["frame_integrator"] = moment_integrator(inner, emission=True)
     if name == "fog":
-        info["fog"] = {"sigma_t": FOG_SIGMA_T, "albedo": FOG_ALBEDO, "phase": "isotropic"}
-    scene = None
+        info["fog"] = {"sigma_t": FOG_SIGMA_T, "albedo": FOG_ALBEDO, "phase": "isotropic",
+                       "cube_half_size": FOG_CUBE_HALF}
+    scenes = {}
 
-    def get_scene():
-        nonlocal scene
-        if scene is None:
+    def get_scene(emission=False):
+        if emission not in scenes:
             t = time.time()
-            scene = mi.load_dict({**sd, "integrator": moment_integrator(inner)})
+            scenes[emission] = mi.load_dict({**sd, "integrator": moment_integrator(inner, emission)})
             log(f"  [{name}] scene loaded in {time.time() - t:.1f} s")
-        return scene
+        return scenes[emission]
 
-    # --- frames
+    # --- frames (--only-emission: all of them again, with the same seeds)
     frames = []
+    info.setdefault("frames_rerendered", {})
+    wrote_emission = False
     for n, s in frame_list():
         fname = f"frame_n{n}_s{s}.exr"
         frames.append(fname)
+        fpath = os.path.join(sdir, fname)
         raw_needed = (n == 4 and s == 0 and need("mitsuba_raw_frame_n4.exr"))
-        if not need(fname) and not raw_needed:
+        em_needed = args.emission and not has_channels(fname, EMISSION_CHANNELS)
+        if not (args.only_emission or need(fname) or raw_needed or em_needed):
             continue
         seed = mitsuba_seed("frame", n, s)
         t = time.time()
-        bm, names, m1, m2 = render_moments(get_scene(), n, seed)
+        res = render_moments(get_scene(args.emission), n, seed, emission=args.emission)
+        bm, names, m1, m2 = res[:4]
         dt = time.time() - t
-        write_exr(os.path.join(sdir, fname), np.concatenate([m1, m2], -1), FRAME_CHANNELS)
+        arr, chans = [m1, m2], list(FRAME_CHANNELS)
+        if args.emission:
+            em = res[4]
+            arr += [em["e"], em["cross"] if args.emission_m2 == "exact" else em["e2"]]
+            chans += EMISSION_CHANNELS
+            info.setdefault("emission_frame_stats", {})[fname] = {
+                **emission_frame_stats(em, n), "m2_emission_mode": args.emission_m2}
+            wrote_emission = True
+        else:
+            info.get("emission_frame_stats", {}).pop(fname, None)
+        if os.path.exists(fpath):
+            # the re-rendered frame must be the old one (same seed, same random stream)
+            # (bit for bit at 256^2; at some other sizes the film's float32 sums of a pixel's
+            # samples come out in another order with the extra channels: last-bit differences)
+            old1, old2 = load_moments(fpath)
+            same = bool(np.array_equal(old1, m1.astype(np.float32))
+                        and np.array_equal(old2, m2.astype(np.float32)))
+            rel = float(max(np.max(np.abs(old1 - m1) / np.maximum(np.abs(m1), 1e-30)),
+                            np.max(np.abs(old2 - m2) / np.maximum(np.abs(m2), 1e-30))))
+            info["frames_rerendered"][fname] = {
+                "rgb_m2_identical_to_previous_file": same, "max_rel_diff": rel,
+                "max_abs_diff": float(max(np.abs(old1 - m1).max(), np.abs(old2 - m2).max()))}
+            verdict = ("identical to the previous file" if same else
+                       f"equal to the previous file up to float32 rounding (max rel. {rel:.1e})"
+                       if rel < 1e-5 else
+                       f"DIFFER from the previous file (max rel. {rel:.1e}): the random stream "
+                       f"changed, the old frame is replaced")
+            log(f"  [{name}] {fname}: R,G,B,m2 {verdict}")
+        write_exr(fpath, np.concatenate(arr, -1), chans)
         if n == 4 and s == 0:
             tmp = os.path.join(sdir, "mitsuba_raw_frame_n4.tmp.exr")
             bm.write(tmp)
@@ -317,6 +556,15 @@ def render_scene(name, args, log):
         info["times_s"][fname] = round(dt, 2)
         info["seeds"][fname] = seed
         log(f"  [{name}] {fname}: {n} spp, seed {seed}, {dt:.1f} s")
+    if wrote_emission:  # (per frame: emission_frame_stats[frame].m2_emission_mode)
+        info["emission"] = {
+            "frame": "emission = mean of the samples' directly visible emission e (same samples as "
+                     "R,G,B; bnr_emission_split: max_depth = 1 on a clone of the sampler)",
+            "m2_emission": ("exact: mean of e (2L - e) = L^2 - (L - e)^2 per sample"
+                            if args.emission_m2 == "exact" else
+                            "mean of e^2 (drops the cross term 2 e (L - e): a lower bound of the "
+                            "exact value where the emitter also reflects light)"),
+            "m2_emission_mode": args.emission_m2}
 
     # --- reference (chunked, each chunk its own seed; moments averaged in float64). The running
     # sums are checkpointed to ref_accum.npz, so an interrupted or shorter reference is resumed
@@ -328,7 +576,7 @@ def render_scene(name, args, log):
         raise SystemExit("--spp-ref must be a multiple of --ref-chunk")
     nchunks = args.spp_ref // chunk
     have_ref = (os.path.exists(ref_path) and info.get("spp_ref") == args.spp_ref)
-    if args.force or not have_ref:
+    if not args.only_emission and (args.force or not have_ref):
         s1 = np.zeros((args.size, args.size, 3))
         s2 = np.zeros_like(s1)
         done, t_prev = 0, 0.0
@@ -363,8 +611,8 @@ def render_scene(name, args, log):
             json.dump(info, fh, indent=1)
 
     # --- G-buffer (surfaces only: the fog scene's G-buffer is the box without the fog cube)
-    if need("gbuffer.exr") or need("mitsuba_raw_gbuffer.exr"):
-        gd, _ = scene_dict(name, args.size, for_gbuffer=True)
+    gd, _ = scene_dict(name, args.size, for_gbuffer=True)
+    if not args.only_emission and (need("gbuffer.exr") or need("mitsuba_raw_gbuffer.exr")):
         gscene = mi.load_dict({**gd, "integrator": gbuffer_integrator()})
         seed = mitsuba_seed("gbuffer")
         t = time.time()
@@ -394,14 +642,49 @@ def render_scene(name, args, log):
         info["gbuffer_integrator"] = gbuffer_integrator()
         log(f"  [{name}] gbuffer: {args.spp_gbuffer} spp, {dt:.1f} s")
 
+    # --- the G-buffer's converged emission: a separate render (its own seeds), added to gbuffer.exr
+    # (the other channels are copied unchanged)
+    gpath = os.path.join(sdir, "gbuffer.exr")
+    if args.emission and (args.only_emission or args.force
+                          or not has_channels("gbuffer.exr", GBUFFER_EMISSION_CHANNELS)):
+        if not os.path.exists(gpath):
+            raise SystemExit(f"{gpath} missing: run without --only-emission first")
+        gi = gbuffer_emission_integrator(name, inner)
+        escene = mi.load_dict({**gd, "integrator": gi})
+        t = time.time()
+        conv, seeds = render_gbuffer_emission(escene, args.spp_emission, args.ref_chunk)
+        dt = time.time() - t
+        g = read_exr(gpath)
+        keep = [c for c in g if c not in GBUFFER_EMISSION_CHANNELS]
+        write_exr(gpath, np.concatenate([np.stack([g[c] for c in keep], -1), conv], -1),
+                  keep + GBUFFER_EMISSION_CHANNELS)
+        info["times_s"]["gbuffer.exr:emission"] = round(dt, 2)
+        info["seeds"]["gbuffer.exr:emission"] = seeds
+        info["spp_gbuffer_emission"] = args.spp_emission
+        info["gbuffer_emission_integrator"] = gi
+        info["gbuffer_emission"] = (
+            "e of the first surface times exp(-sigma_t d), d the camera ray's length in the fog "
+            "(exact transmittance, not sampled)" if name == "fog" else
+            "the light-transport integrator with max_depth = 1 (emission of the first surface)")
+        log(f"  [{name}] gbuffer emission: {args.spp_emission} spp, {dt:.1f} s")
+
     # --- checks (always, also on outputs from an earlier run)
-    if "raw_frame_channels" not in info:
+    if "raw_frame_channels" not in info and os.path.exists(
+            os.path.join(sdir, "mitsuba_raw_frame_n4.exr")):
         info["raw_frame_channels"] = sorted(read_exr(
             os.path.join(sdir, "mitsuba_raw_frame_n4.exr")).keys())
-    if "raw_gbuffer_channels" not in info:
+    if "raw_gbuffer_channels" not in info and os.path.exists(
+            os.path.join(sdir, "mitsuba_raw_gbuffer.exr")):
         info["raw_gbuffer_channels"] = sorted(read_exr(
             os.path.join(sdir, "mitsuba_raw_gbuffer.exr")).keys())
     info["checks"] = scene_checks(sdir, frames)
+    # frame emission vs the converged one: z = (frame mean - converged mean) / standard error
+    g = info["checks"]["files"]["gbuffer.exr"]
+    for f, c in info["checks"].get("emission", {}).items():
+        st = info.get("emission_frame_stats", {}).get(f)
+        if st and st["mean_G_std"] and "emission" in g:
+            conv_g = read_exr(os.path.join(sdir, "gbuffer.exr"))["emission.G"].astype(np.float64)
+            c["z_mean_G_vs_gbuffer"] = float((st["mean_G"] - conv_g.mean()) / st["mean_G_std"])
     with open(info_path, "w") as fh:
         json.dump(info, fh, indent=1)
     return info
@@ -421,7 +704,22 @@ def main():
     ap.add_argument("--variant", default="llvm_ad_rgb",
                     help="Mitsuba variant (default llvm_ad_rgb; scalar_rgb is ~10x slower)")
     ap.add_argument("--force", action="store_true", help="re-render existing outputs")
+    ap.add_argument("--emission", action=argparse.BooleanOptionalAction, default=True,
+                    help="write the emission channels: emission.R/G/B and m2.emission.R/G/B in the "
+                         "frames, emission.R/G/B in the G-buffer (default on; --no-emission: the "
+                         "frames and G-buffer as before)")
+    ap.add_argument("--only-emission", action="store_true",
+                    help="for existing scene folders: re-render only the frames (same seeds: R,G,B "
+                         "and m2 are checked against the old files) and the G-buffer's emission; "
+                         "never touches reference.exr or the G-buffer's other channels")
+    ap.add_argument("--emission-m2", choices=("exact", "e2"), default="exact",
+                    help="m2.emission: 'exact' = mean of L^2 - (L - e)^2 (default), 'e2' = mean "
+                         "of e^2 (no cross term)")
+    ap.add_argument("--spp-emission", type=int, default=1024,
+                    help="spp of the G-buffer's converged emission (default 1024)")
     args = ap.parse_args()
+    if args.only_emission and not args.emission:
+        raise SystemExit("--only-emission and --no-emission exclude each other")
 
     try:
         mi.set_variant(args.variant)
@@ -429,6 +727,7 @@ def main():
         print(f"variant {args.variant} unavailable ({e}); falling back to scalar_rgb",
               file=sys.stderr)
         mi.set_variant("scalar_rgb")
+    register_plugins()
 
     def log(msg):
         print(msg, flush=True)
@@ -449,6 +748,8 @@ def main():
     log("|---|---|---|---|---|---|---|")
     for name, info in summary.items():
         c = info["checks"]
+        if "reference_mean_luminance" not in c:
+            continue
         nonfin = sum(v["nonfinite_pixels"] for v in c["files"].values())
         strict = sum(v.get("m2_lt_m1sq_pixels_strict", 0) for v in c["files"].values())
         tol = sum(v.get("m2_lt_m1sq_pixels_beyond_1e-4", 0) for v in c["files"].values())
@@ -457,7 +758,23 @@ def main():
             f"{c['frame_mean_luminance_rel_diff']['frame_n64_s0.exr']:+.4%} | {nonfin} | "
             f"{strict} / {tol} | {worst:.2e} |")
     for name, info in summary.items():
-        d = info["checks"]["frame_mean_luminance_rel_diff"]
+        em = info["checks"].get("emission")
+        if not em:
+            continue
+        bad = {k: sum(v[k] for v in em.values()) for k in (
+            "nonfinite_pixels", "negative_pixels", "emission_gt_rgb_pixels",
+            "m2emission_gt_m2_pixels", "m2emission_lt_emission_sq_pixels")}
+        bad["emitting_where_converged_is_0_pixels"] = sum(
+            v.get("emitting_where_converged_is_0_pixels", 0) for v in em.values())
+        zs = [v["z_mean_G_vs_gbuffer"] for v in em.values() if "z_mean_G_vs_gbuffer" in v]
+        log(f"{name}: emission checks over {len(em)} frames: "
+            + ", ".join(f"{k} {v}" for k, v in bad.items())
+            + (f"; z of the frames' mean G emission vs the G-buffer's: "
+               f"{min(zs):+.2f} .. {max(zs):+.2f}" if zs else ""))
+    for name, info in summary.items():
+        d = info["checks"].get("frame_mean_luminance_rel_diff")
+        if d is None:
+            continue
         log(f"{name}: mean-Y rel. diff vs reference: "
             + ", ".join(f"{k[:-4]} {v:+.3%}" for k, v in d.items()))
 
