@@ -3,6 +3,7 @@ include(EmbedShaders)
 add_library(bnr STATIC
   src/context.cpp
   src/device_functions.cpp
+  src/emission_inputs.cpp
   src/error.cpp
   src/gpu_resources.cpp
   src/mask.cpp

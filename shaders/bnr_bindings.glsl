@@ -30,7 +30,13 @@ layout(push_constant) uniform Params {
     int write_debug;        // remap: bit 0 writes the mean image, bit 1 the variance image
     int use_position;       // a world-space position image is given: plane term instead of depth fit
     float plane_sigma;
+    int emission_inputs;    // bit 0: the frame's emission and its second moment, bit 1: converged emission
+    int marginal;           // BNR_MARGINAL_* of bnr_math.h
+    int use_host_mean;      // the host's mean replaces the filtered one in the remap
 } params;
+
+const int EMISSION_OF_FRAME = 1;
+const int EMISSION_CONVERGED = 2;
 
 // Pixel states kept in the alpha of the second-moment ping-pong images.
 const float STATE_VALID = 1.0;       // a pixel with finite samples: it contributes to neighbours

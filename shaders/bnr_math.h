@@ -14,6 +14,7 @@ using real3 = glm::dvec3;
 using real4 = glm::dvec4;
 using std::abs;
 using std::exp;
+using std::log;
 using std::pow;
 using std::sqrt;
 using glm::dot;
@@ -173,6 +174,20 @@ BNR_FN real geometry_weight_position(real3 nq, real uq, real3 xq, real3 np, real
            plane_weight(nq, xq, real(1.0) / uq, np, xp, real(1.0) / up, plane_sigma);
 }
 
+// ---- Directly visible emission (optional inputs). ----
+// The renderer separates what its samples saw of an emitter directly (e, per sample) from the rest
+// (L - e). bnr filters only the rest: its moments are M1 - mean(e) and M2 - mean(L^2 - (L - e)^2).
+// No G-buffer term sees an emitter, so the emission would otherwise leak into its surroundings.
+BNR_FN real3 non_emitted_mean(real3 m1, real3 emission) {
+    return m1 - emission;
+}
+
+// emission_m2 is the mean over the samples of L^2 - (L - e)^2 (= mean of e^2 where the emitter does
+// not also reflect light), so this is exactly the second moment of the non-emitted radiance.
+BNR_FN real3 non_emitted_second_moment(real3 m2, real3 emission_m2) {
+    return m2 - emission_m2;
+}
+
 // ---- The remap. ----
 
 // Variance of the pixel's MC estimate, Var(P) = V_int / N, less (optionally) the residual noise
@@ -186,6 +201,66 @@ BNR_FN real remap_variance(real m2, real mean, real spp, real kappa, bool correc
 // P~ = E + (X - 1/2) sqrt(12) sqrt(Var): X uniform on [0,1] has mean 1/2 and variance 1/12.
 BNR_FN real remap_value(real mean, real variance, real x) {
     return mean + (x - real(0.5)) * sqrt(real(12.0) * variance);
+}
+
+// ---- The marginal of the remap: the distribution the mask value X (uniform on [0,1]) is sent
+// through, monotone in X so that the mask's rank order (its blue spectrum) is kept. ----
+#define BNR_MARGINAL_UNIFORM 0    // E + (X - 1/2) sqrt(12 V): the poster's; negative where E < sqrt(3 V)
+#define BNR_MARGINAL_POWER 1      // the uniform where it stays >= 0, else (k+1) E X^k (see below)
+#define BNR_MARGINAL_LOGNORMAL 2  // exp(mu + s Phi^-1(X)) with mean E and variance V
+
+// Beyond this relative variance c = V / E^2 (a mean 1000x below its standard deviation) no mask of
+// up to 1024^2 texels could deliver the variance anyway; it is capped so that nothing overflows.
+#define BNR_MAX_RELATIVE_VARIANCE 1e6
+
+// Power law on [0, (k+1) E]: g(X) = (k+1) X^k has mean 1 and variance k^2 / (2k+1); solving for the
+// relative variance c gives k = c + sqrt(c^2 + c). At c = 1/3, k = 1: the uniform on [0, 2E], i.e.
+// exactly the uniform marginal where it first touches 0, so the two join continuously. Bounded, so
+// a mask of n values delivers the mean and variance up to c ~ n (the top texels carry the tail).
+BNR_FN real remap_value_power(real mean, real variance, real x) {
+    real c = minr(variance / (mean * mean), real(BNR_MAX_RELATIVE_VARIANCE));
+    if (c <= real(1.0) / real(3.0)) return remap_value(mean, variance, x);
+    real k = c + sqrt(c * c + c);
+    return mean * (k + real(1.0)) * pow(maxr(x, real(1e-7)), k);
+}
+
+// Standard normal quantile Phi^-1(p), Acklam's rational approximation (relative error 1.2e-9).
+BNR_FN real normal_quantile(real p) {
+    p = minr(maxr(p, real(1e-7)), real(1.0) - real(1e-7));
+    real q;
+    real r;
+    if (p < real(0.02425) || p > real(0.97575)) {
+        q = sqrt(real(-2.0) * log(p < real(0.5) ? p : real(1.0) - p));
+        real t = (((((real(-7.784894002430293e-03) * q + real(-3.223964580411365e-01)) * q + real(-2.400758277161838e+00)) * q +
+                    real(-2.549732539343734e+00)) * q + real(4.374664141464968e+00)) * q + real(2.938163982698783e+00)) /
+                 ((((real(7.784695709041462e-03) * q + real(3.224671290700398e-01)) * q + real(2.445134137142996e+00)) * q +
+                   real(3.754408661907416e+00)) * q + real(1.0));
+        return p < real(0.5) ? t : -t;
+    }
+    q = p - real(0.5);
+    r = q * q;
+    return (((((real(-3.969683028665376e+01) * r + real(2.209460984245205e+02)) * r + real(-2.759285104469687e+02)) * r +
+              real(1.383577518672690e+02)) * r + real(-3.066479806614716e+01)) * r + real(2.506628277459239e+00)) * q /
+           (((((real(-5.447609879822406e+01) * r + real(1.615858368580409e+02)) * r + real(-1.556989798598866e+02)) * r +
+              real(6.680131188771972e+01)) * r + real(-1.328068155288572e+01)) * r + real(1.0));
+}
+
+// Lognormal with mean E and variance V: s^2 = ln(1 + V/E^2), mu = ln E - s^2/2.
+BNR_FN real remap_value_lognormal(real mean, real variance, real x) {
+    real c = minr(variance / (mean * mean), real(BNR_MAX_RELATIVE_VARIANCE));
+    real s2 = log(real(1.0) + c);
+    real s = sqrt(s2);
+    return mean * exp(s * normal_quantile(x) - real(0.5) * s2);
+}
+
+// The remapped value for a marginal. The non-negative marginals send a mean <= 0 (only negative
+// inputs, or the rounding of M1 minus the emission, give one) to 0 and a zero variance to E.
+BNR_FN real remap_value_marginal(real mean, real variance, real x, int marginal) {
+    if (marginal == BNR_MARGINAL_UNIFORM) return remap_value(mean, variance, x);
+    if (mean <= real(0.0)) return real(0.0);
+    if (variance <= real(0.0)) return mean;
+    if (marginal == BNR_MARGINAL_POWER) return remap_value_power(mean, variance, x);
+    return remap_value_lognormal(mean, variance, x);
 }
 
 #ifdef __cplusplus

@@ -5,8 +5,10 @@
 //   guide = (unit normal, inverse depth u)     (all 0 for background)
 //   aux   = (du/dx, du/dy, sigma^2, N)
 //   position guide = (world position, 0) when a position image is given
-// Non-finite M1/M2 or a per-pixel N <= 0 make the pixel a hole: it contributes to nobody and is
-// filled from its neighbours by the levels.
+// With the frame's emission given, the levels filter the non-emitted radiance only (M1 - e,
+// M2 - m2_e); the remap adds the emission back.
+// Non-finite M1/M2 (or emission) or a per-pixel N <= 0 make the pixel a hole: it contributes to
+// nobody and is filled from its neighbours by the levels.
 #include "bnr_bindings.glsl"
 #include "bnr_math.h"
 
@@ -20,6 +22,8 @@ layout(set = 0, binding = 9, rgba32f) uniform writeonly image2D level_a_out;
 layout(set = 0, binding = 10, rgba32f) uniform writeonly image2D level_b_out;
 layout(set = 0, binding = 15, rgba32f) uniform readonly image2D position_in;
 layout(set = 0, binding = 16, rgba32f) uniform writeonly image2D position_guide_out;
+layout(set = 0, binding = 17, rgba32f) uniform readonly image2D emission_in;
+layout(set = 0, binding = 18, rgba32f) uniform readonly image2D emission_m2_in;
 
 bool finite3(vec3 v) {
     return !any(isnan(v)) && !any(isinf(v));
@@ -59,6 +63,13 @@ void main() {
     vec3 m2 = imageLoad(m2_in, q).rgb;
     float n = params.use_spp_image != 0 ? imageLoad(spp_in, q).r : params.spp;
     bool valid = finite3(m1) && finite3(m2) && !isnan(n) && !isinf(n) && n > 0.0;
+    if ((params.emission_inputs & EMISSION_OF_FRAME) != 0) {
+        vec3 e = imageLoad(emission_in, q).rgb;
+        vec3 e2 = imageLoad(emission_m2_in, q).rgb;
+        valid = valid && finite3(e) && finite3(e2);
+        m1 = non_emitted_mean(m1, e);
+        m2 = non_emitted_second_moment(m2, e2);
+    }
     if (!valid) {
         m1 = vec3(0.0);
         m2 = vec3(0.0);

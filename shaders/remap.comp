@@ -1,7 +1,13 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
-// Final pass: P~ = E + (X - 1/2) sqrt(12) sqrt(Var), per channel, X from the tiled mask.
-// A hole that no level could fill is written as NaN: bnr never invents a value silently.
+// Final pass: P~ = E + (X - 1/2) sqrt(12) sqrt(Var) per channel (or another marginal with the same
+// mean and variance, bnr_math.h), X from the tiled mask, plus the
+// directly visible emission when the frame's was taken out before filtering (the converged
+// emission image if given, else the frame's own emission mean).
+// With the host's own mean (of the whole radiance), that mean replaces the filtered one plus the
+// emission; the variance is still the filter's.
+// A hole that no level could fill is written as NaN: bnr never invents a value silently; so is a
+// pixel whose emission to add back, or whose host mean, is not finite.
 #include "bnr_bindings.glsl"
 #include "bnr_math.h"
 
@@ -12,6 +18,9 @@ layout(set = 0, binding = 11, std430) readonly buffer MaskValues { float mask_va
 layout(set = 0, binding = 12, rgba32f) uniform writeonly image2D color_out;
 layout(set = 0, binding = 13, rgba32f) uniform writeonly image2D mean_out;
 layout(set = 0, binding = 14, rgba32f) uniform writeonly image2D variance_out;
+layout(set = 0, binding = 17, rgba32f) uniform readonly image2D emission_in;
+layout(set = 0, binding = 19, rgba32f) uniform readonly image2D converged_emission_in;
+layout(set = 0, binding = 20, rgba32f) uniform readonly image2D host_mean_in;
 
 float mask_at(ivec2 p, int channel) {
     ivec2 m = ivec2(params.mask_width, params.mask_height);
@@ -41,16 +50,31 @@ void main() {
     vec3 variance = vec3(remap_variance(b.r, a.r, n, a.a, correct),
                          remap_variance(b.g, a.g, n, a.a, correct),
                          remap_variance(b.b, a.b, n, a.a, correct));
-    vec3 color = vec3(remap_value(a.r, variance.r, mask_for_channel(q, 0)),
-                      remap_value(a.g, variance.g, mask_for_channel(q, 1)),
-                      remap_value(a.b, variance.b, mask_for_channel(q, 2)));
+    // The emission to add back (none without the emission inputs).
+    vec3 e = vec3(0.0);
+    if ((params.emission_inputs & EMISSION_OF_FRAME) != 0) {
+        e = (params.emission_inputs & EMISSION_CONVERGED) != 0 ? imageLoad(converged_emission_in, q).rgb
+                                                               : imageLoad(emission_in, q).rgb;
+        if (any(isnan(e)) || any(isinf(e))) b.a = STATE_HOLE;
+    }
+    vec3 mean = a.rgb + e;
+    if (params.use_host_mean != 0) {
+        // The host's mean is of the whole radiance; the remap works on its non-emitted part.
+        mean = imageLoad(host_mean_in, q).rgb;
+        if (any(isnan(mean)) || any(isinf(mean))) b.a = STATE_HOLE;
+        a.rgb = mean - e;
+    }
+    vec3 color = vec3(remap_value_marginal(a.r, variance.r, mask_for_channel(q, 0), params.marginal),
+                      remap_value_marginal(a.g, variance.g, mask_for_channel(q, 1), params.marginal),
+                      remap_value_marginal(a.b, variance.b, mask_for_channel(q, 2), params.marginal));
+    color += e;
     if (b.a == STATE_HOLE) {
         float nan_value = uintBitsToFloat(0x7fc00000u);
         color = vec3(nan_value);
-        a.rgb = vec3(nan_value);
+        mean = vec3(nan_value);
         variance = vec3(nan_value);
     }
     imageStore(color_out, q, vec4(color, 1.0));
-    if ((params.write_debug & 1) != 0) imageStore(mean_out, q, vec4(a.rgb, 1.0));
+    if ((params.write_debug & 1) != 0) imageStore(mean_out, q, vec4(mean, 1.0));
     if ((params.write_debug & 2) != 0) imageStore(variance_out, q, vec4(variance, a.a));
 }

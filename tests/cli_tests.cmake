@@ -137,11 +137,11 @@ bnr_cli_test(analyze_refuses_to_overwrite_input RC 2 REQUIRES cli_demo
 
 bnr_cli_test(reconstruct_poster_options RC 0 REQUIRES cli_demo
   ARGS reconstruct --input ${BNR_CLI_DEMO}/input_4.exr --gbuffer ${BNR_CLI_DEMO}/gbuffer.exr --spp 4
-       --settings poster --sigma0 16 --channel-mode decorrelated --no-variance-correction --mask-offset 3,-5
+       --settings poster --sigma0 16 --channel-mode decorrelated --no-variance-correction --mask-offset 3,-5 --marginal power
        --channels albedo=none -o ${BNR_CLI_DIR}/out_poster.exr --quiet
   NOT_REGEX "device:")
 
-bnr_cli_test(mask RC 0 SETUP cli_mask REQUIRES cli_clean
+bnr_cli_test(mask RC 0 SETUP cli_mask REQUIRES cli_clean cli_demo  # the demo creates the folder
   ARGS mask -o ${BNR_CLI_DIR}/mask.exr --size 32 --channels 4 --seed 7
   REGEX "wrote .*mask.exr")
 
@@ -185,6 +185,68 @@ bnr_cli_test(nonfinite_repair RC 0 REQUIRES cli_demo cli_nonfinite
        --nonfinite repair -o ${BNR_CLI_DIR}/out_repaired.exr
   REGEX "bnr: warning: 2 pixels have NaN or Inf values")
 
+# --- directly visible emission: the generic layout's channels, found by name and used ---
+add_test(NAME cli.make_emission COMMAND bnr_io_tests --gtest_filter=CliFixture.WriteEmissionCopies)
+set_tests_properties(cli.make_emission PROPERTIES
+  LABELS "cli" FIXTURES_SETUP cli_emission FIXTURES_REQUIRED cli_demo
+  ENVIRONMENT "BNR_EMISSION_FRAME_IN=${BNR_CLI_DEMO}/input_4.exr;BNR_EMISSION_GBUFFER_IN=${BNR_CLI_DEMO}/gbuffer.exr;BNR_EMISSION_OUT=${BNR_CLI_DIR}"
+  FAIL_REGULAR_EXPRESSION "SKIPPED|FAILED")
+
+bnr_cli_test(reconstruct_emission RC 0 REQUIRES cli_emission
+  ARGS reconstruct --input ${BNR_CLI_DIR}/frame_emission.exr --gbuffer ${BNR_CLI_DIR}/gbuffer_emission.exr --spp 4
+       -o ${BNR_CLI_DIR}/out_emission.exr
+  REGEX "emission +[^\n]*frame_emission.exr: emission.R, emission.G, emission.B \\(generic layout\\)\nm2_emission +[^\n]*frame_emission.exr: m2.emission.R, m2.emission.G, m2.emission.B \\(generic layout\\)\nconverged_emission [^\n]*gbuffer_emission.exr: emission.R, emission.G, emission.B \\(generic layout\\)\nemission: the frame's \\([^\n]*frame_emission.exr: emission.\\*, [^\n]*frame_emission.exr: m2.emission.\\*\\) taken out before filtering; added back: the converged emission \\([^\n]*gbuffer_emission.exr: emission.\\*\\).*wrote ")
+
+# Without a G-buffer emission the frame's own is added back, and the output says so.
+bnr_cli_test(reconstruct_emission_own RC 0 REQUIRES cli_emission
+  ARGS reconstruct --input ${BNR_CLI_DIR}/frame_emission.exr --gbuffer ${BNR_CLI_DEMO}/gbuffer.exr --spp 4
+       -o ${BNR_CLI_DIR}/out_emission_own.exr
+  REGEX "added back: the frame's own"
+  NOT_REGEX "converged_emission ")
+
+# Without emission channels nothing is separated; a G-buffer emission alone is reported unused.
+bnr_cli_test(reconstruct_converged_emission_unused RC 0 REQUIRES cli_emission
+  ARGS reconstruct --input ${BNR_CLI_DEMO}/input_4.exr --gbuffer ${BNR_CLI_DIR}/gbuffer_emission.exr --spp 4
+       -o ${BNR_CLI_DIR}/out_emission_unused.exr
+  REGEX "emission: none separated.*bnr: warning: the converged emission \\([^\n]*gbuffer_emission.exr: emission.\\*\\) is not used: the frame has no emission channels")
+
+# --channels emission=none: the poster as stated, on a frame that has emission channels.
+bnr_cli_test(reconstruct_emission_off RC 0 REQUIRES cli_emission
+  ARGS reconstruct --input ${BNR_CLI_DIR}/frame_emission.exr --gbuffer ${BNR_CLI_DEMO}/gbuffer.exr --spp 4
+       --channels emission=none -o ${BNR_CLI_DIR}/out_emission_off.exr
+  REGEX "emission: none separated \\(--channels emission=none\\)"
+  NOT_REGEX "warning")
+
+bnr_cli_test(emission_without_second_moment RC 1 REQUIRES cli_emission
+  ARGS reconstruct --input ${BNR_CLI_DIR}/frame_emission_no_m2.exr --gbuffer ${BNR_CLI_DEMO}/gbuffer.exr --spp 4
+       -o ${BNR_CLI_DIR}/x.exr
+  REGEX "bnr: error: the frame's emission \\([^\n]*frame_emission_no_m2.exr: emission.\\*\\) has no second moment: give m2.emission.R/G/B")
+
+# emission.B missing: the three channels are not an emission image; its second moment alone is refused.
+bnr_cli_test(emission_missing_channel RC 1 REQUIRES cli_emission
+  ARGS reconstruct --input ${BNR_CLI_DIR}/frame_emission_rg.exr --gbuffer ${BNR_CLI_DEMO}/gbuffer.exr --spp 4
+       -o ${BNR_CLI_DIR}/x.exr
+  REGEX "bnr: error: a second moment of the emission \\([^\n]*frame_emission_rg.exr: m2.emission.\\*\\) but no emission.R/G/B in the input files")
+
+bnr_cli_test(emission_size_mismatch RC 1 REQUIRES cli_emission cli_mask
+  ARGS reconstruct --input ${BNR_CLI_DIR}/frame_emission.exr --gbuffer ${BNR_CLI_DIR}/mask.exr --spp 4
+       -o ${BNR_CLI_DIR}/x.exr
+  REGEX "bnr: error: size mismatch: [^\n]*frame_emission.exr is 64 x 64 but [^\n]*mask.exr is 32 x 32")
+
+# --- bring your own mean ---
+bnr_cli_test(reconstruct_host_mean RC 0 REQUIRES cli_demo
+  ARGS reconstruct --input ${BNR_CLI_DEMO}/input_4.exr --gbuffer ${BNR_CLI_DEMO}/gbuffer.exr --spp 4
+       --mean ${BNR_CLI_DEMO}/reference.exr -o ${BNR_CLI_DIR}/out_host_mean.exr --debug-layers
+  REGEX "mean: the host's \\([^\n]*reference.exr: R, G, B\\) replaces the filtered mean.*wrote ")
+bnr_cli_test(host_mean_size_mismatch RC 1 REQUIRES cli_demo cli_mask
+  ARGS reconstruct --input ${BNR_CLI_DEMO}/input_4.exr --gbuffer ${BNR_CLI_DEMO}/gbuffer.exr --spp 4
+       --mean ${BNR_CLI_DIR}/mask.exr -o ${BNR_CLI_DIR}/x.exr
+  REGEX "bnr: error: --mean [^\n]*mask.exr is 32 x 32 but the frame is 64 x 64")
+bnr_cli_test(host_mean_missing_channels RC 1 REQUIRES cli_demo
+  ARGS reconstruct --input ${BNR_CLI_DEMO}/input_4.exr --gbuffer ${BNR_CLI_DEMO}/gbuffer.exr --spp 4
+       --mean ${BNR_CLI_DEMO}/gbuffer.exr -o ${BNR_CLI_DIR}/x.exr
+  REGEX "bnr: error: --mean [^\n]*gbuffer.exr: needs channels R, G, B; the file has albedo.B")
+
 bnr_cli_test(truncated_input RC 1 REQUIRES cli_demo cli_truncated
   ARGS reconstruct --input ${BNR_CLI_DIR}/input_truncated.exr --gbuffer ${BNR_CLI_DEMO}/gbuffer.exr --spp 4 -o ${BNR_CLI_DIR}/x.exr
   REGEX "bnr: error: [^\n]*input_truncated.exr: ")
@@ -207,6 +269,11 @@ bnr_cli_test(bad_setting RC 2 REQUIRES cli_demo
   ARGS reconstruct --input ${BNR_CLI_DEMO}/input_4.exr --gbuffer ${BNR_CLI_DEMO}/gbuffer.exr --spp 4
        --sigma0 -3 -o ${BNR_CLI_DIR}/x.exr
   REGEX "bnr: error: invalid settings: .*sigma0")
+
+bnr_cli_test(bad_marginal RC 2 REQUIRES cli_demo
+  ARGS reconstruct --input ${BNR_CLI_DEMO}/input_4.exr --gbuffer ${BNR_CLI_DEMO}/gbuffer.exr --spp 4
+       --marginal gamma -o ${BNR_CLI_DIR}/x.exr
+  REGEX "bnr: error: [^\n]*--marginal[^\n]*gamma")
 
 bnr_cli_test(usage RC 2 ARGS reconstruct REGEX "bnr: error: .*required")
 bnr_cli_test(no_subcommand RC 2 ARGS "" REGEX "bnr: error: ")
@@ -251,5 +318,5 @@ endif()
 add_test(NAME cli.no_stray_outputs
   COMMAND sh -c "test ! -e '${BNR_CLI_DIR}/x.exr' && ! ls -a '${BNR_CLI_DIR}' '${BNR_CLI_DEMO}' | grep -q '\\.tmp-'")
 set_tests_properties(cli.no_stray_outputs PROPERTIES LABELS "cli"
-  DEPENDS "cli.missing_file;cli.missing_channel;cli.missing_spp;cli.output_is_input;cli.spp_zero;cli.spp_nan;cli.nonfinite_default_is_error;cli.truncated_input;cli.size_mismatch;cli.bad_override;cli.override_missing_channel;cli.bad_setting;cli.reconstruct;cli.nonfinite_repair"
+  DEPENDS "cli.missing_file;cli.missing_channel;cli.missing_spp;cli.output_is_input;cli.spp_zero;cli.spp_nan;cli.nonfinite_default_is_error;cli.truncated_input;cli.size_mismatch;cli.bad_override;cli.override_missing_channel;cli.bad_setting;cli.reconstruct;cli.nonfinite_repair;cli.emission_without_second_moment;cli.emission_missing_channel;cli.emission_size_mismatch;cli.host_mean_size_mismatch;cli.host_mean_missing_channels"
   FIXTURES_REQUIRED cli_demo)

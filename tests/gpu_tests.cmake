@@ -3,10 +3,15 @@ add_executable(bnr_gpu_tests
   ${CMAKE_CURRENT_LIST_DIR}/test_gpu_vs_reference.cpp
   ${CMAKE_CURRENT_LIST_DIR}/test_kernel.cpp
   ${CMAKE_CURRENT_LIST_DIR}/test_bad_input.cpp
+  ${CMAKE_CURRENT_LIST_DIR}/test_emission.cpp
+  ${CMAKE_CURRENT_LIST_DIR}/test_marginal.cpp
+  ${CMAKE_CURRENT_LIST_DIR}/test_fireflies.cpp
+  ${CMAKE_CURRENT_LIST_DIR}/test_host_mean.cpp
   ${CMAKE_CURRENT_LIST_DIR}/test_statistics.cpp)
-target_include_directories(bnr_gpu_tests PRIVATE ${CMAKE_CURRENT_LIST_DIR})
+# The marginal test calls the shared math header (shaders/bnr_math.h) directly.
+target_include_directories(bnr_gpu_tests PRIVATE ${CMAKE_CURRENT_LIST_DIR} ${PROJECT_SOURCE_DIR}/shaders)
 target_compile_definitions(bnr_gpu_tests PRIVATE BNR_TEST_SHADER_CACHE="${BNR_TEST_SHADER_CACHE}")
-target_link_libraries(bnr_gpu_tests PRIVATE bnr bnr_synthetic bnr_analysis GTest::gtest_main)
+target_link_libraries(bnr_gpu_tests PRIVATE bnr bnr_synthetic bnr_analysis glm::glm GTest::gtest_main)
 bnr_set_warnings(bnr_gpu_tests)
 gtest_discover_tests(bnr_gpu_tests PROPERTIES ENVIRONMENT "${BNR_TEST_DRIVER}" DISCOVERY_TIMEOUT 60)
 

@@ -17,6 +17,9 @@ struct Case {
     float sigma0;
     float spp;
     bool albedo, per_pixel_spp, color_term, shared, position = false;
+    int emission = 0;  // 0: none, 1: the frame's (added back), 2: also the converged one
+    Marginal marginal = Marginal::Power;
+    bool host_mean = false;  // the host's mean (here: 3x the albedo) replaces the filtered one
 };
 
 void expect_close(const ImageF& gpu, const ImageF& cpu, const char* what, double tol) {
@@ -46,6 +49,7 @@ TEST_P(GpuVsReference, MatchesCpuReference) {
     s.channel_mode = c.shared ? ChannelMode::Shared : ChannelMode::Decorrelated;
     s.mask_offset_x = 5;
     s.mask_offset_y = -3;
+    s.marginal = c.marginal;
     HostFrame frame;
     frame.mean = &f.mean;
     frame.second_moment = &f.m2;
@@ -54,6 +58,14 @@ TEST_P(GpuVsReference, MatchesCpuReference) {
     frame.spp_image = c.per_pixel_spp ? &f.spp : nullptr;
     frame.spp = c.spp;
     frame.position = c.position ? &f.position : nullptr;
+    if (c.emission > 0) {
+        frame.emission = &f.emission;
+        frame.emission_second_moment = &f.emission_m2;
+    }
+    if (c.emission > 1) frame.converged_emission = &f.converged_emission;
+    ImageF host_mean = f.albedo;
+    for (float& v : host_mean.data) v *= 3.0f;
+    if (c.host_mean) frame.host_mean = &host_mean;
     Reconstructor rec(ctx, static_cast<std::uint32_t>(c.w), static_cast<std::uint32_t>(c.h));
     HostResult gpu = rec.run(frame, s);
     HostResult cpu = reference::reconstruct(frame, s);
@@ -75,7 +87,16 @@ INSTANTIATE_TEST_SUITE_P(
                       Case{101, 67, 12.0f, 3.0f, true, false, false, false},
                       Case{7, 5, 8.0f, 1.0f, false, false, false, false, true},
                       Case{64, 48, 8.0f, 4.0f, true, true, false, true, true},
-                      Case{101, 67, 16.0f, 2.0f, false, false, true, false, true}));
+                      Case{101, 67, 16.0f, 2.0f, false, false, true, false, true},
+                      Case{33, 17, 8.0f, 2.0f, false, false, false, true, true, 1},
+                      Case{64, 48, 8.0f, 4.0f, true, true, true, false, true, 2},
+                      Case{13, 9, 0.4f, 1.0f, false, false, false, true, false, 2},  // identity + emission
+                      Case{64, 48, 8.0f, 1.0f, true, false, false, true, true, 0, Marginal::Uniform},
+                      Case{33, 17, 2.0f, 2.0f, false, true, false, false, false, 2, Marginal::Uniform},
+                      Case{64, 48, 8.0f, 1.0f, true, false, false, true, true, 0, Marginal::Lognormal},
+                      Case{33, 17, 2.0f, 2.0f, false, true, false, false, false, 2, Marginal::Lognormal},
+                      Case{64, 48, 8.0f, 2.0f, true, false, false, true, true, 0, Marginal::Power, true},
+                      Case{33, 17, 4.0f, 1.0f, false, true, false, false, false, 2, Marginal::Uniform, true}));
 
 }  // namespace
 }  // namespace bnr::test

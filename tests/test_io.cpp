@@ -511,6 +511,70 @@ TEST(Layout, GBufferFilesFirstForGBufferRoles) {
     EXPECT_FALSE(layout.describe(files).empty());
 }
 
+TEST(Layout, EmissionRolesByKindOfFile) {
+    // The frame's emission and its second moment come from the input file, the converged emission
+    // from the G-buffer file, although both files name it emission.R/G/B.
+    const ExrImage frame = named(4, 4, {"R", "G", "B", "m2.R", "m2.G", "m2.B", "emission.R", "emission.G", "emission.B",
+                                        "m2.emission.R", "m2.emission.G", "m2.emission.B"});
+    const ExrImage gb = named(4, 4, {"normal.X", "normal.Y", "normal.Z", "depth", "emission.R", "emission.G", "emission.B"});
+    const std::vector<LayoutFile> files = {{"frame.exr", FileKind::Input, &frame}, {"gbuffer.exr", FileKind::GBuffer, &gb}};
+    const Layout layout = resolve_layout(files);
+    const std::vector<std::string> rgb = {"emission.R", "emission.G", "emission.B"};
+    EXPECT_EQ(names_of(layout, Role::Emission), rgb);
+    EXPECT_EQ(layout.binding(Role::Emission).channels[0].file, 0u);
+    EXPECT_EQ(names_of(layout, Role::EmissionSecondMoment),
+              (std::vector<std::string>{"m2.emission.R", "m2.emission.G", "m2.emission.B"}));
+    EXPECT_EQ(layout.binding(Role::EmissionSecondMoment).source, "generic layout");
+    EXPECT_EQ(names_of(layout, Role::ConvergedEmission), rgb);
+    EXPECT_EQ(layout.binding(Role::ConvergedEmission).channels[0].file, 1u);
+    EXPECT_EQ(names_of(layout, Role::SecondMoment), (std::vector<std::string>{"m2.R", "m2.G", "m2.B"}));
+    EXPECT_TRUE(contains(layout.describe(files), "converged_emission"));
+
+    // Emission only in the G-buffer: it is the converged one, never the frame's.
+    const ExrImage plain = named(4, 4, {"R", "G", "B", "m2.R", "m2.G", "m2.B"});
+    const std::vector<LayoutFile> only_gb = {{"frame.exr", FileKind::Input, &plain}, {"gbuffer.exr", FileKind::GBuffer, &gb}};
+    const Layout l2 = resolve_layout(only_gb);
+    EXPECT_FALSE(l2.has(Role::Emission));
+    EXPECT_FALSE(l2.has(Role::EmissionSecondMoment));
+    EXPECT_TRUE(l2.has(Role::ConvergedEmission));
+
+    // One file with everything: its emission is the frame's; nothing is converged.
+    const std::vector<LayoutFile> one = {{"frame.exr", FileKind::Input, &frame}};
+    LayoutOptions lo;
+    lo.required = {Role::Mean, Role::SecondMoment};
+    const Layout l3 = resolve_layout(one, lo);
+    EXPECT_TRUE(l3.has(Role::Emission));
+    EXPECT_FALSE(l3.has(Role::ConvergedEmission));
+
+    // Mitsuba 3's moment integrator over an AOV named "emission": m2_ before the emission's names.
+    const ExrImage mitsuba = named(4, 4, {"R", "G", "B", "img.img.R", "img.img.G", "img.img.B", "m2_img.img.R",
+                                          "m2_img.img.G", "m2_img.img.B", "img.emission.R", "img.emission.G",
+                                          "img.emission.B", "m2_img.emission.R", "m2_img.emission.G", "m2_img.emission.B"});
+    const std::vector<LayoutFile> m = {{"frame.exr", FileKind::Input, &mitsuba}};
+    const Layout l4 = resolve_layout(m, lo);
+    EXPECT_EQ(names_of(l4, Role::SecondMoment), (std::vector<std::string>{"m2_img.img.R", "m2_img.img.G", "m2_img.img.B"}));
+    EXPECT_EQ(names_of(l4, Role::Emission), (std::vector<std::string>{"img.emission.R", "img.emission.G", "img.emission.B"}));
+    EXPECT_EQ(names_of(l4, Role::EmissionSecondMoment),
+              (std::vector<std::string>{"m2_img.emission.R", "m2_img.emission.G", "m2_img.emission.B"}));
+    EXPECT_EQ(l4.binding(Role::EmissionSecondMoment).source, "Mitsuba 3 moment");
+
+    // m2.emission.R/G/B is never taken for the emission itself (emission.B missing here).
+    const ExrImage rg = named(4, 4, {"R", "G", "B", "m2.R", "m2.G", "m2.B", "emission.R", "emission.G", "m2.emission.R",
+                                     "m2.emission.G", "m2.emission.B"});
+    const std::vector<LayoutFile> rg_files = {{"frame.exr", FileKind::Input, &rg}};
+    const Layout l5 = resolve_layout(rg_files, lo);
+    EXPECT_FALSE(l5.has(Role::Emission));
+    EXPECT_TRUE(l5.has(Role::EmissionSecondMoment));
+
+    // Overrides and role names.
+    EXPECT_EQ(role_from_name("m2_emission"), Role::EmissionSecondMoment);
+    EXPECT_EQ(role_from_name("emission_second_moment"), Role::EmissionSecondMoment);
+    EXPECT_EQ(role_from_name("converged_emission"), Role::ConvergedEmission);
+    LayoutOptions off = lo;
+    off.overrides = {parse_channel_override("emission=none")};
+    EXPECT_FALSE(resolve_layout(one, off).has(Role::Emission));
+}
+
 TEST(Layout, ScanNonFinite) {
     ExrImage im = named(6, 4, {"R", "G", "B", "m2.R", "m2.G", "m2.B", "normal.X", "normal.Y", "normal.Z", "depth", "unused"});
     auto& m2g = im.channels["m2.G"];
@@ -572,4 +636,46 @@ TEST(CliFixture, WriteNonFiniteCopy) {
     im.channels["m2.G"][3 * static_cast<std::size_t>(im.width) + 5] = std::numeric_limits<float>::quiet_NaN();
     im.channels["R"][7 * static_cast<std::size_t>(im.width) + 10] = std::numeric_limits<float>::infinity();
     write_exr(out, im);
+}
+
+// With BNR_EMISSION_FRAME_IN, BNR_EMISSION_GBUFFER_IN and BNR_EMISSION_OUT (a folder) set, writes
+// copies of a frame and a G-buffer with an "emitter" (pixels 20..29 in x and y, 80% of their M1 and
+// M2 emitted): frame_emission.exr (emission.R/G/B, m2.emission.R/G/B), frame_emission_no_m2.exr
+// (no second moment), frame_emission_rg.exr (emission.R/G only), gbuffer_emission.exr (the
+// converged emission: the emitted share of the reference). Skipped otherwise.
+TEST(CliFixture, WriteEmissionCopies) {
+    const char* frame_in = std::getenv("BNR_EMISSION_FRAME_IN");
+    const char* gbuffer_in = std::getenv("BNR_EMISSION_GBUFFER_IN");
+    const char* out = std::getenv("BNR_EMISSION_OUT");
+    if (!frame_in || !gbuffer_in || !out) GTEST_SKIP() << "only used by the CLI tests";
+    const ExrImage frame = read_exr(frame_in);
+    ExrImage gbuffer = read_exr(gbuffer_in);
+    ASSERT_GT(frame.width, 30);
+    ASSERT_GT(frame.height, 30);
+    ExrImage with = frame;
+    const char* rgb[3] = {"R", "G", "B"};
+    for (int c = 0; c < 3; ++c) {
+        std::vector<float> e(frame.pixel_count(), 0.0f), e2(frame.pixel_count(), 0.0f), conv(frame.pixel_count(), 0.0f);
+        const std::vector<float>& m1 = frame.channel(rgb[c]);
+        const std::vector<float>& m2 = frame.channel(std::string("m2.") + rgb[c]);
+        for (int y = 20; y < 30; ++y)
+            for (int x = 20; x < 30; ++x) {
+                const std::size_t i = static_cast<std::size_t>(y) * frame.width + x;
+                e[i] = 0.8f * m1[i];
+                e2[i] = 0.8f * m2[i];
+                conv[i] = 0.8f * m1[i];
+            }
+        with.set(std::string("emission.") + rgb[c], e);
+        with.set(std::string("m2.emission.") + rgb[c], e2);
+        gbuffer.set(std::string("emission.") + rgb[c], conv);
+    }
+    const std::string dir = out;
+    write_exr(dir + "/frame_emission.exr", with);
+    write_exr(dir + "/gbuffer_emission.exr", gbuffer);
+    ExrImage no_m2 = with;
+    for (const char* c : rgb) no_m2.channels.erase(std::string("m2.emission.") + c);
+    write_exr(dir + "/frame_emission_no_m2.exr", no_m2);
+    ExrImage rg = with;
+    rg.channels.erase("emission.B");
+    write_exr(dir + "/frame_emission_rg.exr", rg);
 }

@@ -8,6 +8,7 @@
 
 #include "bnr/analysis/metrics.hpp"
 #include "bnr/reconstructor.hpp"
+#include "bnr/settings.hpp"
 #include "bnr/synthetic/scene.hpp"
 #include "support/gpu_test.hpp"
 
@@ -16,6 +17,8 @@ namespace {
 
 struct Measured {
     double pmse_ratio, mse_ratio, lf_mc, lf_ours, rmse_mc, rmse_ours, whitened_mc, whitened_ours;
+    double negative_fraction;      // pixels with a negative channel in the output
+    double mean_luminance_change;  // (mean Y(output) - mean Y(MC)) / mean Y(reference)
 };
 
 Measured measure(const std::shared_ptr<Context>& ctx, int spp, std::uint64_t seed, const Settings& s, int size = 256) {
@@ -53,6 +56,17 @@ Measured measure(const std::shared_ptr<Context>& ctx, int spp, std::uint64_t see
     m.rmse_ours = std::sqrt(mean_square(e_ours));
     m.whitened_mc = whitened_low_frequency_fraction(e_mc, sigma);
     m.whitened_ours = whitened_low_frequency_fraction(e_ours, sigma);
+    std::size_t negative = 0;
+    for (std::size_t i = 0; i < r.color.pixel_count(); ++i)
+        if (r.color.data[i * 4] < 0.0f || r.color.data[i * 4 + 1] < 0.0f || r.color.data[i * 4 + 2] < 0.0f) ++negative;
+    m.negative_fraction = static_cast<double>(negative) / static_cast<double>(r.color.pixel_count());
+    auto mean_of = [](const ImageF& y) {
+        double sum = 0.0;
+        for (float v : y.data) sum += v;
+        return sum / static_cast<double>(y.data.size());
+    };
+    m.mean_luminance_change =
+        (mean_of(luminance(r.color)) - mean_of(luminance(sc.mean))) / mean_of(luminance(sc.reference));
     std::printf("N=%4d seed=%llu: pMSE ratio %.3f, MSE ratio %.3f, LF(0.25) MC %.3f ours %.3f, whitened LF MC %.3f ours %.3f, "
                 "RMSE MC %.5f ours %.5f\n",
                 spp, static_cast<unsigned long long>(seed), m.pmse_ratio, m.mse_ratio, m.lf_mc, m.lf_ours, m.whitened_mc,
@@ -99,6 +113,39 @@ TEST_F(GpuTest, RmseFallsWithSampleCountLikeMc) {
         EXPECT_NEAR(m.rmse_ours / m.rmse_mc, 1.0, 0.05) << "N = " << spp;  // measured 0.988-1.025
         EXPECT_LT(m.rmse_ours, previous) << "N = " << spp;
         previous = m.rmse_ours;
+    }
+}
+
+// The marginal of the remap on the synthetic scene (exponential per-sample noise: the variance of
+// one sample is the square of its mean, so at N = 1 the uniform marginal goes negative nearly
+// everywhere, at N = 4 only where the variance estimate is inflated). docs/results.md "Marginal of
+// the remap" has the table this prints.
+TEST_F(GpuTest, NonNegativeMarginalKeepsTheErrorEnergyAndItsSpectrum) {
+    std::printf("| N | marginal | negative pixels | MSE ratio | mean Y change | LF(0.25) | whitened LF | pMSE ratio |\n");
+    for (int spp : {1, 2, 4, 16}) {
+        Measured m[3];
+        const Marginal marginals[3] = {Marginal::Uniform, Marginal::Power, Marginal::Lognormal};
+        const char* names[3] = {"Uniform", "Power", "Lognormal"};
+        for (int k = 0; k < 3; ++k) {
+            Settings s;
+            s.marginal = marginals[k];
+            m[k] = measure(ctx, spp, 11, s);
+            std::printf("| %d | %s | %.2f%% | %.3f | %+.3f%% | %.3f | %.3f | %.3f |\n", spp, names[k],
+                        100.0 * m[k].negative_fraction, m[k].mse_ratio, 100.0 * m[k].mean_luminance_change, m[k].lf_ours,
+                        m[k].whitened_ours, m[k].pmse_ratio);
+        }
+        const Measured& uniform = m[0];
+        const Measured& power = m[1];
+        EXPECT_EQ(power.negative_fraction, 0.0) << "N = " << spp;
+        if (spp == 1) {
+            EXPECT_GT(uniform.negative_fraction, 0.2) << "the scene must exercise the marginal";
+        }
+        // Error energy moved, not removed: the MSE stays within a few percent of the uniform's (which
+        // is MC's), the mean does not drift, the error stays blue.
+        EXPECT_NEAR(power.mse_ratio, uniform.mse_ratio, 0.05) << "N = " << spp;
+        EXPECT_LT(std::abs(power.mean_luminance_change), 0.005) << "N = " << spp;
+        EXPECT_LT(power.whitened_ours, uniform.whitened_ours + 0.05) << "N = " << spp;
+        EXPECT_LT(power.lf_ours, uniform.lf_ours + 0.02) << "N = " << spp;
     }
 }
 

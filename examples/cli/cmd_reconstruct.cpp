@@ -20,7 +20,7 @@ namespace {
 
 struct Options {
     std::vector<std::string> inputs, gbuffers, channels;
-    std::string output, preview, mask, device, nonfinite = "error";
+    std::string output, preview, mask, device, nonfinite = "error", host_mean;
     double spp = 0.0;
     float exposure = 0.0f;
     bool debug_layers = false, quiet = false;
@@ -64,6 +64,85 @@ Mask read_mask(const std::string& path) {
     }
 }
 
+// The host's own mean (--mean): channels R, G, B of an EXR of the frame's size.
+ImageF read_host_mean(const std::string& path, int width, int height, bool repair) {
+    const io::ExrImage exr = io::read_exr(path);
+    if (!exr.has("R") || !exr.has("G") || !exr.has("B")) {
+        std::string have;
+        for (const std::string& n : exr.channel_names()) have += (have.empty() ? "" : ", ") + n;
+        throw Error(ErrorCode::InvalidInput, "--mean " + path + ": needs channels R, G, B; the file has " + have);
+    }
+    if (exr.width != width || exr.height != height)
+        throw Error(ErrorCode::InvalidInput, "--mean " + path + " is " + std::to_string(exr.width) + " x " +
+                                                 std::to_string(exr.height) + " but the frame is " +
+                                                 std::to_string(width) + " x " + std::to_string(height));
+    ImageF im(width, height, 4, 1.0f);
+    std::size_t bad = 0;
+    for (int c = 0; c < 3; ++c) {
+        const std::vector<float>& plane = exr.channel(std::string(1, "RGB"[c]));
+        for (std::size_t i = 0; i < plane.size(); ++i) {
+            im.data[i * 4 + c] = plane[i];
+            if (!std::isfinite(plane[i])) ++bad;
+        }
+    }
+    if (bad > 0) {
+        const std::string what = "--mean " + path + ": " + std::to_string(bad) + " values are NaN or Inf";
+        if (!repair) throw Error(ErrorCode::InvalidInput, what + "; pass --nonfinite repair to leave those pixels NaN");
+        warn(what + "; those output pixels are NaN");
+    }
+    return im;
+}
+
+// What the emission channels found are used for. The frame's emission and its second moment come
+// as a pair; the G-buffer's converged emission is added back in place of the frame's, so it needs
+// the pair.
+struct EmissionUse {
+    bool separate = false, converged = false;
+    std::string summary;             // printed as "emission: <summary>"
+    std::vector<std::string> notes;  // warnings
+};
+
+// `switched_off`: --channels emission=none, which switches the separation off (the second moment
+// and the converged emission are then unused, not an error).
+EmissionUse emission_use(const io::Layout& layout, const std::vector<io::LayoutFile>& files, bool switched_off) {
+    using io::Role;
+    auto where = [&](Role r) {
+        const io::ChannelRef& c = layout.binding(r).channels.front();
+        return files[c.file].path + ": " + c.name.substr(0, c.name.rfind('.') == std::string::npos ? c.name.size()
+                                                                                                   : c.name.rfind('.')) +
+               ".*";
+    };
+    EmissionUse u;
+    const bool e = layout.has(Role::Emission), c = layout.has(Role::ConvergedEmission);
+    const bool m2 = layout.has(Role::EmissionSecondMoment) && !switched_off;
+    if (e && !m2)
+        throw Error(ErrorCode::InvalidInput,
+                    "the frame's emission (" + where(Role::Emission) +
+                        ") has no second moment: give m2.emission.R/G/B (the mean over the samples of L^2 - (L - e)^2, "
+                        "docs/cli.md), or --channels emission=none to reconstruct without separating the emission");
+    if (m2 && !e)
+        throw Error(ErrorCode::InvalidInput,
+                    "a second moment of the emission (" + where(Role::EmissionSecondMoment) +
+                        ") but no emission.R/G/B in the input files: give the frame's emission too, or --channels "
+                        "m2_emission=none");
+    u.separate = e && m2;
+    u.converged = u.separate && c;
+    if (c && !u.separate && !switched_off)
+        u.notes.push_back("the converged emission (" + where(Role::ConvergedEmission) +
+                          ") is not used: the frame has no emission channels to take out (emission.R/G/B and "
+                          "m2.emission.R/G/B in an input file)");
+    if (switched_off)
+        u.summary = "none separated (--channels emission=none)";
+    else if (!u.separate)
+        u.summary = "none separated (the frame has no emission channels)";
+    else
+        u.summary = "the frame's (" + where(Role::Emission) + ", " + where(Role::EmissionSecondMoment) +
+                    ") taken out before filtering; added back: " +
+                    (u.converged ? "the converged emission (" + where(Role::ConvergedEmission) + ")"
+                                 : std::string("the frame's own (no converged emission in a --gbuffer file)"));
+    return u;
+}
+
 void run(const Options& o) {
     // Everything about the command line first, before any file is read.
     if (o.o_spp->count()) check_range("--spp", o.spp, 1.0, 1e9);
@@ -82,6 +161,7 @@ void run(const Options& o) {
     for (const std::string& p : o.inputs) inputs.push_back({"--input", p});
     for (const std::string& p : o.gbuffers) inputs.push_back({"--gbuffer", p});
     if (!o.mask.empty()) inputs.push_back({"--mask", o.mask});
+    if (!o.host_mean.empty()) inputs.push_back({"--mean", o.host_mean});
     check_outputs({{"-o", o.output}, {"--preview", o.preview}}, inputs);
 
     // Read and resolve.
@@ -102,15 +182,19 @@ void run(const Options& o) {
     if (o.o_spp->count() && layout.has(io::Role::Spp))
         warn("--spp " + value_text(static_cast<float>(o.spp)) + " given: the per-pixel sample count channel '" +
              layout.binding(io::Role::Spp).channels[0].name + "' is ignored");
-    if (layout.has(io::Role::Emission))
-        warn("an emission channel was found (" + layout.binding(io::Role::Emission).channels[0].name +
-             "); emission is not used by this version");
+    bool emission_off = false;
+    for (const io::ChannelOverride& c : overrides) emission_off = c.role == io::Role::Emission ? c.names.empty() : emission_off;
+    const EmissionUse emission = emission_use(layout, files, emission_off);
+    for (const std::string& n : emission.notes) warn(n);
     if (!o.quiet) std::cout << "channels:\n" << layout.describe(files);
+    info(o.quiet, "emission: " + emission.summary);
 
     // Non-finite values in any channel used.
     std::vector<io::Role> used = {io::Role::Mean, io::Role::SecondMoment, io::Role::Normal, io::Role::Depth};
     if (layout.has(io::Role::Albedo)) used.push_back(io::Role::Albedo);
     if (use_spp_image) used.push_back(io::Role::Spp);
+    if (emission.separate) used.insert(used.end(), {io::Role::Emission, io::Role::EmissionSecondMoment});
+    if (emission.converged) used.push_back(io::Role::ConvergedEmission);
     const io::NonFiniteReport nf = io::scan_nonfinite(files, layout, used);
     if (nf.pixels > 0) {
         const std::string what = std::to_string(nf.pixels) + " pixel" + (nf.pixels == 1 ? " has" : "s have") +
@@ -137,6 +221,12 @@ void run(const Options& o) {
     if (layout.has(io::Role::Albedo)) albedo = io::gather(files, layout, io::Role::Albedo, 4, 1.0f);
     ImageF position;
     if (layout.has(io::Role::Position)) position = io::gather(files, layout, io::Role::Position, 4, 1.0f);
+    ImageF frame_emission, frame_emission_m2, converged_emission;
+    if (emission.separate) {
+        frame_emission = io::gather(files, layout, io::Role::Emission, 4, 1.0f);
+        frame_emission_m2 = io::gather(files, layout, io::Role::EmissionSecondMoment, 4, 1.0f);
+    }
+    if (emission.converged) converged_emission = io::gather(files, layout, io::Role::ConvergedEmission, 4, 1.0f);
     ImageF spp_image;
     if (use_spp_image) {
         spp_image = io::gather(files, layout, io::Role::Spp, 1);
@@ -199,6 +289,12 @@ void run(const Options& o) {
     }
 
     const Mask mask = o.mask.empty() ? Mask::builtin() : read_mask(o.mask);
+    ImageF host_mean;
+    if (!o.host_mean.empty()) {
+        host_mean = read_host_mean(o.host_mean, layout.width, layout.height, o.nonfinite == "repair");
+        info(o.quiet, "mean: the host's (" + o.host_mean +
+                          ": R, G, B) replaces the filtered mean; the remap variance is bnr's filtered one");
+    }
 
     ContextOptions co;
     co.device = o.device;
@@ -215,6 +311,10 @@ void run(const Options& o) {
     frame.position = position.empty() ? nullptr : &position;
     frame.spp_image = use_spp_image ? &spp_image : nullptr;
     frame.spp = use_spp_image ? 0.0f : static_cast<float>(o.spp);
+    frame.emission = emission.separate ? &frame_emission : nullptr;
+    frame.emission_second_moment = emission.separate ? &frame_emission_m2 : nullptr;
+    frame.converged_emission = emission.converged ? &converged_emission : nullptr;
+    frame.host_mean = host_mean.empty() ? nullptr : &host_mean;
     const HostResult result = rec.run(frame, settings);
     const auto t2 = std::chrono::steady_clock::now();
     const double ms_setup = std::chrono::duration<double, std::milli>(t1 - t0).count();
@@ -256,10 +356,13 @@ void add_reconstruct(CLI::App& app) {
                                "The frame's sample count N (>= 1); required unless an 'spp' channel exists");
     sub->add_option("--channels", o->channels,
                     "Channel override ROLE=NAME[,NAME,NAME] or ROLE=none (roles: mean, m2, normal, depth, albedo, "
-                    "position, spp, emission); repeat for several roles")
+                    "position, spp, emission, m2_emission, converged_emission); repeat for several roles")
         ->expected(1, 16);
     add_settings_options(*sub, o->settings);
     sub->add_option("--mask", o->mask, "Blue-noise mask EXR (channels R,G,B,A or Y, values in [0,1])");
+    sub->add_option("--mean", o->host_mean,
+                    "The host's own mean (e.g. a denoiser's output) as EXR channels R,G,B: it replaces the filtered "
+                    "mean; the remap variance is still bnr's");
     sub->add_flag("--debug-layers", o->debug_layers, "Also write mean.R/G/B (filtered mean) and variance.R/G/B");
     sub->add_option("--nonfinite", o->nonfinite,
                     "NaN/Inf in a used channel: 'error' (default: stop, naming the first pixel) or 'repair' (the "

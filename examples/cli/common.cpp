@@ -86,6 +86,14 @@ void add_settings_options(CLI::App& app, SettingsOptions& o) {
                        " (default " + (d.channel_mode == ChannelMode::Shared ? "shared" : "decorrelated") +
                        ", poster " + (p.channel_mode == ChannelMode::Shared ? "shared" : "decorrelated") + ")")
         ->check(CLI::IsMember({"shared", "decorrelated"}));
+    auto marginal_name = [](Marginal m) {
+        return m == Marginal::Uniform ? "uniform" : m == Marginal::Power ? "power" : "lognormal";
+    };
+    app.add_option("--marginal", o.marginal,
+                   std::string("The remap's marginal: uniform (the poster's, negative where E < sqrt(3 V)), power "
+                               "(never negative: the uniform where it stays >= 0, else a power law) or lognormal") +
+                       " (default " + marginal_name(d.marginal) + ", poster " + marginal_name(p.marginal) + ")")
+        ->check(CLI::IsMember({"uniform", "power", "lognormal"}));
     app.add_flag("--no-variance-correction", o.no_variance_correction,
                  "Do not subtract the residual noise of the filtered mean from the remap variance");
     app.add_option("--mask-offset", o.mask_offset, "Toroidal offset of the mask in texels, X,Y (default 0,0)");
@@ -103,6 +111,9 @@ Settings make_settings(const SettingsOptions& o) {
     if (o.channel_mode == "shared") s.channel_mode = ChannelMode::Shared;
     if (o.channel_mode == "decorrelated") s.channel_mode = ChannelMode::Decorrelated;
     if (o.no_variance_correction) s.residual_variance_correction = false;
+    if (o.marginal == "uniform") s.marginal = Marginal::Uniform;
+    if (o.marginal == "power") s.marginal = Marginal::Power;
+    if (o.marginal == "lognormal") s.marginal = Marginal::Lognormal;
     if (!o.mask_offset.empty()) {
         long x = 0, y = 0;
         char extra = 0;

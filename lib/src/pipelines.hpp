@@ -28,7 +28,11 @@ enum Binding : std::uint32_t {
     kVarianceOut = 14,
     kPositionIn = 15,
     kPositionGuide = 16,
-    kBindingCount = 17,
+    kEmissionIn = 17,
+    kEmissionSecondMomentIn = 18,
+    kConvergedEmissionIn = 19,
+    kHostMeanIn = 20,
+    kBindingCount = 21,
 };
 
 // Must match `Params` in shaders/bnr_bindings.glsl, member for member.
@@ -40,8 +44,11 @@ struct PushParams {
     std::int32_t mask_width, mask_height, mask_channels, mask_offset_x;
     std::int32_t mask_offset_y, write_debug, use_position;
     float plane_sigma;
+    std::int32_t emission_inputs;  // bit 0: frame emission + its second moment, bit 1: converged emission
+    std::int32_t marginal;         // BNR_MARGINAL_* of shaders/bnr_math.h
+    std::int32_t use_host_mean;    // the host's mean replaces the filtered one in the remap
 };
-static_assert(sizeof(PushParams) == 96, "PushParams must match the GLSL push constant block");
+static_assert(sizeof(PushParams) == 108, "PushParams must match the GLSL push constant block");
 
 struct Pipelines {
     VkDescriptorSetLayout set_layout = VK_NULL_HANDLE;

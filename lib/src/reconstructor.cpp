@@ -11,7 +11,9 @@
 #include "bnr/error.hpp"
 #include "bnr/pass_plan.hpp"
 #include "device_functions.hpp"
+#include "emission_inputs.hpp"
 #include "gpu_resources.hpp"
+#include "bnr_math.h"
 #include "pipelines.hpp"
 
 namespace bnr {
@@ -24,7 +26,7 @@ constexpr std::uint32_t kGroup = 8;  // local_size_x/y of every pass
 constexpr std::uint32_t kSetsPerPool = 32;
 
 // The host views a pair of descriptor sets is written for.
-using ViewKey = std::array<VkImageView, 9>;
+using ViewKey = std::array<VkImageView, 13>;
 
 struct DescriptorPair {
     VkDescriptorSet sets[2] = {VK_NULL_HANDLE, VK_NULL_HANDLE};  // [0]: level ping 0 -> 1, [1]: 1 -> 0
@@ -59,7 +61,8 @@ struct Reconstructor::State {
 
     // Convenience path (run): device images for host data, staging, one command buffer.
     struct Convenience {
-        GpuImage mean, m2, normal_depth, albedo, position, spp, color, out_mean, out_variance;
+        GpuImage mean, m2, normal_depth, albedo, position, emission, emission_m2, converged_emission, host_mean, spp, color,
+            out_mean, out_variance;
         GpuBuffer upload, readback;
         VkCommandPool pool = VK_NULL_HANDLE;
         VkCommandBuffer cmd = VK_NULL_HANDLE;
@@ -79,7 +82,8 @@ void Reconstructor::State::destroy() {
     VkDevice dev = c.device();
     if (conv.fence) fn().vkDestroyFence(dev, conv.fence, nullptr);
     if (conv.pool) fn().vkDestroyCommandPool(dev, conv.pool, nullptr);
-    for (GpuImage* img : {&conv.mean, &conv.m2, &conv.normal_depth, &conv.albedo, &conv.position, &conv.spp, &conv.color,
+    for (GpuImage* img : {&conv.mean, &conv.m2, &conv.normal_depth, &conv.albedo, &conv.position, &conv.emission,
+                          &conv.emission_m2, &conv.converged_emission, &conv.host_mean, &conv.spp, &conv.color,
                           &conv.out_mean, &conv.out_variance})
         destroy_image(c, *img);
     destroy_buffer(c, conv.upload);
@@ -139,7 +143,8 @@ std::uint32_t Reconstructor::height() const { return state_->height; }
 
 DescriptorPair& Reconstructor::State::descriptor_pair(const Inputs& in, const Outputs& out) {
     ViewKey key = {in.mean.view, in.second_moment.view, in.normal_depth.view, in.albedo.view, in.position.view,
-                   in.spp_image.view, out.color.view, out.mean.view, out.variance.view};
+                   in.spp_image.view, out.color.view, out.mean.view, out.variance.view, in.emission.view,
+                   in.emission_second_moment.view, in.converged_emission.view, in.host_mean.view};
     auto it = descriptors.find(key);
     if (it != descriptors.end()) return it->second;
 
@@ -186,6 +191,10 @@ DescriptorPair& Reconstructor::State::descriptor_pair(const Inputs& in, const Ou
         views[kColorOut] = out.color.view;
         views[kMeanOut] = view_or(out.mean, dummy_rgba);
         views[kVarianceOut] = view_or(out.variance, dummy_rgba);
+        views[kEmissionIn] = view_or(in.emission, dummy_rgba);
+        views[kEmissionSecondMomentIn] = view_or(in.emission_second_moment, dummy_rgba);
+        views[kConvergedEmissionIn] = view_or(in.converged_emission, dummy_rgba);
+        views[kHostMeanIn] = view_or(in.host_mean, dummy_rgba);
 
         VkDescriptorImageInfo image_infos[kBindingCount] = {};
         VkWriteDescriptorSet writes[kBindingCount] = {};
@@ -227,6 +236,12 @@ void Reconstructor::record(VkCommandBuffer cmd, const Inputs& in, const Outputs&
     check_image(in.albedo, kRgba32f, "Inputs::albedo", false);
     check_image(in.position, kRgba32f, "Inputs::position", false);
     check_image(in.spp_image, kR32f, "Inputs::spp_image", false);
+    check_image(in.emission, kRgba32f, "Inputs::emission", false);
+    check_image(in.emission_second_moment, kRgba32f, "Inputs::emission_second_moment", false);
+    check_image(in.converged_emission, kRgba32f, "Inputs::converged_emission", false);
+    check_image(in.host_mean, kRgba32f, "Inputs::host_mean", false);
+    const int emission = emission_inputs(in.emission.present(), in.emission_second_moment.present(),
+                                         in.converged_emission.present(), "Inputs");
     check_image(out.color, kRgba32f, "Outputs::color", true);
     check_image(out.mean, kRgba32f, "Outputs::mean", false);
     check_image(out.variance, kRgba32f, "Outputs::variance", false);
@@ -254,7 +269,8 @@ void Reconstructor::record(VkCommandBuffer cmd, const Inputs& in, const Outputs&
         b.subresourceRange = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 1, 0, 1};
         barriers.push_back(b);
     };
-    for (const ImageRef* r : {&in.mean, &in.second_moment, &in.normal_depth, &in.albedo, &in.position, &in.spp_image})
+    for (const ImageRef* r : {&in.mean, &in.second_moment, &in.normal_depth, &in.albedo, &in.position, &in.spp_image,
+                              &in.emission, &in.emission_second_moment, &in.converged_emission, &in.host_mean})
         if (r->present()) transition(r->image, r->layout, VK_ACCESS_MEMORY_WRITE_BIT, VK_ACCESS_SHADER_READ_BIT);
     for (const ImageRef* r : {&out.color, &out.mean, &out.variance})
         if (r->present()) transition(r->image, r->layout, VK_ACCESS_MEMORY_WRITE_BIT, VK_ACCESS_SHADER_WRITE_BIT);
@@ -292,6 +308,11 @@ void Reconstructor::record(VkCommandBuffer cmd, const Inputs& in, const Outputs&
     p.write_debug = (out.mean.present() ? 1 : 0) | (out.variance.present() ? 2 : 0);
     p.use_position = in.position.present() ? 1 : 0;
     p.plane_sigma = settings.edges.plane_sigma;
+    p.emission_inputs = emission;
+    p.marginal = settings.marginal == Marginal::Uniform ? BNR_MARGINAL_UNIFORM
+                 : settings.marginal == Marginal::Power ? BNR_MARGINAL_POWER
+                                                        : BNR_MARGINAL_LOGNORMAL;
+    p.use_host_mean = in.host_mean.present() ? 1 : 0;
 
     const std::uint32_t gx = (s.width + kGroup - 1) / kGroup;
     const std::uint32_t gy = (s.height + kGroup - 1) / kGroup;
@@ -336,7 +357,8 @@ void Reconstructor::record(VkCommandBuffer cmd, const Inputs& in, const Outputs&
         b.subresourceRange = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 1, 0, 1};
         barriers.push_back(b);
     };
-    for (const ImageRef* r : {&in.mean, &in.second_moment, &in.normal_depth, &in.albedo, &in.position, &in.spp_image})
+    for (const ImageRef* r : {&in.mean, &in.second_moment, &in.normal_depth, &in.albedo, &in.position, &in.spp_image,
+                              &in.emission, &in.emission_second_moment, &in.converged_emission, &in.host_mean})
         finish(*r, in.final_layout, 0);
     for (const ImageRef* r : {&out.color, &out.mean, &out.variance}) finish(*r, out.final_layout, VK_ACCESS_SHADER_WRITE_BIT);
     VkMemoryBarrier done{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
@@ -352,12 +374,14 @@ void Reconstructor::State::prepare_convenience() {
         throw Error(ErrorCode::InvalidArgument, "Reconstructor::run needs a context with a queue (ExternalDevice::queue)");
     const Context& c = *ctx;
     VkDevice dev = c.device();
-    for (GpuImage* img : {&conv.mean, &conv.m2, &conv.normal_depth, &conv.albedo, &conv.position, &conv.color, &conv.out_mean,
+    for (GpuImage* img : {&conv.mean, &conv.m2, &conv.normal_depth, &conv.albedo, &conv.position, &conv.emission,
+                          &conv.emission_m2, &conv.converged_emission, &conv.host_mean, &conv.color, &conv.out_mean,
                           &conv.out_variance})
         *img = create_storage_image(c, width, height, kRgba32f);
     conv.spp = create_storage_image(c, width, height, kR32f);
     const VkDeviceSize plane = static_cast<VkDeviceSize>(width) * height * sizeof(float);
-    conv.upload = create_host_buffer(c, plane * (5 * 4 + 1), VK_BUFFER_USAGE_TRANSFER_SRC_BIT);
+    // Nine RGBA images, then the R32F sample counts (RGBA offsets stay multiples of 16 bytes).
+    conv.upload = create_host_buffer(c, plane * (9 * 4 + 1), VK_BUFFER_USAGE_TRANSFER_SRC_BIT);
     conv.readback = create_host_buffer(c, plane * 4 * 3, VK_BUFFER_USAGE_TRANSFER_DST_BIT);
     VkCommandPoolCreateInfo cpci{VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO};
     cpci.flags = VK_COMMAND_POOL_CREATE_RESET_COMMAND_BUFFER_BIT;
@@ -408,6 +432,14 @@ HostResult Reconstructor::run(const HostFrame& frame, const Settings& settings) 
     check_host_image(frame.normal_depth, "HostFrame::normal_depth", s.width, s.height, false);
     if (frame.albedo) check_host_image(frame.albedo, "HostFrame::albedo", s.width, s.height, true);
     if (frame.position) check_host_image(frame.position, "HostFrame::position", s.width, s.height, true);
+    emission_inputs(frame.emission != nullptr, frame.emission_second_moment != nullptr, frame.converged_emission != nullptr,
+                    "HostFrame");
+    if (frame.emission) check_host_image(frame.emission, "HostFrame::emission", s.width, s.height, true);
+    if (frame.emission_second_moment)
+        check_host_image(frame.emission_second_moment, "HostFrame::emission_second_moment", s.width, s.height, true);
+    if (frame.converged_emission)
+        check_host_image(frame.converged_emission, "HostFrame::converged_emission", s.width, s.height, true);
+    if (frame.host_mean) check_host_image(frame.host_mean, "HostFrame::host_mean", s.width, s.height, true);
     float spp_bound = frame.spp;
     if (frame.spp_image) {
         const ImageF& n = *frame.spp_image;
@@ -432,7 +464,11 @@ HostResult Reconstructor::run(const HostFrame& frame, const Settings& settings) 
     pack_rgba(*frame.normal_depth, up + plane * 8);
     if (frame.albedo) pack_rgba(*frame.albedo, up + plane * 12);
     if (frame.position) pack_rgba(*frame.position, up + plane * 16);
-    if (frame.spp_image) std::memcpy(up + plane * 20, frame.spp_image->data.data(), plane * sizeof(float));
+    if (frame.emission) pack_rgba(*frame.emission, up + plane * 20);
+    if (frame.emission_second_moment) pack_rgba(*frame.emission_second_moment, up + plane * 24);
+    if (frame.converged_emission) pack_rgba(*frame.converged_emission, up + plane * 28);
+    if (frame.host_mean) pack_rgba(*frame.host_mean, up + plane * 32);
+    if (frame.spp_image) std::memcpy(up + plane * 36, frame.spp_image->data.data(), plane * sizeof(float));
 
     check_vk(fn.vkWaitForFences(dev, 1, &s.conv.fence, VK_TRUE, UINT64_MAX), "vkWaitForFences");
     check_vk(fn.vkResetFences(dev, 1, &s.conv.fence), "vkResetFences");
@@ -453,7 +489,11 @@ HostResult Reconstructor::run(const HostFrame& frame, const Settings& settings) 
                         {&s.conv.normal_depth, pb * 8, true},
                         {&s.conv.albedo, pb * 12, frame.albedo != nullptr},
                         {&s.conv.position, pb * 16, frame.position != nullptr},
-                        {&s.conv.spp, pb * 20, frame.spp_image != nullptr}};
+                        {&s.conv.emission, pb * 20, frame.emission != nullptr},
+                        {&s.conv.emission_m2, pb * 24, frame.emission_second_moment != nullptr},
+                        {&s.conv.converged_emission, pb * 28, frame.converged_emission != nullptr},
+                        {&s.conv.host_mean, pb * 32, frame.host_mean != nullptr},
+                        {&s.conv.spp, pb * 36, frame.spp_image != nullptr}};
     std::vector<VkImageMemoryBarrier> to_dst;
     for (const Upload& u : uploads) {
         if (!u.used) continue;
@@ -486,6 +526,12 @@ HostResult Reconstructor::run(const HostFrame& frame, const Settings& settings) 
     in.normal_depth = ref(s.conv.normal_depth, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL);
     if (frame.albedo) in.albedo = ref(s.conv.albedo, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL);
     if (frame.position) in.position = ref(s.conv.position, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL);
+    if (frame.emission) in.emission = ref(s.conv.emission, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL);
+    if (frame.emission_second_moment)
+        in.emission_second_moment = ref(s.conv.emission_m2, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL);
+    if (frame.converged_emission)
+        in.converged_emission = ref(s.conv.converged_emission, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL);
+    if (frame.host_mean) in.host_mean = ref(s.conv.host_mean, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL);
     if (frame.spp_image) {
         in.spp_image = ref(s.conv.spp, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL);
         in.spp_lower_bound = spp_bound;

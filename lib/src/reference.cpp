@@ -9,6 +9,7 @@
 #include "bnr/error.hpp"
 #include "bnr/pass_plan.hpp"
 #include "bnr_math.h"
+#include "emission_inputs.hpp"
 
 namespace bnr::reference {
 
@@ -34,6 +35,7 @@ struct Params {
     double spp, spp_lower_bound;
     bool use_spp_image, use_albedo, use_position;
     Settings s;
+    int emission_inputs = 0;
 };
 
 bool finite3(real3 v) { return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z); }
@@ -78,6 +80,12 @@ void prepare(const Params& p, const HostFrame& f, Level& out, Plane& guide, Plan
             real3 m1(m1v), m2(m2v);
             double n = p.use_spp_image ? static_cast<double>(f.spp_image->at(x, y, 0)) : p.spp;
             bool valid = finite3(m1) && finite3(m2) && std::isfinite(n) && n > 0.0;
+            if (p.emission_inputs & kEmissionOfFrame) {
+                real3 e(load(*f.emission, x, y)), e2(load(*f.emission_second_moment, x, y));
+                valid = valid && finite3(e) && finite3(e2);
+                m1 = non_emitted_mean(m1, e);
+                m2 = non_emitted_second_moment(m2, e2);
+            }
             if (!valid) {
                 m1 = real3(0.0);
                 m2 = real3(0.0);
@@ -186,19 +194,32 @@ double mask_for_channel(const Mask& m, const Settings& s, int x, int y, int c) {
 }
 
 // Mirrors shaders/remap.comp.
-void remap(const Params& p, const Mask& m, const Level& src, const Plane& aux, HostResult& out) {
+void remap(const Params& p, const HostFrame& f, const Mask& m, const Level& src, const Plane& aux, HostResult& out) {
     const float nan = std::numeric_limits<float>::quiet_NaN();
     for (int y = 0; y < p.height; ++y)
         for (int x = 0; x < p.width; ++x) {
             real4 a = src.a.at(x, y), b = src.b.at(x, y);
             double n = aux.at(x, y).w;
             bool correct = p.s.residual_variance_correction;
-            bool hole = b.w == kStateHole;
+            const int marginal = p.s.marginal == Marginal::Uniform ? BNR_MARGINAL_UNIFORM
+                                 : p.s.marginal == Marginal::Power ? BNR_MARGINAL_POWER
+                                                                   : BNR_MARGINAL_LOGNORMAL;
+            real3 variance;
+            for (int c = 0; c < 3; ++c) variance[c] = remap_variance(b[c], a[c], n, a.w, correct);
+            real3 e(0.0);  // the emission to add back
+            if (p.emission_inputs & kEmissionOfFrame)
+                e = real3(load((p.emission_inputs & kEmissionConverged) ? *f.converged_emission : *f.emission, x, y));
+            real3 mean = real3(a) + e;
+            if (f.host_mean) {  // of the whole radiance: the remap works on its non-emitted part
+                mean = real3(load(*f.host_mean, x, y));
+                a = real4(mean - e, a.w);
+            }
+            bool hole = b.w == kStateHole || !finite3(e) || !finite3(mean);
             for (int c = 0; c < 3; ++c) {
-                double var = remap_variance(b[c], a[c], n, a.w, correct);
-                double col = remap_value(a[c], var, mask_for_channel(m, p.s, x, y, c));
+                double var = variance[c];
+                double col = remap_value_marginal(a[c], var, mask_for_channel(m, p.s, x, y, c), marginal) + e[c];
                 out.color.at(x, y, c) = hole ? nan : static_cast<float>(col);
-                out.mean.at(x, y, c) = hole ? nan : static_cast<float>(a[c]);
+                out.mean.at(x, y, c) = hole ? nan : static_cast<float>(mean[c]);
                 out.variance.at(x, y, c) = hole ? nan : static_cast<float>(var);
             }
             out.color.at(x, y, 3) = 1.0f;
@@ -226,7 +247,13 @@ HostResult reconstruct(const HostFrame& f, const Settings& settings, const Mask&
     check(f.normal_depth, "HostFrame::normal_depth", w, h, false);
     if (f.albedo) check(f.albedo, "HostFrame::albedo", w, h, true);
     if (f.position) check(f.position, "HostFrame::position", w, h, true);
-    Params p{w, h, f.spp, 1.0, f.spp_image != nullptr, f.albedo != nullptr, f.position != nullptr, settings};
+    const int emission = emission_inputs(f.emission != nullptr, f.emission_second_moment != nullptr,
+                                         f.converged_emission != nullptr, "HostFrame");
+    if (f.emission) check(f.emission, "HostFrame::emission", w, h, true);
+    if (f.emission_second_moment) check(f.emission_second_moment, "HostFrame::emission_second_moment", w, h, true);
+    if (f.converged_emission) check(f.converged_emission, "HostFrame::converged_emission", w, h, true);
+    if (f.host_mean) check(f.host_mean, "HostFrame::host_mean", w, h, true);
+    Params p{w, h, f.spp, 1.0, f.spp_image != nullptr, f.albedo != nullptr, f.position != nullptr, settings, emission};
     if (f.spp_image) {
         if (f.spp_image->width != w || f.spp_image->height != h || f.spp_image->channels != 1)
             throw Error(ErrorCode::InvalidInput, "HostFrame::spp_image: must be a 1-channel image of the mean's size");
@@ -249,7 +276,7 @@ HostResult reconstruct(const HostFrame& f, const Settings& settings, const Mask&
     for (int level = 0; level < plan.dispatched_levels; ++level)
         atrous_level(p, f, level, levels[level % 2], levels[(level + 1) % 2], guide, aux, position_guide);
     HostResult out{ImageF(w, h, 4), ImageF(w, h, 4), ImageF(w, h, 4)};
-    remap(p, mask, levels[plan.dispatched_levels % 2], aux, out);
+    remap(p, f, mask, levels[plan.dispatched_levels % 2], aux, out);
     return out;
 }
 

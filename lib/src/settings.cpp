@@ -27,6 +27,7 @@ Settings Settings::poster() {
     s.edges.color_sigma = 0.0f;
     s.channel_mode = ChannelMode::Shared;
     s.residual_variance_correction = false;
+    s.marginal = Marginal::Uniform;
     return s;
 }
 
@@ -41,6 +42,8 @@ void Settings::validate() const {
     require(finite_nonneg(edges.albedo_sigma), "edges.albedo_sigma must be finite and >= 0, got " + std::to_string(edges.albedo_sigma));
     require(finite_nonneg(edges.color_sigma), "edges.color_sigma must be finite and >= 0, got " + std::to_string(edges.color_sigma));
     require(channel_mode == ChannelMode::Shared || channel_mode == ChannelMode::Decorrelated, "channel_mode is not a ChannelMode");
+    require(marginal == Marginal::Uniform || marginal == Marginal::Power || marginal == Marginal::Lognormal,
+            "marginal is not a Marginal");
 }
 
 PassPlan plan_passes(const Settings& settings, double smallest_spp) {

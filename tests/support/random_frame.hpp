@@ -12,13 +12,17 @@ using Rng = synthetic::SplitMix64;
 
 struct RandomFrame {
     ImageF mean, m2, normal_depth, albedo, spp, position;
+    // Directly visible emission in about a quarter of the pixels (part of M1 and M2), its second
+    // moment, and a "converged" emission that differs from the frame's.
+    ImageF emission, emission_m2, converged_emission;
 };
 
 // Piecewise G-buffer (a few planes with random normals and depths) so that edge weights vary,
-// moments with M2 >= M1^2, per-pixel N in [1, 16].
+// moments with M2 >= M1^2, per-pixel N in [1, 16], emission in some pixels.
 inline RandomFrame random_frame(int w, int h, std::uint64_t seed) {
     Rng rng{seed};
-    RandomFrame f{ImageF(w, h, 4), ImageF(w, h, 4), ImageF(w, h, 4), ImageF(w, h, 4), ImageF(w, h, 1), ImageF(w, h, 4)};
+    RandomFrame f{ImageF(w, h, 4), ImageF(w, h, 4), ImageF(w, h, 4), ImageF(w, h, 4), ImageF(w, h, 1), ImageF(w, h, 4),
+                  ImageF(w, h, 4, 0.0f), ImageF(w, h, 4, 0.0f), ImageF(w, h, 4, 0.0f)};
     double planes[4][4];
     for (auto& p : planes) {
         double nx = rng.uniform() - 0.5, ny = rng.uniform() - 0.5, nz = 0.5 + rng.uniform();
@@ -46,6 +50,12 @@ inline RandomFrame random_frame(int w, int h, std::uint64_t seed) {
             f.position.at(x, y, 1) = static_cast<float>(depth * 0.01 * (y - 0.5 * h));
             f.position.at(x, y, 2) = static_cast<float>(-depth + 0.001 * rng.uniform());
             f.position.at(x, y, 3) = 1.0f;
+            const double share = rng.uniform() < 0.25 ? 0.9 * rng.uniform() : 0.0;  // of M1 that is emission
+            for (int c = 0; c < 3; ++c) {
+                f.emission.at(x, y, c) = static_cast<float>(share * f.mean.at(x, y, c));
+                f.emission_m2.at(x, y, c) = static_cast<float>(share * f.m2.at(x, y, c));
+                f.converged_emission.at(x, y, c) = static_cast<float>(f.emission.at(x, y, c) * (0.5 + rng.uniform()));
+            }
         }
     return f;
 }

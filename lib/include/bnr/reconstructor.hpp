@@ -39,11 +39,28 @@ struct Inputs {
     float spp_lower_bound = 1.0f;
     // The layout every input image is left in when the recorded commands finish.
     VkImageLayout final_layout = VK_IMAGE_LAYOUT_GENERAL;
+
+    // Optional: directly visible emission, separated from the rest
+    // (docs/api.md#directly-visible-emission). With `emission` and `emission_second_moment` bnr
+    // filters only the non-emitted radiance (M1 - emission, M2 - emission_second_moment) and adds
+    // emission back after the remap: `converged_emission` if given, else `emission`.
+    // All R32G32B32A32_SFLOAT.
+    ImageRef emission;                // mean over the frame's samples of the directly visible emission e
+    ImageRef emission_second_moment;  // mean over the samples of L^2 - (L - e)^2 (= mean of e^2 where
+                                      // the emitter does not also reflect light)
+    ImageRef converged_emission;      // from the G-buffer: a converged, antialiased image of e
+
+    // Optional: the host's own estimate of the expected value (e.g. a denoiser's output), RGB(A),
+    // R32G32B32A32_SFLOAT. It replaces the filtered mean in the remap and is the output's mean
+    // (emission included: nothing is added back); the remap variance still comes from bnr's filter
+    // (docs/api.md#bring-your-own-mean).
+    ImageRef host_mean;
 };
 
 struct Outputs {
     ImageRef color;     // the reconstruction, R32G32B32A32_SFLOAT (A = 1)
-    ImageRef mean;      // optional debug output: the filtered mean E, RGB + A = 1
+    ImageRef mean;      // optional debug output: the filtered mean E (plus the emission added back,
+                        // so color - mean is the remapped noise), RGB + A = 1
     ImageRef variance;  // optional debug output: the remap variance per channel, RGB + A = kappa
     // The layout every output image is left in, e.g. TRANSFER_SRC_OPTIMAL or
     // SHADER_READ_ONLY_OPTIMAL for the host's next use.
@@ -60,12 +77,17 @@ struct HostFrame {
     const ImageF* spp_image = nullptr;
     float spp = 0.0f;
     const ImageF* position = nullptr;  // 3 or 4 channels
+    // Optional directly visible emission, as Inputs::emission etc. (3 or 4 channels each).
+    const ImageF* emission = nullptr;
+    const ImageF* emission_second_moment = nullptr;
+    const ImageF* converged_emission = nullptr;
+    const ImageF* host_mean = nullptr;  // as Inputs::host_mean, 3 or 4 channels
 };
 
 struct HostResult {
     ImageF color;     // 4 channels
-    ImageF mean;      // 4 channels
-    ImageF variance;  // 4 channels
+    ImageF mean;      // 4 channels: the filtered mean, plus the emission added back
+    ImageF variance;  // 4 channels: the remap variance (of the non-emitted radiance), A = kappa
 };
 
 class Reconstructor {

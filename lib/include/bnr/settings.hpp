@@ -11,6 +11,16 @@ enum class ChannelMode {
     Decorrelated,  // mask channels 0,1,2 (or toroidal offset copies of a 1-channel mask)
 };
 
+// The distribution a mask value X (uniform on [0,1]) is sent through by the remap, with the
+// target mean E and variance V. Every one is monotone in X, so the mask's rank order (its blue
+// spectrum) is kept. docs/method.md "The marginal of the remap" has the measurements.
+enum class Marginal {
+    Uniform,    // E + (X - 1/2) sqrt(12 V): the poster's; negative wherever E < sqrt(3 V)
+    Power,      // never negative: the uniform where it stays >= 0 (V <= E^2/3), else the power law
+                // (k+1) E X^k, k = c + sqrt(c^2 + c), c = V/E^2, which continues it (k = 1 at c = 1/3)
+    Lognormal,  // never negative: exp(mu + s Phi^-1(X)), s^2 = ln(1 + V/E^2), mu = ln E - s^2/2
+};
+
 // Edge-stopping terms of the edge-avoiding weight w(p,q). A value of 0 switches a term off.
 // Every term is symmetric in p and q, which is what makes the filter conserve energy.
 struct EdgeSettings {
@@ -39,8 +49,11 @@ struct Settings {
     // progressive rendering of a still frame).
     std::int32_t mask_offset_x = 0;
     std::int32_t mask_offset_y = 0;
+    // The remap's marginal. With Power or Lognormal a mean E <= 0 gives 0 and V = 0 gives E.
+    Marginal marginal = Marginal::Power;
 
-    // The poster's method as stated: sigma0 = 64, G-buffer terms only, no variance correction.
+    // The poster's method as stated: sigma0 = 64, G-buffer terms only, no variance correction,
+    // the uniform marginal.
     static Settings poster();
 
     void validate() const;

@@ -52,6 +52,7 @@ struct RoleSpec {
     std::vector<Names> suffixes;    // suffix sets (one suffix per component)
     bool bare = false;              // a single-channel role may be a bare name ("depth", "spp")
     bool colour = false;            // searched in the input files first
+    bool own_kind_only = false;     // found by name only in files of its kind (colour: input files)
 };
 
 const std::vector<Names> kXYZ = {{"X", "Y", "Z"}, {"x", "y", "z"}, {"R", "G", "B"}, {"r", "g", "b"}};
@@ -72,8 +73,12 @@ const std::array<RoleSpec, kRoleCount>& specs() {
          {"position", "pos", "pp", "p", "world_position"}, kXYZ, false, false},
         {"spp", "per-pixel sample count", 1, {"spp"}, {"spp", "sample_count", "samples"}, {{"Y"}, {"T"}, {"V"}}, true,
          true},
-        {"emission", "directly visible emission RGB (reserved)", 3, {"emission.R", "emission.G", "emission.B"},
-         {"emission", "emit", "emitted"}, kRGB, false, true},
+        {"emission", "the frame's directly visible emission RGB (mean over its samples)", 3,
+         {"emission.R", "emission.G", "emission.B"}, {"emission", "emit", "emitted"}, kRGB, false, true, true},
+        {"m2_emission", "second moment of the emission RGB (mean of L^2 - (L - e)^2 over the samples)", 3,
+         {"m2.emission.R", "m2.emission.G", "m2.emission.B"}, {}, kRGB, false, true, true},
+        {"converged_emission", "converged directly visible emission RGB (G-buffer)", 3,
+         {"emission.R", "emission.G", "emission.B"}, {"emission", "emit", "emitted"}, kRGB, false, false, true},
     }};
     return s;
 }
@@ -85,6 +90,7 @@ std::string looked_for(Role r) {
     std::string text = join(s.generic) + " (generic layout)";
     if (r == Role::Mean) return text + ", or <K>.<J>.R/G/B beside m2_<K>.<J>.R/G/B (Mitsuba 3 moment(aov(...)))";
     if (r == Role::SecondMoment) return text + ", or m2_<K>.<J>.R/G/B (Mitsuba 3 moment(aov(...)))";
+    if (r == Role::EmissionSecondMoment) return text + " in an input file, or m2_<emission channel>";
     std::string suffixes;
     for (const Names& set : s.suffixes) {
         if (!suffixes.empty()) suffixes += " or ";
@@ -104,7 +110,8 @@ struct Candidate {
     bool generic = false;
 };
 
-// Finds a role's channels in one file by the usual names. Never uses "m2_" channels.
+// Finds a role's channels in one file by the usual names. Never uses "m2_" channels, nor "m2."
+// ones (the generic layout's second moments: m2.emission.R is not an emission).
 std::optional<Candidate> detect_in_file(Role role, const ExrImage& image) {
     const RoleSpec& s = spec(role);
     std::optional<Candidate> best;
@@ -119,7 +126,7 @@ std::optional<Candidate> detect_in_file(Role role, const ExrImage& image) {
 
     for (const auto& [name, plane] : image.channels) {
         (void)plane;
-        if (starts_with(name, "m2_")) continue;
+        if (starts_with(name, "m2_") || starts_with(name, "m2.")) continue;
         const std::size_t dot = name.rfind('.');
         // Bare single-channel names: [<prefix>.]BASE
         if (s.bare) {
@@ -166,7 +173,8 @@ struct MomentCandidate {
 
 bool is_gbuffer_base(const std::string& component) {
     const std::string l = lower(component);
-    for (Role r : {Role::Normal, Role::Depth, Role::Albedo, Role::Position, Role::Spp, Role::Emission})
+    for (Role r : {Role::Normal, Role::Depth, Role::Albedo, Role::Position, Role::Spp, Role::Emission,
+                   Role::ConvergedEmission})
         for (const std::string& b : spec(r).bases)
             if (l == b) return true;
     return false;
@@ -201,11 +209,14 @@ std::optional<MomentCandidate> detect_moment(const ExrImage& image, Names* xyz_o
     return best;
 }
 
-std::vector<std::size_t> search_order(const std::vector<LayoutFile>& files, Role role) {
+// `by_name`: for finding a role by its usual names, where a role of one kind of file only
+// (the emission roles) is not looked for in the other kind.
+std::vector<std::size_t> search_order(const std::vector<LayoutFile>& files, Role role, bool by_name = false) {
     std::vector<std::size_t> order;
     const FileKind first = spec(role).colour ? FileKind::Input : FileKind::GBuffer;
     for (std::size_t i = 0; i < files.size(); ++i)
         if (files[i].kind == first) order.push_back(i);
+    if (by_name && spec(role).own_kind_only) return order;
     for (std::size_t i = 0; i < files.size(); ++i)
         if (files[i].kind != first) order.push_back(i);
     return order;
@@ -306,6 +317,8 @@ std::optional<Role> role_from_name(std::string_view name) {
     if (l == "z") return Role::Depth;
     if (l == "pos") return Role::Position;
     if (l == "sample_count") return Role::Spp;
+    if (l == "emission_m2" || l == "emission_second_moment") return Role::EmissionSecondMoment;
+    if (l == "emission_converged") return Role::ConvergedEmission;
     return std::nullopt;
 }
 
@@ -359,7 +372,7 @@ std::string Layout::describe(const std::vector<LayoutFile>& files) const {
         const auto& b = roles[idx(r)];
         if (!b) continue;
         std::string name = role_name(r);
-        name.resize(10, ' ');
+        name.resize(std::max<std::size_t>(10, name.size() + 1), ' ');
         out << name;
         std::size_t last_file = static_cast<std::size_t>(-1);
         for (std::size_t i = 0; i < b->channels.size(); ++i) {
@@ -462,13 +475,33 @@ Layout resolve_layout(const std::vector<LayoutFile>& files, const LayoutOptions&
     }
 
     // The other roles by name.
-    for (Role r : {Role::Normal, Role::Depth, Role::Albedo, Role::Position, Role::Spp, Role::Emission}) {
+    for (Role r : {Role::Normal, Role::Depth, Role::Albedo, Role::Position, Role::Spp, Role::Emission,
+                   Role::ConvergedEmission}) {
         if (layout.has(r) || off[idx(r)]) continue;
-        for (std::size_t f : search_order(files, r)) {
+        for (std::size_t f : search_order(files, r, true)) {
             if (auto c = detect_in_file(r, *files[f].image)) {
                 layout.roles[idx(r)] = bind(f, c->names, c->generic ? "generic layout" : "auto-detected");
                 break;
             }
+        }
+    }
+    // The emission's second moment: the generic names, else m2_ before the emission's own names
+    // (what Mitsuba 3's moment integrator writes for an AOV called emission).
+    if (!layout.has(Role::EmissionSecondMoment) && !off[idx(Role::EmissionSecondMoment)]) {
+        for (std::size_t f : search_order(files, Role::EmissionSecondMoment, true)) {
+            const Names& generic = spec(Role::EmissionSecondMoment).generic;
+            if (std::all_of(generic.begin(), generic.end(), [&](const std::string& n) { return files[f].image->has(n); })) {
+                layout.roles[idx(Role::EmissionSecondMoment)] = bind(f, generic, "generic layout");
+                break;
+            }
+        }
+        if (!layout.has(Role::EmissionSecondMoment) && layout.has(Role::Emission)) {
+            const RoleBinding& e = layout.binding(Role::Emission);
+            const std::size_t f = e.channels.front().file;
+            Names names;
+            for (const ChannelRef& c : e.channels) names.push_back("m2_" + c.name);
+            if (std::all_of(names.begin(), names.end(), [&](const std::string& n) { return files[f].image->has(n); }))
+                layout.roles[idx(Role::EmissionSecondMoment)] = bind(f, names, "Mitsuba 3 moment");
         }
     }
 

@@ -8,7 +8,15 @@
 //       mean      R, G, B                 second moment  m2.R, m2.G, m2.B
 //       normal    normal.X/Y/Z            depth          depth
 //       albedo    albedo.R/G/B            position       position.X/Y/Z
-//       spp       spp                     emission       emission.R/G/B (reserved)
+//       spp       spp
+//       emission (the frame's: mean of the directly visible emission over its samples)
+//                 emission.R/G/B in an input file (never a G-buffer file)
+//       m2_emission (mean over the samples of L^2 - (L - e)^2,
+//                 docs/api.md#directly-visible-emission)
+//                 m2.emission.R/G/B in an input file, or m2_<name> beside an auto-detected
+//                 emission channel <name> (Mitsuba 3's moment integrator)
+//       converged_emission (a converged image of the directly visible emission)
+//                 emission.R/G/B in a G-buffer file (never an input file)
 //  3. auto-detection of what Mitsuba 3 writes (names observed with Mitsuba 3.9.1, hdrfilm):
 //       moment(aov(path)):  R,G,B  <K>.X/Y/Z  m2_<K>.X/Y/Z            (XYZ: the moment of the colour)
 //                           <K>.<J>.R/G/B/A  m2_<K>.<J>.R/G/B/A        (RGB: what we use)
@@ -24,11 +32,13 @@
 //       albedo   albedo alb diffuse_albedo                                suffixes R/G/B or X/Y/Z
 //       position position pos pp p world_position                       suffixes X/Y/Z or R/G/B
 //       spp      spp sample_count samples                                 single, or suffix Y/T/V
+//       emission emission emit emitted (input files; converged_emission: G-buffer files) as albedo
 //     Channels starting with "m2_" are only ever used for the second moment.
 //
-// Where several files are given, colour roles (mean, m2, spp, emission) are searched in the
-// input files first, G-buffer roles (normal, depth, albedo, position) in the G-buffer files
-// first; the first file that has a role provides it. All files must have the same size.
+// Where several files are given, colour roles (mean, m2, spp) are searched in the input files
+// first, G-buffer roles (normal, depth, albedo, position) in the G-buffer files first; the first
+// file that has a role provides it. The emission roles are found by name only in their own kind of
+// file (an override may name a channel in any file). All files must have the same size.
 #include <array>
 #include <cstddef>
 #include <optional>
@@ -41,16 +51,19 @@
 
 namespace bnr::io {
 
-enum class Role { Mean, SecondMoment, Normal, Depth, Albedo, Position, Spp, Emission };
-inline constexpr int kRoleCount = 8;
-inline constexpr std::array<Role, kRoleCount> kAllRoles = {Role::Mean,   Role::SecondMoment, Role::Normal,
-                                                            Role::Depth,  Role::Albedo,       Role::Position,
-                                                            Role::Spp,    Role::Emission};
+enum class Role { Mean, SecondMoment, Normal, Depth, Albedo, Position, Spp, Emission, EmissionSecondMoment, ConvergedEmission };
+inline constexpr int kRoleCount = 10;
+inline constexpr std::array<Role, kRoleCount> kAllRoles = {
+    Role::Mean,     Role::SecondMoment, Role::Normal,   Role::Depth,                Role::Albedo,
+    Role::Position, Role::Spp,          Role::Emission, Role::EmissionSecondMoment, Role::ConvergedEmission};
 
-const char* role_name(Role role);         // "mean", "m2", "normal", "depth", "albedo", "position", "spp", "emission"
+// "mean", "m2", "normal", "depth", "albedo", "position", "spp", "emission", "m2_emission",
+// "converged_emission"
+const char* role_name(Role role);
 const char* role_description(Role role);  // e.g. "second moment RGB"
 int role_components(Role role);           // 3 or 1
-// Accepts the role names above and the aliases m1, second_moment, n, z, pos, sample_count.
+// Accepts the role names above and the aliases m1, second_moment, n, z, pos, sample_count,
+// emission_m2, emission_second_moment, emission_converged.
 std::optional<Role> role_from_name(std::string_view name);
 
 struct ChannelOverride {

@@ -1,0 +1,272 @@
+// Emission separation on a scene where it matters: a bright emitter patch in the middle of a flat
+// wall, with no G-buffer edge around it (like an area light mounted flush with a ceiling), so no
+// edge term can keep its radiance out of the wall's neighbourhood estimates.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <string>
+
+#include "bnr/reconstructor.hpp"
+#include "bnr/reference.hpp"
+#include "bnr/synthetic/rng.hpp"
+#include "support/gpu_test.hpp"
+
+namespace bnr::test {
+namespace {
+
+constexpr int kSize = 96;
+constexpr int kSpp = 4;
+// The emitter covers [kLo, kHi) in x and y: non-integer bounds, so its outline pixels are partly
+// covered (antialiasing: a sample sees the emitter with the probability of its coverage).
+constexpr double kLo = 40.3, kHi = 51.6;
+constexpr double kEmitterRadiance = 40.0;  // ~100x the wall
+
+struct EmitterScene {
+    ImageF mean, m2, normal_depth, emission, emission_m2, converged_emission, reference;
+    ImageF non_emitted_mean, non_emitted_m2;  // the same samples without their emission
+};
+
+double coverage_1d(int p) { return std::fmax(0.0, std::fmin(p + 1.0, kHi) - std::fmax(p + 0.0, kLo)); }
+double coverage(int x, int y) { return coverage_1d(x) * coverage_1d(y); }
+
+// Distance (px) of a pixel's centre from the emitter's square.
+double distance_to_emitter(int x, int y) {
+    const double dx = std::fmax(0.0, std::fmax(kLo - (x + 0.5), (x + 0.5) - kHi));
+    const double dy = std::fmax(0.0, std::fmax(kLo - (y + 0.5), (y + 0.5) - kHi));
+    return std::sqrt(dx * dx + dy * dy);
+}
+
+EmitterScene render_emitter_scene(std::uint64_t seed) {
+    const int n = kSize;
+    EmitterScene s{ImageF(n, n, 4), ImageF(n, n, 4), ImageF(n, n, 4), ImageF(n, n, 4), ImageF(n, n, 4),
+                   ImageF(n, n, 4), ImageF(n, n, 4), ImageF(n, n, 4), ImageF(n, n, 4)};
+    synthetic::SplitMix64 rng{seed};
+    for (int y = 0; y < n; ++y)
+        for (int x = 0; x < n; ++x) {
+            const double wall[3] = {0.3 + 0.2 * x / n, 0.35, 0.3 + 0.1 * y / n};  // smooth shading
+            const double c = coverage(x, y);
+            double m1[3] = {}, m2[3] = {}, e1 = 0, e2 = 0, r1[3] = {}, r2[3] = {};
+            for (int k = 0; k < kSpp; ++k) {
+                const bool hit = rng.uniform() < c;        // the sample sees the emitter (no reflection)
+                const double factor = -std::log(rng.uniform());  // exponential noise on the wall
+                for (int ch = 0; ch < 3; ++ch) {
+                    const double reflected = hit ? 0.0 : wall[ch] * factor;
+                    const double emitted = hit ? kEmitterRadiance : 0.0;
+                    const double l = reflected + emitted;
+                    m1[ch] += l;
+                    m2[ch] += l * l;
+                    r1[ch] += reflected;
+                    r2[ch] += reflected * reflected;
+                }
+                e1 += hit ? kEmitterRadiance : 0.0;
+                e2 += hit ? kEmitterRadiance * kEmitterRadiance : 0.0;
+            }
+            for (int ch = 0; ch < 3; ++ch) {
+                s.mean.at(x, y, ch) = static_cast<float>(m1[ch] / kSpp);
+                s.m2.at(x, y, ch) = static_cast<float>(m2[ch] / kSpp);
+                s.non_emitted_mean.at(x, y, ch) = static_cast<float>(r1[ch] / kSpp);
+                s.non_emitted_m2.at(x, y, ch) = static_cast<float>(r2[ch] / kSpp);
+                s.emission.at(x, y, ch) = static_cast<float>(e1 / kSpp);
+                s.emission_m2.at(x, y, ch) = static_cast<float>(e2 / kSpp);  // L^2 - (L-e)^2 = e^2: no reflection
+                s.converged_emission.at(x, y, ch) = static_cast<float>(c * kEmitterRadiance);
+                s.reference.at(x, y, ch) = static_cast<float>(c * kEmitterRadiance + (1.0 - c) * wall[ch]);
+            }
+            const float nd[4] = {0.0f, 0.0f, 1.0f, 10.0f};  // one flat wall: no edge anywhere
+            for (int ch = 0; ch < 4; ++ch) s.normal_depth.at(x, y, ch) = nd[ch];
+            for (ImageF* img : {&s.mean, &s.m2, &s.non_emitted_mean, &s.non_emitted_m2, &s.emission, &s.emission_m2,
+                                &s.converged_emission, &s.reference})
+                img->at(x, y, 3) = 1.0f;
+        }
+    return s;
+}
+
+double luminance_at(const ImageF& img, int x, int y) {
+    return 0.2126 * img.at(x, y, 0) + 0.7152 * img.at(x, y, 1) + 0.0722 * img.at(x, y, 2);
+}
+
+// Mean squared luminance error against the reference over the pixels whose distance from the
+// emitter is in [lo, hi).
+double ring_mse(const ImageF& img, const ImageF& reference, double lo, double hi) {
+    double sum = 0.0;
+    int count = 0;
+    for (int y = 0; y < kSize; ++y)
+        for (int x = 0; x < kSize; ++x) {
+            const double d = distance_to_emitter(x, y);
+            if (d < lo || d >= hi) continue;
+            const double e = luminance_at(img, x, y) - luminance_at(reference, x, y);
+            sum += e * e;
+            ++count;
+        }
+    return sum / count;
+}
+
+HostFrame frame_of(const EmitterScene& s) {
+    HostFrame f;
+    f.mean = &s.mean;
+    f.second_moment = &s.m2;
+    f.normal_depth = &s.normal_depth;
+    f.spp = static_cast<float>(kSpp);
+    return f;
+}
+
+class Emission : public GpuTest {};
+
+// Without separation the emitter floods its neighbourhood; with it (and the converged emission
+// added back) the neighbourhood's error is that of the wall alone, and the emitter's outline is
+// exact.
+TEST_F(Emission, SeparationKeepsTheEmitterOutOfItsNeighbourhood) {
+    const EmitterScene s = render_emitter_scene(21);
+    Reconstructor rec(ctx, kSize, kSize);
+    const Settings settings;  // sigma = 10 / sqrt(4) = 5 px
+
+    const HostResult plain = rec.run(frame_of(s), settings);
+    HostFrame own = frame_of(s);
+    own.emission = &s.emission;
+    own.emission_second_moment = &s.emission_m2;
+    const HostResult with_own = rec.run(own, settings);
+    HostFrame converged = own;
+    converged.converged_emission = &s.converged_emission;
+    const HostResult with_converged = rec.run(converged, settings);
+
+    const double ring_mc = ring_mse(s.mean, s.reference, 1.0, 16.0);
+    const double ring_plain = ring_mse(plain.color, s.reference, 1.0, 16.0);
+    const double ring_own = ring_mse(with_own.color, s.reference, 1.0, 16.0);
+    const double ring_converged = ring_mse(with_converged.color, s.reference, 1.0, 16.0);
+    const double outline_mc = ring_mse(s.mean, s.reference, 0.0, 1.0);
+    const double outline_plain = ring_mse(plain.color, s.reference, 0.0, 1.0);
+    const double outline_own = ring_mse(with_own.color, s.reference, 0.0, 1.0);
+    const double outline_converged = ring_mse(with_converged.color, s.reference, 0.0, 1.0);
+    std::printf("neighbourhood (1-16 px) MSE: MC %.4g, no separation %.4g, own emission %.4g, converged %.4g\n"
+                "emitter and outline (< 1 px) MSE: MC %.4g, no separation %.4g, own emission %.4g, converged %.4g\n",
+                ring_mc, ring_plain, ring_own, ring_converged, outline_mc, outline_plain, outline_own, outline_converged);
+    // The leak: the emitter's radiance (and variance) spread over the wall around it.
+    EXPECT_GT(ring_plain, 5.0 * ring_mc);
+    EXPECT_LT(ring_converged, 0.02 * ring_plain);
+    EXPECT_LT(ring_converged, 1.2 * ring_mc);  // what MC has on the wall alone, moved not added
+    EXPECT_LT(outline_converged, 0.01 * outline_mc);
+    EXPECT_LT(outline_converged, 0.01 * outline_own);  // the frame's own emission keeps its coverage noise
+
+    // Output = converged emission + the reconstruction of the non-emitted samples alone, pixel for
+    // pixel (the emitter's own pixels included).
+    HostFrame rest = frame_of(s);
+    rest.mean = &s.non_emitted_mean;
+    rest.second_moment = &s.non_emitted_m2;
+    const HostResult rest_only = rec.run(rest, settings);
+    double worst = 0.0;
+    for (int y = 0; y < kSize; ++y)
+        for (int x = 0; x < kSize; ++x)
+            for (int c = 0; c < 3; ++c) {
+                const double expected = rest_only.color.at(x, y, c) + s.converged_emission.at(x, y, c);
+                worst = std::fmax(worst, std::abs(with_converged.color.at(x, y, c) - expected) / (std::abs(expected) + 0.05));
+                const double expected_mean = rest_only.mean.at(x, y, c) + s.converged_emission.at(x, y, c);
+                worst = std::fmax(worst, std::abs(with_converged.mean.at(x, y, c) - expected_mean) / (std::abs(expected_mean) + 0.05));
+            }
+    // Float rounding of M1 - e, M2 - m2_e on the emitter (values ~40 and ~1600).
+    EXPECT_LT(worst, 2e-3);
+    // The CPU reference agrees on this scene too.
+    const HostResult cpu = reference::reconstruct(converged, settings);
+    double worst_cpu = 0.0;
+    for (std::size_t i = 0; i < cpu.color.data.size(); ++i)
+        worst_cpu = std::fmax(worst_cpu, std::abs(cpu.color.data[i] - with_converged.color.data[i]) / (std::abs(cpu.color.data[i]) + 0.05));
+    EXPECT_LT(worst_cpu, 2e-3);
+}
+
+// Incomplete emission inputs are errors naming the missing image, on both paths.
+TEST_F(Emission, IncompleteInputsAreNamed) {
+    const EmitterScene s = render_emitter_scene(22);
+    Reconstructor rec(ctx, kSize, kSize);
+    auto message = [&](const HostFrame& f, bool gpu) -> std::string {
+        try {
+            if (gpu)
+                rec.run(f, Settings{});
+            else
+                reference::reconstruct(f, Settings{});
+        } catch (const Error& e) {
+            EXPECT_EQ(e.code(), ErrorCode::InvalidArgument);
+            return e.what();
+        }
+        return "(no error)";
+    };
+    for (bool gpu : {true, false}) {
+        HostFrame f = frame_of(s);
+        f.emission_second_moment = &s.emission_m2;
+        EXPECT_NE(message(f, gpu).find("HostFrame::emission_second_moment given without HostFrame::emission"),
+                  std::string::npos)
+            << message(f, gpu);
+        f = frame_of(s);
+        f.emission = &s.emission;
+        EXPECT_NE(message(f, gpu).find("HostFrame::emission given without HostFrame::emission_second_moment"),
+                  std::string::npos)
+            << message(f, gpu);
+        f = frame_of(s);
+        f.converged_emission = &s.converged_emission;
+        EXPECT_NE(message(f, gpu).find("HostFrame::converged_emission given without HostFrame::emission"),
+                  std::string::npos)
+            << message(f, gpu);
+        // A wrong size or channel count is named like every other image.
+        ImageF small(kSize - 1, kSize, 4), two(kSize, kSize, 2);
+        f = frame_of(s);
+        f.emission = &s.emission;
+        f.emission_second_moment = &small;
+        try {
+            gpu ? (void)rec.run(f, Settings{}) : (void)reference::reconstruct(f, Settings{});
+            ADD_FAILURE() << "no error for a wrong-size emission_second_moment";
+        } catch (const Error& e) {
+            EXPECT_NE(std::string(e.what()).find("HostFrame::emission_second_moment: size"), std::string::npos) << e.what();
+        }
+        f.emission_second_moment = &s.emission_m2;
+        f.converged_emission = &two;
+        try {
+            gpu ? (void)rec.run(f, Settings{}) : (void)reference::reconstruct(f, Settings{});
+            ADD_FAILURE() << "no error for a 2-channel converged_emission";
+        } catch (const Error& e) {
+            EXPECT_NE(std::string(e.what()).find("HostFrame::converged_emission"), std::string::npos) << e.what();
+        }
+    }
+    // record() checks the pair before touching the command buffer.
+    Inputs in;
+    Outputs out;
+    auto fake = [](std::uintptr_t v) { return v; };
+    const VkImage image = reinterpret_cast<VkImage>(fake(1));
+    const VkImageView view = reinterpret_cast<VkImageView>(fake(1));
+    const ImageRef ok{image, view, VK_FORMAT_R32G32B32A32_SFLOAT, VK_IMAGE_LAYOUT_GENERAL};
+    in.mean = in.second_moment = in.normal_depth = ok;
+    in.spp = 4.0f;
+    out.color = ok;
+    in.converged_emission = ok;
+    try {
+        rec.record(reinterpret_cast<VkCommandBuffer>(fake(1)), in, out, Settings{});
+        ADD_FAILURE() << "no error for converged_emission alone";
+    } catch (const Error& e) {
+        EXPECT_NE(std::string(e.what()).find("Inputs::converged_emission given without Inputs::emission"), std::string::npos)
+            << e.what();
+    }
+}
+
+// A non-finite emission value makes its pixel a hole (like a non-finite M1); a non-finite
+// converged emission leaves its pixel NaN: bnr does not invent the emission it would add back.
+TEST_F(Emission, NonFiniteEmissionIsAHole) {
+    EmitterScene s = render_emitter_scene(23);
+    s.emission.at(10, 10, 1) = std::numeric_limits<float>::quiet_NaN();
+    s.converged_emission.at(60, 20, 0) = std::numeric_limits<float>::infinity();
+    Reconstructor rec(ctx, kSize, kSize);
+    HostFrame f = frame_of(s);
+    f.emission = &s.emission;
+    f.emission_second_moment = &s.emission_m2;
+    const HostResult own = rec.run(f, Settings{});
+    EXPECT_TRUE(std::isnan(own.color.at(10, 10, 0))) << "the emission to add back is unknown there";
+    EXPECT_TRUE(std::isfinite(own.color.at(11, 10, 0))) << "a hole must not spread";
+    f.converged_emission = &s.converged_emission;
+    const HostResult converged = rec.run(f, Settings{});
+    EXPECT_TRUE(std::isfinite(converged.color.at(10, 10, 0))) << "filled from the neighbours, converged emission added";
+    EXPECT_TRUE(std::isnan(converged.color.at(60, 20, 1)));
+    EXPECT_TRUE(std::isfinite(converged.color.at(61, 20, 1)));
+    const HostResult cpu = reference::reconstruct(f, Settings{});
+    EXPECT_TRUE(std::isnan(cpu.color.at(60, 20, 1)));
+    EXPECT_NEAR(cpu.color.at(10, 10, 0), converged.color.at(10, 10, 0), 1e-3);
+}
+
+}  // namespace
+}  // namespace bnr::test
