@@ -250,6 +250,23 @@ TEST(PathtracerCompare, WritesComparisonAndReusesCachedReference) {
             }
             EXPECT_TRUE(found) << "no row for N=" << n << " " << method << "\n" << first.output;
         }
+    // metrics.json: a row per N and method with every metric
+    {
+        FILE* f = std::fopen((dir + "/metrics.json").c_str(), "rb");
+        ASSERT_NE(f, nullptr) << "no metrics.json";
+        std::string json;
+        char buf[4096];
+        std::size_t got;
+        while ((got = std::fread(buf, 1, sizeof buf, f)) > 0) json.append(buf, got);
+        std::fclose(f);
+        std::size_t rows = 0;
+        for (std::size_t at = 0; (at = json.find("\"method\": ", at)) != std::string::npos; ++at) ++rows;
+        EXPECT_EQ(rows, 6u) << json;
+        for (const char* key : {"\"mse\"", "\"pmse_s1\"", "\"pmse_s1_48\"", "\"pmse_s2\"", "\"lf_010\"", "\"lf_025\"",
+                                "\"hf_lf_db\"", "\"negative_fraction\"", "\"energy\"", "\"method\": \"ours\""})
+            EXPECT_NE(json.find(key), std::string::npos) << key << "\n" << json;
+        EXPECT_EQ(json.find("nan"), std::string::npos) << json;
+    }
     const bnr::io::ExrImage ref = bnr::io::read_exr(dir + "/reference.exr");
     EXPECT_EQ(ref.width, 32);
     for (float v : ref.channel("G")) ASSERT_TRUE(std::isfinite(v));
@@ -263,8 +280,10 @@ TEST(PathtracerCompare, WritesComparisonAndReusesCachedReference) {
 
 #ifdef BNR_CLI_EXE
 // The EXRs are the generic layout: `bnr reconstruct` on them gives what the embedded record gave.
-TEST(Pathtracer, OfflineReconstructionMatchesEmbedded) {
-    const PtRun r = run_pathtracer("offline", "--scene cornell --size 48 --spp 8 --bnr-every 0");
+// `bnr reconstruct` on the written EXRs (which carry the emission channels when the embedded run
+// used them) reproduces the embedded reconstruction.
+void expect_offline_matches_embedded(const std::string& name, const std::string& args) {
+    const PtRun r = run_pathtracer(name, "--scene cornell --size 48 --spp 8 --bnr-every 0 " + args);
     ASSERT_EQ(r.rc, 0) << r.output;
     const std::string cmd = std::string("VK_DRIVER_FILES=/usr/share/vulkan/icd.d/lvp_icd.x86_64.json '") + BNR_CLI_EXE +
                             "' reconstruct --input '" + r.dir + "/frame.exr' --gbuffer '" + r.dir + "/gbuffer.exr' --spp 8 -o '" +
@@ -283,6 +302,10 @@ TEST(Pathtracer, OfflineReconstructionMatchesEmbedded) {
         }
     }
     EXPECT_LT(max_diff, 1e-4 * std::max(1.0, max_value)) << "max |embedded - offline| = " << max_diff;
+}
+TEST(Pathtracer, OfflineReconstructionMatchesEmbedded) { expect_offline_matches_embedded("offline", ""); }
+TEST(Pathtracer, OfflineReconstructionMatchesEmbeddedWithoutEmissionInputs) {
+    expect_offline_matches_embedded("offline_no_emission", "--emission off");
 }
 #endif
 

@@ -8,7 +8,8 @@
 //
 //   bnr_pathtracer --scene cornell|fog|caustics --size 256 --spp 64 --out DIR
 //                  [--sampler white|bnds] [--seed S] [--max-depth 6] [--bnr-every K] [--frames-per-submit F]
-//                  [--nee on|off] [--emission-only] [--validation] [--quiet]
+//                  [--nee on|off] [--emission on|off] [--emission-spp K] [--emission-only]
+//                  [--validation] [--quiet]
 //   bnr_pathtracer compare [--scene cornell] [--size 128] [--spp 4,16] [--ref-spp 1024] [--out bnr-compare]
 //                  [--cache DIR]   (MC | BNDS | MC + bnr against a cached reference; see README.md)
 //
@@ -23,6 +24,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <memory>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -53,6 +55,11 @@ struct Options {
     bool quiet = false;
     bool nee = true;  // next-event estimation at diffuse vertices
     bool emission_only = false;  // only the directly visible emission (a G-buffer emission pass)
+    // Emission separation: bnr gets the frame's visible emission and a converged emission image
+    // rendered first by an emission-only pass of `emission_spp` samples.
+    bool emission_inputs = true;
+    int emission_spp = 64;
+    float sigma0 = 0;  // bnr's Settings::sigma0; 0 keeps the library's default
     int frames_per_submit = 1;
     // Used by `compare` (not command-line options of the plain mode):
     std::vector<int> snapshots;     // frame counts N at which M1, M2 and bnr's output are read back
@@ -80,6 +87,16 @@ int parse_int(const std::string& flag, const std::string& v, long lo, long hi) {
     return static_cast<int>(x);
 }
 
+// The number in option `flag`'s value, which must lie in [lo, hi].
+float parse_float(const std::string& flag, const std::string& v, double lo, double hi) {
+    char* end = nullptr;
+    const double x = std::strtod(v.c_str(), &end);
+    if (v.empty() || *end != '\0' || !(x >= lo && x <= hi))
+        throw std::runtime_error(flag + ": expected a number in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got '" +
+                                 v + "'");
+    return static_cast<float>(x);
+}
+
 Options parse(int argc, char** argv) {
     Options o;
     for (int i = 1; i < argc; ++i) {
@@ -101,6 +118,13 @@ Options parse(int argc, char** argv) {
         else if (a == "--validation") o.validation = true;
         else if (a == "--quiet") o.quiet = true;
         else if (a == "--emission-only") o.emission_only = true;
+        else if (a == "--emission-spp") o.emission_spp = integer(1, 1 << 16);
+        else if (a == "--sigma0") o.sigma0 = parse_float(a, value(), 0.01, 1000);
+        else if (a == "--emission") {
+            const std::string v = value();
+            if (v != "on" && v != "off") throw std::runtime_error("--emission: on or off, got '" + v + "'");
+            o.emission_inputs = v == "on";
+        }
         else if (a == "--nee") {
             const std::string v = value();
             if (v != "on" && v != "off") throw std::runtime_error("--nee: on or off, got '" + v + "'");
@@ -108,10 +132,11 @@ Options parse(int argc, char** argv) {
         }
         else if (a == "--help" || a == "-h") {
             std::printf(
-                "usage: bnr_pathtracer [--scene cornell|fog|caustics] [--size N] [--spp K] [--out DIR]\n"
+                "usage: bnr_pathtracer [--scene cornell|fog|caustics|textures] [--size N] [--spp K] [--out DIR]\n"
                 "                      [--sampler white|bnds] [--seed S] [--max-depth D] [--bnr-every K]\n"
                 "                      [--frames-per-submit F]\n"
-                "                      [--nee on|off] [--emission-only] [--validation] [--quiet]\n"
+                "                      [--nee on|off] [--emission on|off] [--emission-spp K] [--emission-only] [--sigma0 S]\n"
+                "                      [--validation] [--quiet]\n"
                 "       bnr_pathtracer compare --help\n");
             std::exit(0);
         } else
@@ -190,7 +215,8 @@ int run(const Options& opt, RunResult* result = nullptr) {
     tc.emission_only = opt.emission_only;
 
     // Read-back slots: the tracer's images and bnr's output, then per snapshot M1, M2 and bnr's output.
-    constexpr std::size_t kRecon = Tracer::kImageCount, kFinalSlots = Tracer::kImageCount + 1;
+    // (with emission inputs, the converged emission after bnr's output)
+    constexpr std::size_t kRecon = Tracer::kImageCount, kConvergedEmission = kRecon + 1, kFinalSlots = Tracer::kImageCount + 2;
     const std::size_t snapshot_count = opt.snapshots.size();
     const VkDeviceSize image_bytes = VkDeviceSize(w) * h * 4 * sizeof(float);
     bnr::pt::GpuBuffer readback =
@@ -219,12 +245,25 @@ int run(const Options& opt, RunResult* result = nullptr) {
 
     double record_ms = 0;
     std::chrono::steady_clock::duration frames_time{};
+    const bool use_emission = opt.emission_inputs && !opt.emission_only;
+    bnr::ImageF converged_emission;
     {
         Tracer tracer(host.ref(), tc);
+        // The converged emission (what a renderer's G-buffer pass gives): an emission-only pass of
+        // its own, traced once before the frames, in the first command buffer.
+        std::unique_ptr<Tracer> emission_tracer;
+        if (use_emission) {
+            bnr::pt::TracerConfig ec = tc;
+            ec.emission_only = true;
+            ec.sampler = bnr::pt::Sampler::White;
+            ec.seed = tc.seed + 104729;
+            emission_tracer = std::make_unique<Tracer>(host.ref(), ec);
+        }
         bnr::ExternalDevice ext{host.instance, host.physical, dev, host.queue_family, host.queue, vkGetInstanceProcAddr,
                                 vkGetDeviceProcAddr};
         bnr::Reconstructor reconstructor(bnr::Context::borrow(ext), w, h);
-        const bnr::Settings settings{};
+        bnr::Settings settings{};
+        if (opt.sigma0 > 0) settings.sigma0 = opt.sigma0;
         bool bnr_recorded = false;
 
         const auto t_start = std::chrono::steady_clock::now();
@@ -248,6 +287,11 @@ int run(const Options& opt, RunResult* result = nullptr) {
                 bnr::pt::check(vkBeginCommandBuffer(cmd, &begin), "vkBeginCommandBuffer");
             }
 
+            if (frame == 0 && emission_tracer) {
+                for (int k = 0; k < opt.emission_spp; ++k) emission_tracer->record_frame(cmd);
+                emission_tracer->record_visibility(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT,
+                                                   VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_TRANSFER_READ_BIT);
+            }
             // 1 sample per pixel into the running means.
             tracer.record_frame(cmd);
 
@@ -266,7 +310,15 @@ int run(const Options& opt, RunResult* result = nullptr) {
                 out.color = {recon_image.image, recon_image.view, VK_FORMAT_R32G32B32A32_SFLOAT,
                              bnr_recorded ? VK_IMAGE_LAYOUT_GENERAL : VK_IMAGE_LAYOUT_UNDEFINED};
                 out.final_layout = VK_IMAGE_LAYOUT_GENERAL;
-                reconstructor.record(cmd, tracer.bnr_inputs(), out, settings);
+                bnr::Inputs in = tracer.bnr_inputs();
+                if (emission_tracer) {
+                    const VkFormat f32 = VK_FORMAT_R32G32B32A32_SFLOAT;
+                    auto ref = [&](const bnr::pt::GpuImage& g) { return bnr::ImageRef{g.image, g.view, f32, VK_IMAGE_LAYOUT_GENERAL}; };
+                    in.emission = ref(tracer.image(Tracer::kEmissionId));
+                    in.emission_second_moment = ref(tracer.image(Tracer::kEmissionSecondMoment));
+                    in.converged_emission = ref(emission_tracer->image(Tracer::kMean));
+                }
+                reconstructor.record(cmd, in, out, settings);
                 bnr_recorded = true;
             }
 
@@ -283,6 +335,7 @@ int run(const Options& opt, RunResult* result = nullptr) {
                 std::vector<VkImage> all;
                 for (int i = 0; i < Tracer::kImageCount; ++i) all.push_back(tracer.image(static_cast<Tracer::ImageId>(i)).image);
                 all.push_back(recon_image.image);
+                if (emission_tracer) all.push_back(emission_tracer->image(Tracer::kMean).image);
                 record_copies(cmd, all, readback, 0, w, h);
             }
             if (batch_end) {
@@ -312,6 +365,7 @@ int run(const Options& opt, RunResult* result = nullptr) {
                       emission = read_image(readback, Tracer::kEmissionId, w, h),
                       emission_m2 = read_image(readback, Tracer::kEmissionSecondMoment, w, h),
                       recon = read_image(readback, kRecon, w, h);
+    if (use_emission) converged_emission = read_image(readback, kConvergedEmission, w, h);
     if (result) {
         result->m1 = m1;
         for (std::size_t k = 0; k < snapshot_count; ++k)
@@ -325,9 +379,12 @@ int run(const Options& opt, RunResult* result = nullptr) {
         frame_exr.add(m1, {"R", "G", "B"});
         for (int c = 0; c < 3; ++c) {
             frame_exr.set(std::string("m2.") + "RGB"[c], plane(m2, c));
-            // the frame's own directly visible emission (mean and second moment over its samples)
-            frame_exr.set(std::string("emission.") + "RGB"[c], plane(emission, c));
-            frame_exr.set(std::string("m2.emission.") + "RGB"[c], plane(emission_m2, c));
+            // With emission separation, the frame's own directly visible emission (mean over its
+            // samples, and its share of M2). bnr finds them by name, so without it they stay out.
+            if (use_emission) {
+                frame_exr.set(std::string("emission.") + "RGB"[c], plane(emission, c));
+                frame_exr.set(std::string("m2.emission.") + "RGB"[c], plane(emission_m2, c));
+            }
         }
         bnr::io::write_exr(opt.out + "/frame.exr", frame_exr);
         bnr::io::ExrImage gb;
@@ -336,6 +393,8 @@ int run(const Options& opt, RunResult* result = nullptr) {
             gb.set(std::string("albedo.") + "RGB"[c], plane(albedo, c));
             gb.set(std::string("position.") + "XYZ"[c], plane(position, c));
         }
+        if (use_emission)  // the converged emission bnr added back: `bnr reconstruct` finds it by name
+            for (int c = 0; c < 3; ++c) gb.set(std::string("emission.") + "RGB"[c], plane(converged_emission, c));
         gb.set("object_id", plane(emission, 3));
         bnr::io::write_exr(opt.out + "/gbuffer.exr", gb);
         bnr::io::ExrImage out_exr;
@@ -394,6 +453,9 @@ struct CompareOptions {
     std::string cache;  // default <out>/cache
     std::uint32_t seed = 1;
     int max_depth = 6;
+    bool emission_inputs = true;  // emission separation for "ours" (see Options)
+    int emission_spp = 64;
+    float sigma0 = 0;  // 0: the library's default
     bool validation = false;
     bool quiet = false;
 };
@@ -415,6 +477,13 @@ CompareOptions parse_compare(int argc, char** argv) {
         else if (a == "--cache") o.cache = value();
         else if (a == "--seed") o.seed = static_cast<std::uint32_t>(to_int(value(), 0, 1 << 29));
         else if (a == "--max-depth") o.max_depth = to_int(value(), 1, 64);
+        else if (a == "--emission-spp") o.emission_spp = to_int(value(), 1, 1 << 16);
+        else if (a == "--sigma0") o.sigma0 = parse_float(a, value(), 0.01, 1000);
+        else if (a == "--emission") {
+            const std::string v = value();
+            if (v != "on" && v != "off") throw std::runtime_error("--emission: on or off, got '" + v + "'");
+            o.emission_inputs = v == "on";
+        }
         else if (a == "--validation") o.validation = true;
         else if (a == "--quiet") o.quiet = true;
         else if (a == "--spp") {
@@ -430,9 +499,9 @@ CompareOptions parse_compare(int argc, char** argv) {
             o.spp.erase(std::unique(o.spp.begin(), o.spp.end()), o.spp.end());
         } else if (a == "--help" || a == "-h") {
             std::printf(
-                "usage: bnr_pathtracer compare [--scene cornell|fog|caustics] [--size 128] [--spp 4,16] [--ref-spp 1024]\n"
-                "                              [--out bnr-compare] [--cache DIR] [--seed S] [--max-depth D]\n"
-                "                              [--validation] [--quiet]\n");
+                "usage: bnr_pathtracer compare [--scene cornell|fog|caustics|textures] [--size 128] [--spp 4,16]\n"
+                "                              [--ref-spp 1024] [--out bnr-compare] [--cache DIR] [--seed S] [--max-depth D]\n"
+                "                              [--emission on|off] [--emission-spp 64] [--sigma0 S] [--validation] [--quiet]\n");
             std::exit(0);
         } else
             throw std::runtime_error("compare: unknown option '" + a + "' (see compare --help)");
@@ -522,6 +591,9 @@ int run_compare(const CompareOptions& co) {
     base.size = co.size;
     base.seed = co.seed;
     base.max_depth = co.max_depth;
+    base.emission_inputs = co.emission_inputs;
+    base.emission_spp = co.emission_spp;
+    base.sigma0 = co.sigma0;
     base.validation = co.validation;
     base.quiet = co.quiet;
     base.inner = true;
