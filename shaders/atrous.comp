@@ -28,6 +28,11 @@ void main() {
     vec4 bq = imageLoad(level_b_in, q);
     vec4 auxq = imageLoad(aux_in, q);
     bool hole = bq.a < 0.5;
+    if (bq.a == STATE_ISOLATED) {  // a firefly keeps its own value (and takes nothing)
+        imageStore(level_a_out, q, aq);
+        imageStore(level_b_out, q, bq);
+        return;
+    }
 
     vec4 taps = level_taps(auxq.z, params.level);
     if (taps.w == 0.0) {
@@ -58,7 +63,7 @@ void main() {
             ivec2 p = q + d;
             if (!inside(p)) continue;  // the weight of a tap outside the image stays with the centre
             vec4 bp = imageLoad(level_b_in, p);
-            if (bp.a < 0.5) continue;  // holes contribute nothing
+            if (bp.a != STATE_VALID) continue;  // holes, filled holes and fireflies contribute nothing
             vec4 ap = imageLoad(level_a_in, p);
             vec4 gp = imageLoad(guide_in, p);
             // Load only what the enabled terms read: image loads dominate the cost on CPUs.

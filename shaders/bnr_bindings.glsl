@@ -33,6 +33,7 @@ layout(push_constant) uniform Params {
     int emission_inputs;    // bit 0: the frame's emission and its second moment, bit 1: converged emission
     int marginal;           // BNR_MARGINAL_* of bnr_math.h
     int use_host_mean;      // the host's mean replaces the filtered one in the remap
+    float firefly_ratio;    // > 0: isolate fireflies (see bnr_math.h, is_firefly)
 } params;
 
 const int EMISSION_OF_FRAME = 1;
@@ -42,6 +43,7 @@ const int EMISSION_CONVERGED = 2;
 const float STATE_VALID = 1.0;       // a pixel with finite samples: it contributes to neighbours
 const float STATE_FILLED = 0.25;     // a hole filled from neighbours: it contributes to nobody
 const float STATE_HOLE = 0.0;        // a hole not (yet) filled
+const float STATE_ISOLATED = 0.75;   // a firefly: it keeps its own value, gives and takes nothing
 
 bool inside(ivec2 p) {
     return p.x >= 0 && p.y >= 0 && p.x < params.width && p.y < params.height;

@@ -192,6 +192,15 @@ BNR_FN real3 non_emitted_second_moment(real3 m2, real3 emission_m2) {
 
 // Variance of the pixel's MC estimate, Var(P) = V_int / N, less (optionally) the residual noise
 // that the filtered mean already carries, kappa * Var(P) (kappa = sum of squared filter weights).
+// ---- Fireflies: a pixel counts as one when its luminance exceeds `ratio` times that of at least
+// BNR_FIREFLY_DARKER_NEIGHBOURS of its 8 neighbours (clamped at the image border), i.e. when it
+// stands above the neighbourhood's lower median by that ratio. One bright pixel among darker ones,
+// not a bright region: a region's pixels have bright neighbours. ----
+#define BNR_FIREFLY_DARKER_NEIGHBOURS 4
+BNR_FN bool firefly_darker_neighbour(real y_centre, real y_neighbour, real ratio) {
+    return ratio * y_neighbour < y_centre;
+}
+
 BNR_FN real remap_variance(real m2, real mean, real spp, real kappa, bool correct) {
     real v = maxr(real(0.0), m2 - mean * mean) / spp;
     if (correct) v *= maxr(real(0.0), real(1.0) - kappa);

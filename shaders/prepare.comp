@@ -8,7 +8,8 @@
 // With the frame's emission given, the levels filter the non-emitted radiance only (M1 - e,
 // M2 - m2_e); the remap adds the emission back.
 // Non-finite M1/M2 (or emission) or a per-pixel N <= 0 make the pixel a hole: it contributes to
-// nobody and is filled from its neighbours by the levels.
+// nobody and is filled from its neighbours by the levels. A firefly (Settings::firefly_ratio) is
+// marked isolated: the levels leave it alone and the remap adds no noise to it.
 #include "bnr_bindings.glsl"
 #include "bnr_math.h"
 
@@ -27,6 +28,25 @@ layout(set = 0, binding = 18, rgba32f) uniform readonly image2D emission_m2_in;
 
 bool finite3(vec3 v) {
     return !any(isnan(v)) && !any(isinf(v));
+}
+
+// Luminance of the non-emitted mean at p (0 where it is not finite), for the firefly test.
+float filtered_luminance(ivec2 p) {
+    vec3 m1 = imageLoad(mean_in, p).rgb;
+    if ((params.emission_inputs & EMISSION_OF_FRAME) != 0) m1 = non_emitted_mean(m1, imageLoad(emission_in, p).rgb);
+    return finite3(m1) ? luminance(m1) : 0.0;
+}
+
+bool is_firefly(ivec2 q, float yq) {
+    if (!(yq > 0.0)) return false;
+    int darker = 0;
+    for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx) {
+            if (dx == 0 && dy == 0) continue;
+            ivec2 p = clamp(q + ivec2(dx, dy), ivec2(0), ivec2(params.width - 1, params.height - 1));
+            if (firefly_darker_neighbour(yq, filtered_luminance(p), params.firefly_ratio)) ++darker;
+        }
+    return darker >= BNR_FIREFLY_DARKER_NEIGHBOURS;
 }
 
 // Inverse depth of pixel p, 0 for background (no geometry, or a non-finite G-buffer).
@@ -84,7 +104,9 @@ void main() {
     if (u > 0.0) grad = vec2(gradient_1d(u, q, ivec2(1, 0)), gradient_1d(u, q, ivec2(0, 1)));
 
     imageStore(level_a_out, q, vec4(m1, 1.0));
-    imageStore(level_b_out, q, vec4(m2, valid ? STATE_VALID : STATE_HOLE));
+    float state = valid ? STATE_VALID : STATE_HOLE;
+    if (valid && params.firefly_ratio > 0.0 && is_firefly(q, luminance(m1))) state = STATE_ISOLATED;
+    imageStore(level_b_out, q, vec4(m2, state));
     imageStore(guide_out, q, vec4(normal, u));
     imageStore(aux_out, q, vec4(grad, kernel_variance(n_kernel, params.sigma0, params.sigma_exponent), n));
     if (params.use_position != 0) {

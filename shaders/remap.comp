@@ -50,6 +50,7 @@ void main() {
     vec3 variance = vec3(remap_variance(b.r, a.r, n, a.a, correct),
                          remap_variance(b.g, a.g, n, a.a, correct),
                          remap_variance(b.b, a.b, n, a.a, correct));
+    if (b.a == STATE_ISOLATED) variance = vec3(0.0);  // a firefly is left as Monte Carlo rendered it
     // The emission to add back (none without the emission inputs).
     vec3 e = vec3(0.0);
     if ((params.emission_inputs & EMISSION_OF_FRAME) != 0) {

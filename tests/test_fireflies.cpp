@@ -1,5 +1,7 @@
 // Fireflies: a few pixels 100x too bright (M1 x 100, M2 x 100^2, as if every sample had been
-// scaled) must do their damage locally. The filter spreads a firefly's M1 and M2 over its kernel
+// scaled) must do their damage locally. With Settings::firefly_ratio = 32 bnr isolates them: a
+// firefly keeps exactly its Monte Carlo value and its neighbours never see it. By default
+// (firefly_ratio = 0) the filter spreads a firefly's M1 and M2 over its kernel
 // footprint (that is what a filter does, and it conserves the energy): within ~3 sigma the variance
 // estimate is inflated by the firefly's M2 and the remap noise there is louder (the firefly's error
 // energy, moved). Beyond 4 sigma the error must be that of the frame without outliers, beyond the
@@ -9,6 +11,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <tuple>
 #include <vector>
 
 #include "bnr/analysis/metrics.hpp"
@@ -27,10 +30,11 @@ struct Outlier {
     int x, y;
 };
 
-class Fireflies : public GpuTest, public ::testing::WithParamInterface<int> {};
+class Fireflies : public GpuTest, public ::testing::WithParamInterface<std::tuple<int, bool>> {};
 
 TEST_P(Fireflies, DamageStaysWithinTheKernelAndEnergyIsKept) {
-    const int spp = GetParam();
+    const int spp = std::get<0>(GetParam());
+    const bool isolate = std::get<1>(GetParam());
     synthetic::SceneSpec spec;
     spec.width = spec.height = kSize;
     spec.spp = spp;
@@ -60,7 +64,9 @@ TEST_P(Fireflies, DamageStaysWithinTheKernelAndEnergyIsKept) {
     HostFrame dirty = clean;
     dirty.mean = &m1;
     dirty.second_moment = &m2;
-    const Settings settings;
+    Settings settings;
+    settings.firefly_ratio = isolate ? 32.0f : 0.0f;
+    ASSERT_EQ(Settings{}.firefly_ratio, 0.0f) << "spreading is the default";
     Reconstructor rec(ctx, kSize, kSize);
     const HostResult a = rec.run(clean, settings);
     const HostResult b = rec.run(dirty, settings);
@@ -123,7 +129,31 @@ TEST_P(Fireflies, DamageStaysWithinTheKernelAndEnergyIsKept) {
             e_mc += (ymc_dirty.data[i] - ref_y.data[i]) * (ymc_dirty.data[i] - ref_y.data[i]);
         }
         std::printf("  whole image, with the outliers: MSE ratio to MC %.3f\n", e_ours / e_mc);
-        EXPECT_LT(e_ours / e_mc, 1.0);
+        if (isolate) {
+            // The outliers' error is left where it is (it dominates the image's), nothing is added.
+            EXPECT_LT(e_ours / e_mc, 1.01);
+            // An outlier that stands firefly_ratio above at least 4 of its 8 neighbours (a dark
+            // pixel x 100 beside a bright region may not) keeps exactly its value.
+            const ImageF y_dirty = analysis::luminance(m1);
+            auto lum_at = [&](int x, int y) {
+                return y_dirty.at(std::clamp(x, 0, kSize - 1), std::clamp(y, 0, kSize - 1), 0);
+            };
+            int isolated = 0;
+            for (const Outlier& o : outliers) {
+                int darker = 0;
+                for (int dy = -1; dy <= 1; ++dy)
+                    for (int dx = -1; dx <= 1; ++dx)
+                        if ((dx || dy) && settings.firefly_ratio * lum_at(o.x + dx, o.y + dy) < lum_at(o.x, o.y)) ++darker;
+                if (darker < 4) continue;
+                ++isolated;
+                for (int c = 0; c < 3; ++c)
+                    ASSERT_EQ(b.color.at(o.x, o.y, c), m1.at(o.x, o.y, c)) << "an isolated firefly keeps its value";
+            }
+            std::printf("  %d of %d outliers isolated\n", isolated, count);
+            EXPECT_GT(isolated, count * 3 / 4);
+        } else {
+            EXPECT_LT(e_ours / e_mc, 1.0);
+        }
     }
     // From 4 sigma to the support: measured 1.007 (N = 4) and 1.021 (N = 16).
     EXPECT_NEAR(far_dirty / far_clean, 1.0, 0.05);
@@ -149,7 +179,7 @@ TEST_P(Fireflies, DamageStaysWithinTheKernelAndEnergyIsKept) {
     }
 }
 
-INSTANTIATE_TEST_SUITE_P(SampleCounts, Fireflies, ::testing::Values(4, 16));
+INSTANTIATE_TEST_SUITE_P(SampleCountsAndIsolation, Fireflies, ::testing::Combine(::testing::Values(4, 16), ::testing::Bool()));
 
 }  // namespace
 }  // namespace bnr::test

@@ -62,6 +62,7 @@ TEST_P(Kernel, StandardDeviationMatchesSigma) {
     f.m2.at(radius, radius, 0) = 1.0f;
     Settings s;
     s.sigma0 = sigma;
+    s.firefly_ratio = 0.0f;  // an impulse is a firefly: measure the bare kernel
     Reconstructor rec(ctx, static_cast<std::uint32_t>(size), static_cast<std::uint32_t>(size));
     HostResult r = rec.run(host_frame(f, 1.0f), s);
     double total = 0.0, vx = 0.0, vy = 0.0;
@@ -169,6 +170,7 @@ TEST_F(Edges, PlaneTermFiltersAlongCurvedSurfaces) {
     Settings s;
     s.sigma0 = 4.0f;
     s.edges.normal_power = 0.0f;  // only the plane term
+    s.firefly_ratio = 0.0f;       // the checkerboard's bright pixels stand among dark ones
     Reconstructor rec(ctx, w, h);
     HostResult r = rec.run(hf, s);
     // The checkerboard is averaged out in the middle of the surface.

@@ -81,6 +81,10 @@ void add_settings_options(CLI::App& app, SettingsOptions& o) {
     o.o_color_sigma = app.add_option("--color-sigma", o.color_sigma,
                                      "Noise-normalised luminance term width, 0: off" +
                                          dflt(d.edges.color_sigma, p.edges.color_sigma));
+    o.o_firefly_ratio = app.add_option("--firefly-ratio", o.firefly_ratio,
+                                       "A pixel brighter than this many times at least 4 of its 8 neighbours is a firefly: "
+                                       "it keeps its Monte Carlo value and is not spread, 0: off" +
+                                           dflt(d.firefly_ratio, p.firefly_ratio));
     app.add_option("--channel-mode", o.channel_mode,
                    std::string("shared (one mask value for R, G, B) or decorrelated (mask channels 0, 1, 2)") +
                        " (default " + (d.channel_mode == ChannelMode::Shared ? "shared" : "decorrelated") +
@@ -108,6 +112,7 @@ Settings make_settings(const SettingsOptions& o) {
     if (o.o_plane_sigma && o.o_plane_sigma->count()) s.edges.plane_sigma = o.plane_sigma;
     if (o.o_albedo_sigma && o.o_albedo_sigma->count()) s.edges.albedo_sigma = o.albedo_sigma;
     if (o.o_color_sigma && o.o_color_sigma->count()) s.edges.color_sigma = o.color_sigma;
+    if (o.o_firefly_ratio && o.o_firefly_ratio->count()) s.firefly_ratio = o.firefly_ratio;
     if (o.channel_mode == "shared") s.channel_mode = ChannelMode::Shared;
     if (o.channel_mode == "decorrelated") s.channel_mode = ChannelMode::Decorrelated;
     if (o.no_variance_correction) s.residual_variance_correction = false;

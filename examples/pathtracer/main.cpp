@@ -60,6 +60,9 @@ struct Options {
     bool emission_inputs = true;
     int emission_spp = 64;
     float sigma0 = 0;  // bnr's Settings::sigma0; 0 keeps the library's default
+    float color_sigma = -1;  // bnr's EdgeSettings::color_sigma; < 0 keeps the default
+    float firefly_ratio = -1;  // bnr's Settings::firefly_ratio; < 0 keeps the default
+    bool poster = false;     // bnr::Settings::poster() (the poster's method as stated) instead of the defaults
     int frames_per_submit = 1;
     // Used by `compare` (not command-line options of the plain mode):
     std::vector<int> snapshots;     // frame counts N at which M1, M2 and bnr's output are read back
@@ -97,6 +100,12 @@ float parse_float(const std::string& flag, const std::string& v, double lo, doub
     return static_cast<float>(x);
 }
 
+// "default" -> false, "poster" -> true (bnr::Settings::poster()).
+bool parse_settings_name(const std::string& v) {
+    if (v != "default" && v != "poster") throw std::runtime_error("--settings: default or poster, got '" + v + "'");
+    return v == "poster";
+}
+
 Options parse(int argc, char** argv) {
     Options o;
     for (int i = 1; i < argc; ++i) {
@@ -120,6 +129,9 @@ Options parse(int argc, char** argv) {
         else if (a == "--emission-only") o.emission_only = true;
         else if (a == "--emission-spp") o.emission_spp = integer(1, 1 << 16);
         else if (a == "--sigma0") o.sigma0 = parse_float(a, value(), 0.01, 1000);
+        else if (a == "--color-sigma") o.color_sigma = parse_float(a, value(), 0, 1000);
+        else if (a == "--firefly-ratio") o.firefly_ratio = parse_float(a, value(), 0, 1e6);
+        else if (a == "--settings") o.poster = parse_settings_name(value());
         else if (a == "--emission") {
             const std::string v = value();
             if (v != "on" && v != "off") throw std::runtime_error("--emission: on or off, got '" + v + "'");
@@ -135,7 +147,9 @@ Options parse(int argc, char** argv) {
                 "usage: bnr_pathtracer [--scene cornell|fog|caustics|textures] [--size N] [--spp K] [--out DIR]\n"
                 "                      [--sampler white|bnds] [--seed S] [--max-depth D] [--bnr-every K]\n"
                 "                      [--frames-per-submit F]\n"
-                "                      [--nee on|off] [--emission on|off] [--emission-spp K] [--emission-only] [--sigma0 S]\n"
+                "                      [--nee on|off] [--emission on|off] [--emission-spp K] [--emission-only]\n"
+                "                      [--settings default|poster] [--sigma0 S] [--color-sigma C]\n"
+                "                      [--firefly-ratio R]\n"
                 "                      [--validation] [--quiet]\n"
                 "       bnr_pathtracer compare --help\n");
             std::exit(0);
@@ -262,8 +276,11 @@ int run(const Options& opt, RunResult* result = nullptr) {
         bnr::ExternalDevice ext{host.instance, host.physical, dev, host.queue_family, host.queue, vkGetInstanceProcAddr,
                                 vkGetDeviceProcAddr};
         bnr::Reconstructor reconstructor(bnr::Context::borrow(ext), w, h);
-        bnr::Settings settings{};
+        bnr::Settings settings = opt.poster ? bnr::Settings::poster() : bnr::Settings{};
         if (opt.sigma0 > 0) settings.sigma0 = opt.sigma0;
+        if (opt.color_sigma >= 0) settings.edges.color_sigma = opt.color_sigma;
+        if (opt.firefly_ratio >= 0) settings.firefly_ratio = opt.firefly_ratio;
+        settings.validate();
         bool bnr_recorded = false;
 
         const auto t_start = std::chrono::steady_clock::now();
@@ -456,6 +473,9 @@ struct CompareOptions {
     bool emission_inputs = true;  // emission separation for "ours" (see Options)
     int emission_spp = 64;
     float sigma0 = 0;  // 0: the library's default
+    float color_sigma = -1;
+    float firefly_ratio = -1;
+    bool poster = false;
     bool validation = false;
     bool quiet = false;
 };
@@ -479,6 +499,9 @@ CompareOptions parse_compare(int argc, char** argv) {
         else if (a == "--max-depth") o.max_depth = to_int(value(), 1, 64);
         else if (a == "--emission-spp") o.emission_spp = to_int(value(), 1, 1 << 16);
         else if (a == "--sigma0") o.sigma0 = parse_float(a, value(), 0.01, 1000);
+        else if (a == "--color-sigma") o.color_sigma = parse_float(a, value(), 0, 1000);
+        else if (a == "--firefly-ratio") o.firefly_ratio = parse_float(a, value(), 0, 1e6);
+        else if (a == "--settings") o.poster = parse_settings_name(value());
         else if (a == "--emission") {
             const std::string v = value();
             if (v != "on" && v != "off") throw std::runtime_error("--emission: on or off, got '" + v + "'");
@@ -501,7 +524,8 @@ CompareOptions parse_compare(int argc, char** argv) {
             std::printf(
                 "usage: bnr_pathtracer compare [--scene cornell|fog|caustics|textures] [--size 128] [--spp 4,16]\n"
                 "                              [--ref-spp 1024] [--out bnr-compare] [--cache DIR] [--seed S] [--max-depth D]\n"
-                "                              [--emission on|off] [--emission-spp 64] [--sigma0 S] [--validation] [--quiet]\n");
+                "                              [--emission on|off] [--emission-spp 64] [--settings default|poster]\n"
+                "                              [--sigma0 S] [--color-sigma C] [--firefly-ratio R] [--validation] [--quiet]\n");
             std::exit(0);
         } else
             throw std::runtime_error("compare: unknown option '" + a + "' (see compare --help)");
@@ -594,6 +618,9 @@ int run_compare(const CompareOptions& co) {
     base.emission_inputs = co.emission_inputs;
     base.emission_spp = co.emission_spp;
     base.sigma0 = co.sigma0;
+    base.color_sigma = co.color_sigma;
+    base.firefly_ratio = co.firefly_ratio;
+    base.poster = co.poster;
     base.validation = co.validation;
     base.quiet = co.quiet;
     base.inner = true;

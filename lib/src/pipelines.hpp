@@ -47,8 +47,9 @@ struct PushParams {
     std::int32_t emission_inputs;  // bit 0: frame emission + its second moment, bit 1: converged emission
     std::int32_t marginal;         // BNR_MARGINAL_* of shaders/bnr_math.h
     std::int32_t use_host_mean;    // the host's mean replaces the filtered one in the remap
+    float firefly_ratio;           // Settings::firefly_ratio
 };
-static_assert(sizeof(PushParams) == 108, "PushParams must match the GLSL push constant block");
+static_assert(sizeof(PushParams) == 112, "PushParams must match the GLSL push constant block");
 
 struct Pipelines {
     VkDescriptorSetLayout set_layout = VK_NULL_HANDLE;

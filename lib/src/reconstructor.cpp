@@ -308,6 +308,7 @@ void Reconstructor::record(VkCommandBuffer cmd, const Inputs& in, const Outputs&
     p.write_debug = (out.mean.present() ? 1 : 0) | (out.variance.present() ? 2 : 0);
     p.use_position = in.position.present() ? 1 : 0;
     p.plane_sigma = settings.edges.plane_sigma;
+    p.firefly_ratio = settings.firefly_ratio;
     p.emission_inputs = emission;
     p.marginal = settings.marginal == Marginal::Uniform ? BNR_MARGINAL_UNIFORM
                  : settings.marginal == Marginal::Power ? BNR_MARGINAL_POWER

@@ -20,6 +20,7 @@ namespace {
 constexpr double kStateValid = 1.0;
 constexpr double kStateFilled = 0.25;
 constexpr double kStateHole = 0.0;
+constexpr double kStateIsolated = 0.75;
 
 // One image plane of 4 doubles per pixel.
 struct Plane {
@@ -72,6 +73,25 @@ double gradient_1d(const Params& p, const ImageF& nd, double u, int x, int y, in
     return 0.0;
 }
 
+// Luminance of the non-emitted mean at (x, y), 0 where it is not finite (prepare.comp).
+double filtered_luminance(const Params& p, const HostFrame& f, int x, int y) {
+    real3 m1(load(*f.mean, x, y));
+    if (p.emission_inputs & kEmissionOfFrame) m1 = non_emitted_mean(m1, real3(load(*f.emission, x, y)));
+    return finite3(m1) ? luminance(m1) : 0.0;
+}
+
+bool is_firefly(const Params& p, const HostFrame& f, int x, int y, double yq) {
+    if (!(yq > 0.0)) return false;
+    int darker = 0;
+    for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx) {
+            if (dx == 0 && dy == 0) continue;
+            const int px = std::clamp(x + dx, 0, p.width - 1), py = std::clamp(y + dy, 0, p.height - 1);
+            if (firefly_darker_neighbour(yq, filtered_luminance(p, f, px, py), static_cast<double>(p.s.firefly_ratio))) ++darker;
+        }
+    return darker >= BNR_FIREFLY_DARKER_NEIGHBOURS;
+}
+
 // Mirrors shaders/prepare.comp.
 void prepare(const Params& p, const HostFrame& f, Level& out, Plane& guide, Plane& aux, Plane& position_guide) {
     for (int y = 0; y < p.height; ++y)
@@ -98,7 +118,9 @@ void prepare(const Params& p, const HostFrame& f, Level& out, Plane& guide, Plan
             real2 grad(0.0);
             if (u > 0.0) grad = real2(gradient_1d(p, *f.normal_depth, u, x, y, 1, 0), gradient_1d(p, *f.normal_depth, u, x, y, 0, 1));
             out.a.at(x, y) = real4(m1, 1.0);
-            out.b.at(x, y) = real4(m2, valid ? kStateValid : kStateHole);
+            double state = valid ? kStateValid : kStateHole;
+            if (valid && p.s.firefly_ratio > 0.0f && is_firefly(p, f, x, y, luminance(m1))) state = kStateIsolated;
+            out.b.at(x, y) = real4(m2, state);
             guide.at(x, y) = real4(normal, u);
             aux.at(x, y) = real4(grad.x, grad.y, kernel_variance(n_kernel, p.s.sigma0, p.s.sigma_exponent), n);
             if (p.use_position) {
@@ -125,6 +147,11 @@ void atrous_level(const Params& p, const HostFrame& f, int level, const Level& s
         for (int x = 0; x < p.width; ++x) {
             real4 aq = src.a.at(x, y), bq = src.b.at(x, y), auxq = aux.at(x, y);
             bool hole = bq.w < 0.5;
+            if (bq.w == kStateIsolated) {  // a firefly keeps its own value (and takes nothing)
+                dst.a.at(x, y) = aq;
+                dst.b.at(x, y) = bq;
+                continue;
+            }
             real4 taps = level_taps(auxq.z, level);
             if (taps.w == 0.0) {
                 if (!hole || bq.w > 0.0) {
@@ -148,7 +175,7 @@ void atrous_level(const Params& p, const HostFrame& f, int level, const Level& s
                     int px = x + dx * step, py = y + dy * step;
                     if (!inside(p, px, py)) continue;
                     real4 bp = src.b.at(px, py);
-                    if (bp.w < 0.5) continue;
+                    if (bp.w != kStateValid) continue;  // holes, filled holes and fireflies give nothing
                     real4 ap = src.a.at(px, py), gp = guide.at(px, py), auxp = aux.at(px, py);
                     real2 d(dx * step, dy * step);
                     double w = p.use_position
@@ -206,6 +233,7 @@ void remap(const Params& p, const HostFrame& f, const Mask& m, const Level& src,
                                                                    : BNR_MARGINAL_LOGNORMAL;
             real3 variance;
             for (int c = 0; c < 3; ++c) variance[c] = remap_variance(b[c], a[c], n, a.w, correct);
+            if (b.w == kStateIsolated) variance = real3(0.0);  // a firefly is left as Monte Carlo rendered it
             real3 e(0.0);  // the emission to add back
             if (p.emission_inputs & kEmissionOfFrame)
                 e = real3(load((p.emission_inputs & kEmissionConverged) ? *f.converged_emission : *f.emission, x, y));

@@ -28,6 +28,7 @@ Settings Settings::poster() {
     s.channel_mode = ChannelMode::Shared;
     s.residual_variance_correction = false;
     s.marginal = Marginal::Uniform;
+    s.firefly_ratio = 0.0f;
     return s;
 }
 
@@ -44,6 +45,8 @@ void Settings::validate() const {
     require(channel_mode == ChannelMode::Shared || channel_mode == ChannelMode::Decorrelated, "channel_mode is not a ChannelMode");
     require(marginal == Marginal::Uniform || marginal == Marginal::Power || marginal == Marginal::Lognormal,
             "marginal is not a Marginal");
+    require(std::isfinite(firefly_ratio) && (firefly_ratio == 0.0f || (firefly_ratio >= 1.0f && firefly_ratio <= 1e6f)),
+            "firefly_ratio must be 0 (off) or in [1, 1e6], got " + std::to_string(firefly_ratio));
 }
 
 PassPlan plan_passes(const Settings& settings, double smallest_spp) {

@@ -51,9 +51,16 @@ struct Settings {
     std::int32_t mask_offset_y = 0;
     // The remap's marginal. With Power or Lognormal a mean E <= 0 gives 0 and V = 0 gives E.
     Marginal marginal = Marginal::Power;
+    // > 0: fireflies stay where they are. A pixel whose (non-emitted) luminance exceeds
+    // firefly_ratio times that of at least 4 of its 8 neighbours (i.e. of their lower median) keeps
+    // its own value, gives nothing to its neighbours and takes nothing from them (which keeps the
+    // filter doubly stochastic), and gets no remap noise: it is left exactly as Monte Carlo rendered
+    // it instead of being spread into a blotch of loud remap noise. Off by default: spreading
+    // measured better on most renders (docs/method.md "Fireflies"); 32 is the suggested value.
+    float firefly_ratio = 0.0f;
 
     // The poster's method as stated: sigma0 = 64, G-buffer terms only, no variance correction,
-    // the uniform marginal.
+    // the uniform marginal, no firefly isolation.
     static Settings poster();
 
     void validate() const;
