@@ -5,6 +5,7 @@ packages=(
   cmake ninja-build g++ pkg-config
   libvulkan-dev mesa-vulkan-drivers vulkan-validationlayers glslang-tools
   libglm-dev libopenexr-dev libcli11-dev libgtest-dev libstb-dev
+  libglfw3-dev libimgui-dev xvfb xauth
 )
 missing=()
 for p in "${packages[@]}"; do

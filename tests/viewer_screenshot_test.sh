@@ -1,0 +1,25 @@
+#!/usr/bin/env bash
+# The viewer's automation mode under Xvfb on lavapipe with validation (any message fails the run):
+# the same render shown as split mc|ours, mc|mc and ours|ours, then the screenshots are compared
+# (viewer_test_tool check-split), and an EXR input is loaded, reconstructed and exported.
+#   viewer_screenshot_test.sh VIEWER TEST_TOOL PATHTRACER OUT_DIR
+set -euo pipefail
+viewer=$1 tool=$2 pathtracer=$3 out=$4
+rm -rf "$out"
+mkdir -p "$out"
+run_viewer() {
+  # -a: a free display number (a second Xvfb on the same display would fail)
+  xvfb-run -a -s '-screen 0 1280x720x24' "$viewer" --validation --window 320x160 --hide-ui --exit "$@"
+}
+common=(--scene cornell --size 128 --frames 16 --sigma0 10)
+run_viewer "${common[@]}" --view split:mc,ours --screenshot "$out/mc_ours.png"
+run_viewer "${common[@]}" --view split:mc,mc --screenshot "$out/mc_mc.png"
+run_viewer "${common[@]}" --view split:ours,ours --screenshot "$out/ours_ours.png"
+"$tool" check-split "$out/mc_ours.png" "$out/mc_mc.png" "$out/ours_ours.png"
+
+# EXR input: the path tracer's files (the CLI's generic layout), shown and exported.
+"$pathtracer" --scene cornell --size 64 --spp 8 --out "$out/pt" --quiet > /dev/null
+run_viewer --input "$out/pt/frame.exr" --gbuffer "$out/pt/gbuffer.exr" --spp 8 --frames 1 --view split:mc,ours \
+  --screenshot "$out/exr.png" --export-exr "$out/exr_ours.exr"
+test -s "$out/exr.png" && test -s "$out/exr_ours.exr"
+echo "viewer screenshot test: passed"

@@ -1,0 +1,126 @@
+// Helper of the viewer's tests (tests/viewer_tests.cmake):
+//   viewer_test_tool check-split MC_OURS.png MC_MC.png OURS_OURS.png
+//     Screenshots of the same render with split views mc|ours, mc|mc and ours|ours: none is blank;
+//     the left halves of mc|ours and mc|mc are the same image (MC) and its right half differs from
+//     mc|mc's (ours is not MC); the right halves of mc|ours and ours|ours are the same (ours) and the
+//     left halves differ. A viewer that ignores the split, or shows one view on both sides, fails.
+//   viewer_test_tool write-exr-without-m2 OUT.exr
+//     A 16x16 EXR with R,G,B and a G-buffer but no second moment (for the bad-input test).
+#include <cmath>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "bnr/io/exr.hpp"
+
+#define STB_IMAGE_IMPLEMENTATION
+#define STBI_ONLY_PNG
+#if defined(__GNUC__)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wconversion"
+#pragma GCC diagnostic ignored "-Wsign-conversion"
+#pragma GCC diagnostic ignored "-Wshadow"
+#pragma GCC diagnostic ignored "-Wmissing-field-initializers"
+#pragma GCC diagnostic ignored "-Wunused-but-set-variable"
+#pragma GCC diagnostic ignored "-Wimplicit-fallthrough"
+#endif
+#include <stb_image.h>
+#if defined(__GNUC__)
+#pragma GCC diagnostic pop
+#endif
+
+namespace {
+
+struct Png {
+    int w = 0, h = 0;
+    std::vector<unsigned char> rgb;
+};
+
+Png load(const char* path) {
+    Png p;
+    int n = 0;
+    unsigned char* data = stbi_load(path, &p.w, &p.h, &n, 3);
+    if (!data) {
+        std::fprintf(stderr, "%s: cannot read PNG\n", path);
+        return p;
+    }
+    p.rgb.assign(data, data + static_cast<std::size_t>(p.w) * p.h * 3);
+    stbi_image_free(data);
+    return p;
+}
+
+// Mean absolute difference over the columns [x0, x1).
+double mean_abs_diff(const Png& a, const Png& b, int x0, int x1) {
+    double s = 0;
+    long n = 0;
+    for (int y = 0; y < a.h; ++y)
+        for (int x = x0; x < x1; ++x)
+            for (int c = 0; c < 3; ++c) {
+                const std::size_t i = (static_cast<std::size_t>(y) * a.w + x) * 3 + c;
+                s += std::abs(int(a.rgb[i]) - int(b.rgb[i]));
+                ++n;
+            }
+    return n ? s / double(n) : 0.0;
+}
+
+double stddev(const Png& a) {
+    double s = 0, s2 = 0;
+    const double n = double(a.rgb.size());
+    for (unsigned char v : a.rgb) {
+        s += v;
+        s2 += double(v) * v;
+    }
+    return std::sqrt(std::max(0.0, s2 / n - (s / n) * (s / n)));
+}
+
+int check_split(const char* mc_ours_path, const char* mc_mc_path, const char* ours_ours_path) {
+    const Png a = load(mc_ours_path), b = load(mc_mc_path), c = load(ours_ours_path);
+    if (a.rgb.empty() || b.rgb.empty() || c.rgb.empty()) return 1;
+    if (a.w != b.w || a.h != b.h || a.w != c.w || a.h != c.h) {
+        std::fprintf(stderr, "the screenshots differ in size\n");
+        return 1;
+    }
+    int failures = 0;
+    auto expect = [&](bool ok, const std::string& what) {
+        std::printf("%s: %s\n", ok ? "ok  " : "FAIL", what.c_str());
+        if (!ok) ++failures;
+    };
+    for (const auto& [name, img] : {std::pair{"mc|ours", &a}, std::pair{"mc|mc", &b}, std::pair{"ours|ours", &c}}) {
+        const double sd = stddev(*img);
+        expect(sd > 10.0, std::string(name) + " is not blank (std of the values " + std::to_string(sd) + " > 10)");
+    }
+    // Columns away from the divider (the canvas centre) on each side.
+    const int mid = a.w / 2, band = 4;
+    const double left_ab = mean_abs_diff(a, b, 0, mid - band), right_ab = mean_abs_diff(a, b, mid + band, a.w);
+    const double left_ac = mean_abs_diff(a, c, 0, mid - band), right_ac = mean_abs_diff(a, c, mid + band, a.w);
+    expect(left_ab < 0.25, "left halves of mc|ours and mc|mc agree (mean |diff| " + std::to_string(left_ab) + " < 0.25)");
+    expect(right_ab > 1.0, "right halves of mc|ours and mc|mc differ (mean |diff| " + std::to_string(right_ab) + " > 1)");
+    expect(right_ac < 0.25, "right halves of mc|ours and ours|ours agree (mean |diff| " + std::to_string(right_ac) + " < 0.25)");
+    expect(left_ac > 1.0, "left halves of mc|ours and ours|ours differ (mean |diff| " + std::to_string(left_ac) + " > 1)");
+    return failures == 0 ? 0 : 1;
+}
+
+int write_exr_without_m2(const char* path) {
+    const int n = 16;
+    bnr::io::ExrImage e;
+    e.width = e.height = n;
+    const std::vector<float> half(n * n, 0.5f), one(n * n, 1.0f), zero(n * n, 0.0f);
+    for (const char* ch : {"R", "G", "B"}) e.set(ch, half);
+    e.set("normal.X", zero);
+    e.set("normal.Y", zero);
+    e.set("normal.Z", one);
+    e.set("depth", one);
+    bnr::io::write_exr(path, e);
+    return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    const std::string mode = argc > 1 ? argv[1] : "";
+    if (mode == "check-split" && argc == 5) return check_split(argv[2], argv[3], argv[4]);
+    if (mode == "write-exr-without-m2" && argc == 3) return write_exr_without_m2(argv[2]);
+    std::fprintf(stderr, "usage: viewer_test_tool check-split MC_OURS.png MC_MC.png OURS_OURS.png\n"
+                         "       viewer_test_tool write-exr-without-m2 OUT.exr\n");
+    return 2;
+}

@@ -1,0 +1,165 @@
+#include "options.hpp"
+
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <stdexcept>
+
+namespace bnr::viewer {
+namespace {
+
+constexpr const char* kUsage = R"(usage: bnr_viewer [source] [settings] [automation]
+source (default: live path tracing of --scene):
+  --scene NAME            example scene of the path tracer (cornell, ...; an unknown name lists them)
+  --sampler white|bnds    plain MC or blue-noise dithered sampling      (white)
+  --size N                image size N x N                               (512)
+  --seed S  --max-depth D                                                (1, 6)
+  --target N              stop tracing at N samples per pixel (0: never) (0)
+  --paused                start paused
+  --reference FILE.exr    reference (R,G,B); default: the compare cache, if it has one
+  --reference-cache DIR   bnr_pathtracer compare's cache                 (bnr-compare/cache)
+  --reference-spp N       samples of a reference rendered in the viewer  (1024)
+  --render-reference      render that reference at start if neither the file nor the cache has
+                          one (a second tracer: white sampler, seed + 7919; then cached)
+  --input FILE.exr        EXR input instead (the CLI's layouts); a run of '#' in the name
+                          is a frame number: frame_####.exr is a sequence
+  --gbuffer FILE.exr      G-buffer file (may be a sequence too)
+  --spp N                 sample count of the EXR input (default: its spp channel)
+  --channels role=NAME    channel override, as in the CLI (repeatable)
+settings:
+  --sigma0 S  --sigma-exponent E  --normal-power P  --plane-sigma S  --depth-sigma S
+  --albedo-sigma S  --color-sigma S  --channel-mode shared|decorrelated  --poster
+  --no-variance-correction  --mask-size N  --mask-seed S  --mask-offset X,Y  --mask-offset-per-frame
+  --view V | split:A,B    V in mc, ours, ref, err-mc, err-ours, mean, var  (split:mc,ours)
+  --divider F             split position, fraction of the width          (0.5)
+  --exposure EV  --tonemap clamp|reinhard|aces  --error-gain EV
+  --zoom Z (screen pixels per image pixel, 0: fit)  --center X,Y (image pixel in the middle)
+window and device:
+  --window WxH (1280x720)  --device NAME  --validation  --no-vsync
+automation:
+  --frames K              run until the source has K frames (EXR: K displayed frames)
+  --screenshot FILE.png   then write the window (the canvas only with --hide-ui)
+  --export-exr FILE.exr   then write the reconstruction (R,G,B)
+  --exit                  then exit (non-zero if --validation saw any message)
+  --hide-ui  --no-spectrum (panel closed at start)  --export-dir DIR (where P and E write)  --print-fps
+)";
+
+double parse_number(const std::string& flag, const std::string& v, double lo, double hi) {
+    char* end = nullptr;
+    errno = 0;
+    const double x = std::strtod(v.c_str(), &end);
+    if (v.empty() || *end != '\0' || errno != 0 || !std::isfinite(x) || x < lo || x > hi)
+        throw std::runtime_error(flag + ": expected a number in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got '" +
+                                 v + "'");
+    return x;
+}
+
+long parse_integer(const std::string& flag, const std::string& v, long lo, long hi) {
+    char* end = nullptr;
+    errno = 0;
+    const long x = std::strtol(v.c_str(), &end, 10);
+    if (v.empty() || *end != '\0' || errno != 0 || x < lo || x > hi)
+        throw std::runtime_error(flag + ": expected an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got '" +
+                                 v + "'");
+    return x;
+}
+
+}  // namespace
+
+Options parse_options(int argc, char** argv) {
+    Options o;
+    for (int i = 1; i < argc; ++i) {
+        const std::string a = argv[i];
+        auto value = [&]() -> std::string {
+            if (i + 1 >= argc) throw std::runtime_error("missing value after " + a);
+            return argv[++i];
+        };
+        auto number = [&](double lo, double hi) { return static_cast<float>(parse_number(a, value(), lo, hi)); };
+        auto integer = [&](long lo, long hi) { return parse_integer(a, value(), lo, hi); };
+        if (a == "--help" || a == "-h") {
+            std::fputs(kUsage, stdout);
+            std::exit(0);
+        } else if (a == "--scene") o.scene = value();
+        else if (a == "--sampler") {
+            o.sampler = value();
+            if (o.sampler != "white" && o.sampler != "bnds") throw std::runtime_error("--sampler: white or bnds, got '" + o.sampler + "'");
+        } else if (a == "--size") o.size = static_cast<std::uint32_t>(integer(8, 4096));
+        else if (a == "--seed") o.seed = static_cast<std::uint32_t>(integer(0, 1L << 29));
+        else if (a == "--max-depth") o.max_depth = static_cast<int>(integer(1, 64));
+        else if (a == "--target") o.target_frames = static_cast<int>(integer(0, 1L << 24));
+        else if (a == "--paused") o.start_paused = true;
+        else if (a == "--reference") o.reference = value();
+        else if (a == "--reference-cache") o.reference_cache = value();
+        else if (a == "--reference-spp") o.reference_spp = static_cast<int>(integer(1, 1L << 20));
+        else if (a == "--render-reference") o.render_reference = true;
+        else if (a == "--input") o.input = value();
+        else if (a == "--gbuffer") o.gbuffer = value();
+        else if (a == "--spp") o.spp = number(1, 1e9);
+        else if (a == "--channels") o.channel_overrides.push_back(bnr::io::parse_channel_override(value()));
+        else if (a == "--sigma0") o.settings.sigma0 = number(0, 4096);
+        else if (a == "--sigma-exponent") o.settings.sigma_exponent = number(0, 4);
+        else if (a == "--normal-power") o.settings.edges.normal_power = number(0, 1e6);
+        else if (a == "--plane-sigma") o.settings.edges.plane_sigma = number(0, 1e6);
+        else if (a == "--depth-sigma") o.settings.edges.depth_sigma = number(0, 1e6);
+        else if (a == "--albedo-sigma") o.settings.edges.albedo_sigma = number(0, 1e6);
+        else if (a == "--color-sigma") o.settings.edges.color_sigma = number(0, 1e6);
+        else if (a == "--channel-mode") {
+            const std::string v = value();
+            if (v == "shared") o.settings.channel_mode = bnr::ChannelMode::Shared;
+            else if (v == "decorrelated") o.settings.channel_mode = bnr::ChannelMode::Decorrelated;
+            else throw std::runtime_error("--channel-mode: shared or decorrelated, got '" + v + "'");
+        } else if (a == "--poster") {
+            const bnr::ChannelMode mode = o.settings.channel_mode;
+            o.settings = bnr::Settings::poster();
+            o.settings.channel_mode = mode;
+        } else if (a == "--no-variance-correction") o.settings.residual_variance_correction = false;
+        else if (a == "--mask-size") o.mask_size = static_cast<int>(integer(4, 1024));
+        else if (a == "--mask-seed") o.mask_seed = static_cast<std::uint64_t>(integer(0, 1L << 40));
+        else if (a == "--mask-offset") {
+            const std::string v = value();
+            const auto comma = v.find(',');
+            if (comma == std::string::npos) throw std::runtime_error("--mask-offset: expected X,Y, got '" + v + "'");
+            o.settings.mask_offset_x = static_cast<std::int32_t>(parse_integer(a, v.substr(0, comma), 0, 1 << 20));
+            o.settings.mask_offset_y = static_cast<std::int32_t>(parse_integer(a, v.substr(comma + 1), 0, 1 << 20));
+        } else if (a == "--mask-offset-per-frame") o.mask_offset_per_frame = true;
+        else if (a == "--view") parse_view_spec(value(), o.view);
+        else if (a == "--divider") o.view.divider = number(0, 1);
+        else if (a == "--exposure") o.view.exposure_ev = number(-20, 20);
+        else if (a == "--tonemap") o.view.tone_map = parse_tone_map(value());
+        else if (a == "--error-gain") o.view.error_scale_ev = number(-20, 20);
+        else if (a == "--zoom") o.view.zoom = number(0, 256);
+        else if (a == "--center") {
+            const std::string v = value();
+            const auto comma = v.find(',');
+            if (comma == std::string::npos) throw std::runtime_error("--center: expected X,Y, got '" + v + "'");
+            o.center_x = static_cast<float>(parse_number(a, v.substr(0, comma), 0, 1e6));
+            o.center_y = static_cast<float>(parse_number(a, v.substr(comma + 1), 0, 1e6));
+        }
+        else if (a == "--window") {
+            const std::string v = value();
+            const auto x = v.find('x');
+            if (x == std::string::npos) throw std::runtime_error("--window: expected WxH, got '" + v + "'");
+            o.window_width = static_cast<int>(parse_integer(a, v.substr(0, x), 64, 16384));
+            o.window_height = static_cast<int>(parse_integer(a, v.substr(x + 1), 64, 16384));
+        } else if (a == "--device") o.device = value();
+        else if (a == "--validation") o.validation = true;
+        else if (a == "--no-vsync") o.vsync = false;
+        else if (a == "--frames") o.frames = static_cast<int>(integer(1, 1L << 24));
+        else if (a == "--screenshot") o.screenshot = value();
+        else if (a == "--export-exr") o.export_exr = value();
+        else if (a == "--exit") o.exit_after = true;
+        else if (a == "--hide-ui") o.hide_ui = true;
+        else if (a == "--no-spectrum") o.show_spectrum = false;
+        else if (a == "--export-dir") o.export_dir = value();
+        else if (a == "--print-fps") o.print_fps = true;
+        else throw std::runtime_error("unknown option '" + a + "' (see --help)");
+    }
+    if (!o.input.empty() && o.frames > 0 && o.target_frames > 0)
+        throw std::runtime_error("--target applies to live rendering only, not to --input");
+    if (o.exit_after && o.frames == 0) throw std::runtime_error("--exit needs --frames K (what to run before exiting)");
+    o.settings.validate();
+    return o;
+}
+
+}  // namespace bnr::viewer

@@ -1,0 +1,152 @@
+#include "vulkan_device.hpp"
+
+#include <algorithm>
+#include <atomic>
+#include <cctype>
+#include <cstdio>
+#include <cstdlib>
+#include <stdexcept>
+#include <vector>
+
+#define GLFW_INCLUDE_VULKAN
+#include <GLFW/glfw3.h>
+
+namespace bnr::viewer {
+namespace {
+
+std::atomic<int> g_validation_messages{0};
+
+VKAPI_ATTR VkBool32 VKAPI_CALL debug_callback(VkDebugUtilsMessageSeverityFlagBitsEXT severity, VkDebugUtilsMessageTypeFlagsEXT,
+                                              const VkDebugUtilsMessengerCallbackDataEXT* data, void*) {
+    if (severity >= VK_DEBUG_UTILS_MESSAGE_SEVERITY_WARNING_BIT_EXT) {
+        ++g_validation_messages;
+        std::fprintf(stderr, "validation: %s\n", data->pMessage);
+    }
+    return VK_FALSE;
+}
+
+std::string lower(std::string s) {
+    std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+    return s;
+}
+
+}  // namespace
+
+int VulkanDevice::validation_messages() { return g_validation_messages.load(); }
+
+VulkanDevice::VulkanDevice(GLFWwindow* window, bool validation, const std::string& device_name) {
+    std::uint32_t glfw_count = 0;
+    const char** glfw_exts = glfwGetRequiredInstanceExtensions(&glfw_count);
+    if (!glfw_exts) throw std::runtime_error("GLFW: Vulkan surfaces are not supported on this display");
+    std::vector<const char*> exts(glfw_exts, glfw_exts + glfw_count);
+    VkApplicationInfo app{VK_STRUCTURE_TYPE_APPLICATION_INFO};
+    app.pApplicationName = "bnr_viewer";
+    app.apiVersion = VK_API_VERSION_1_1;
+    VkInstanceCreateInfo ici{VK_STRUCTURE_TYPE_INSTANCE_CREATE_INFO};
+    ici.pApplicationInfo = &app;
+    const char* layer = "VK_LAYER_KHRONOS_validation";
+    VkValidationFeatureEnableEXT enables[] = {VK_VALIDATION_FEATURE_ENABLE_SYNCHRONIZATION_VALIDATION_EXT};
+    VkValidationFeaturesEXT features{VK_STRUCTURE_TYPE_VALIDATION_FEATURES_EXT};
+    features.enabledValidationFeatureCount = 1;
+    features.pEnabledValidationFeatures = enables;
+    VkDebugUtilsMessengerCreateInfoEXT mci{VK_STRUCTURE_TYPE_DEBUG_UTILS_MESSENGER_CREATE_INFO_EXT};
+    mci.messageSeverity = VK_DEBUG_UTILS_MESSAGE_SEVERITY_WARNING_BIT_EXT | VK_DEBUG_UTILS_MESSAGE_SEVERITY_ERROR_BIT_EXT;
+    mci.messageType = VK_DEBUG_UTILS_MESSAGE_TYPE_GENERAL_BIT_EXT | VK_DEBUG_UTILS_MESSAGE_TYPE_VALIDATION_BIT_EXT |
+                      VK_DEBUG_UTILS_MESSAGE_TYPE_PERFORMANCE_BIT_EXT;
+    mci.pfnUserCallback = debug_callback;
+    if (validation) {
+        exts.push_back(VK_EXT_DEBUG_UTILS_EXTENSION_NAME);
+        ici.enabledLayerCount = 1;
+        ici.ppEnabledLayerNames = &layer;
+        features.pNext = &mci;  // also reports during vkCreateInstance / vkDestroyInstance
+        ici.pNext = &features;
+    }
+    ici.enabledExtensionCount = static_cast<std::uint32_t>(exts.size());
+    ici.ppEnabledExtensionNames = exts.data();
+    bnr::pt::check(vkCreateInstance(&ici, nullptr, &instance), "vkCreateInstance");
+    try {
+        if (validation) {
+            auto create = reinterpret_cast<PFN_vkCreateDebugUtilsMessengerEXT>(
+                vkGetInstanceProcAddr(instance, "vkCreateDebugUtilsMessengerEXT"));
+            if (!create) throw std::runtime_error("vkCreateDebugUtilsMessengerEXT not available");
+            bnr::pt::check(create(instance, &mci, nullptr, &messenger_), "vkCreateDebugUtilsMessengerEXT");
+        }
+        bnr::pt::check(glfwCreateWindowSurface(instance, window, nullptr, &surface), "glfwCreateWindowSurface");
+
+        std::uint32_t count = 0;
+        vkEnumeratePhysicalDevices(instance, &count, nullptr);
+        std::vector<VkPhysicalDevice> devices(count);
+        vkEnumeratePhysicalDevices(instance, &count, devices.data());
+        std::string wanted = device_name;
+        if (wanted.empty())
+            if (const char* env = std::getenv("BNR_DEVICE")) wanted = env;
+        // Candidates: a queue family with graphics + compute that can present to the surface.
+        int best_score = -1;
+        std::string names;
+        for (VkPhysicalDevice pd : devices) {
+            VkPhysicalDeviceProperties props;
+            vkGetPhysicalDeviceProperties(pd, &props);
+            names += std::string(names.empty() ? "" : ", ") + props.deviceName;
+            if (!wanted.empty() && lower(props.deviceName).find(lower(wanted)) == std::string::npos) continue;
+            std::uint32_t nf = 0;
+            vkGetPhysicalDeviceQueueFamilyProperties(pd, &nf, nullptr);
+            std::vector<VkQueueFamilyProperties> families(nf);
+            vkGetPhysicalDeviceQueueFamilyProperties(pd, &nf, families.data());
+            for (std::uint32_t f = 0; f < nf; ++f) {
+                VkBool32 present = VK_FALSE;
+                vkGetPhysicalDeviceSurfaceSupportKHR(pd, f, surface, &present);
+                const VkQueueFlags need = VK_QUEUE_GRAPHICS_BIT | VK_QUEUE_COMPUTE_BIT;
+                if (!present || (families[f].queueFlags & need) != need) continue;
+                const int score = props.deviceType == VK_PHYSICAL_DEVICE_TYPE_DISCRETE_GPU     ? 3
+                                  : props.deviceType == VK_PHYSICAL_DEVICE_TYPE_INTEGRATED_GPU ? 2
+                                                                                               : 1;
+                if (score > best_score) {
+                    best_score = score;
+                    physical = pd;
+                    queue_family = f;
+                    name = props.deviceName;
+                    timestamp_period_ns = families[f].timestampValidBits > 0 ? props.limits.timestampPeriod : 0.0f;
+                }
+                break;
+            }
+        }
+        if (!physical)
+            throw std::runtime_error(wanted.empty() ? "no Vulkan device can present to this window (devices: " + names + ")"
+                                                    : "no Vulkan device matching '" + wanted + "' can present (devices: " + names + ")");
+        float priority = 1.0f;
+        VkDeviceQueueCreateInfo qci{VK_STRUCTURE_TYPE_DEVICE_QUEUE_CREATE_INFO};
+        qci.queueFamilyIndex = queue_family;
+        qci.queueCount = 1;
+        qci.pQueuePriorities = &priority;
+        const char* dev_ext = VK_KHR_SWAPCHAIN_EXTENSION_NAME;
+        VkDeviceCreateInfo dci{VK_STRUCTURE_TYPE_DEVICE_CREATE_INFO};
+        dci.queueCreateInfoCount = 1;
+        dci.pQueueCreateInfos = &qci;
+        dci.enabledExtensionCount = 1;
+        dci.ppEnabledExtensionNames = &dev_ext;
+        bnr::pt::check(vkCreateDevice(physical, &dci, nullptr, &device), "vkCreateDevice");
+        vkGetDeviceQueue(device, queue_family, 0, &queue);
+    } catch (...) {
+        release();
+        throw;
+    }
+}
+
+VulkanDevice::~VulkanDevice() { release(); }
+
+void VulkanDevice::release() {
+    if (device) vkDestroyDevice(device, nullptr);
+    if (surface) vkDestroySurfaceKHR(instance, surface, nullptr);
+    if (messenger_) {
+        auto destroy_messenger = reinterpret_cast<PFN_vkDestroyDebugUtilsMessengerEXT>(
+            vkGetInstanceProcAddr(instance, "vkDestroyDebugUtilsMessengerEXT"));
+        if (destroy_messenger) destroy_messenger(instance, messenger_, nullptr);
+    }
+    if (instance) vkDestroyInstance(instance, nullptr);
+    device = VK_NULL_HANDLE;
+    surface = VK_NULL_HANDLE;
+    messenger_ = VK_NULL_HANDLE;
+    instance = VK_NULL_HANDLE;
+}
+
+}  // namespace bnr::viewer
