@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # The viewer's automation mode under Xvfb on lavapipe with validation (any message fails the run):
 # the same render shown as split mc|ours, mc|mc and ours|ours, then the screenshots are compared
-# (viewer_test_tool check-split), and an EXR input is loaded, reconstructed and exported.
+# (viewer_test_tool check-split), and an EXR input is loaded, reconstructed and exported. Each
+# source is also reconstructed with --no-emission, which must change the reconstruction (the
+# cornell light is directly visible: emission separation is on by default).
 #   viewer_screenshot_test.sh VIEWER TEST_TOOL PATHTRACER OUT_DIR
 set -euo pipefail
 viewer=$1 tool=$2 pathtracer=$3 out=$4
@@ -12,14 +14,22 @@ run_viewer() {
   xvfb-run -a -s '-screen 0 1280x720x24' "$viewer" --validation --window 320x160 --hide-ui --exit "$@"
 }
 common=(--scene cornell --size 128 --frames 16 --sigma0 10)
-run_viewer "${common[@]}" --view split:mc,ours --screenshot "$out/mc_ours.png"
+run_viewer "${common[@]}" --view split:mc,ours --screenshot "$out/mc_ours.png" --export-exr "$out/live_ours.exr"
 run_viewer "${common[@]}" --view split:mc,mc --screenshot "$out/mc_mc.png"
 run_viewer "${common[@]}" --view split:ours,ours --screenshot "$out/ours_ours.png"
 "$tool" check-split "$out/mc_ours.png" "$out/mc_mc.png" "$out/ours_ours.png"
+run_viewer "${common[@]}" --no-emission --export-exr "$out/live_ours_no_emission.exr"
+"$tool" exr-differ "$out/live_ours.exr" "$out/live_ours_no_emission.exr"
 
 # EXR input: the path tracer's files (the CLI's generic layout), shown and exported.
 "$pathtracer" --scene cornell --size 64 --spp 8 --out "$out/pt" --quiet > /dev/null
 run_viewer --input "$out/pt/frame.exr" --gbuffer "$out/pt/gbuffer.exr" --spp 8 --frames 1 --view split:mc,ours \
   --screenshot "$out/exr.png" --export-exr "$out/exr_ours.exr"
 test -s "$out/exr.png" && test -s "$out/exr_ours.exr"
+# The path tracer's files carry emission.R/G/B + m2.emission.R/G/B and the G-buffer's converged
+# emission: the viewer reconstructs them exactly as the path tracer did (its bnr.exr, same defaults).
+"$tool" exr-differ "$out/exr_ours.exr" "$out/pt/bnr.exr" > /dev/null && { echo "FAIL: the viewer's EXR reconstruction differs from bnr.exr"; exit 1; }
+run_viewer --input "$out/pt/frame.exr" --gbuffer "$out/pt/gbuffer.exr" --spp 8 --frames 1 --no-emission \
+  --export-exr "$out/exr_ours_no_emission.exr"
+"$tool" exr-differ "$out/exr_ours.exr" "$out/exr_ours_no_emission.exr"
 echo "viewer screenshot test: passed"

@@ -6,6 +6,9 @@
 //     left halves differ. A viewer that ignores the split, or shows one view on both sides, fails.
 //   viewer_test_tool write-exr-without-m2 OUT.exr
 //     A 16x16 EXR with R,G,B and a G-buffer but no second moment (for the bad-input test).
+//   viewer_test_tool exr-differ A.exr B.exr
+//     Two exported reconstructions of the same size: both finite, and their R,G,B differ (e.g. with
+//     and without emission inputs).
 #include <cmath>
 #include <cstdio>
 #include <string>
@@ -114,13 +117,45 @@ int write_exr_without_m2(const char* path) {
     return 0;
 }
 
+int exr_differ(const char* a_path, const char* b_path) {
+    const bnr::io::ExrImage a = bnr::io::read_exr(a_path), b = bnr::io::read_exr(b_path);
+    if (a.width != b.width || a.height != b.height) {
+        std::fprintf(stderr, "FAIL: %s and %s differ in size\n", a_path, b_path);
+        return 1;
+    }
+    double diff = 0, sum = 0;
+    std::size_t count = 0;
+    for (const char* ch : {"R", "G", "B"}) {
+        const auto ia = a.channels.find(ch), ib = b.channels.find(ch);
+        if (ia == a.channels.end() || ib == b.channels.end()) {
+            std::fprintf(stderr, "FAIL: channel %s missing\n", ch);
+            return 1;
+        }
+        for (std::size_t i = 0; i < ia->second.size(); ++i) {
+            const double x = ia->second[i], y = ib->second[i];
+            if (!std::isfinite(x) || !std::isfinite(y)) {
+                std::fprintf(stderr, "FAIL: a non-finite value in channel %s\n", ch);
+                return 1;
+            }
+            diff += std::fabs(x - y);
+            sum += std::fabs(x);
+            ++count;
+        }
+    }
+    const double rel = sum > 0 ? diff / sum : 0.0;
+    std::printf("%s: mean |A - B| / mean |A| = %.4g\n", rel > 1e-4 ? "ok" : "FAIL", rel);
+    return rel > 1e-4 ? 0 : 1;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
     const std::string mode = argc > 1 ? argv[1] : "";
     if (mode == "check-split" && argc == 5) return check_split(argv[2], argv[3], argv[4]);
     if (mode == "write-exr-without-m2" && argc == 3) return write_exr_without_m2(argv[2]);
+    if (mode == "exr-differ" && argc == 4) return exr_differ(argv[2], argv[3]);
     std::fprintf(stderr, "usage: viewer_test_tool check-split MC_OURS.png MC_MC.png OURS_OURS.png\n"
-                         "       viewer_test_tool write-exr-without-m2 OUT.exr\n");
+                         "       viewer_test_tool write-exr-without-m2 OUT.exr\n"
+                         "       viewer_test_tool exr-differ A.exr B.exr\n");
     return 2;
 }

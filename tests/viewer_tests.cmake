@@ -37,6 +37,8 @@ bnr_viewer_bad_input(empty_sequence "no file matches the sequence pattern" --inp
 bnr_viewer_bad_input(missing_reference "nothere\\.exr: no such file" --reference ${BNR_VIEWER_BAD}/nothere.exr)
 bnr_viewer_bad_input(bad_option "unknown option '--sigma'" --sigma 3)
 bnr_viewer_bad_input(bad_number "--sigma0: expected a number" --sigma0 abc)
+bnr_viewer_bad_input(bad_marginal "--marginal: uniform, power or lognormal, got 'gauss'" --marginal gauss)
+bnr_viewer_bad_input(bad_firefly_ratio "firefly_ratio must be 0 \\(off\\) or in \\[1, 1e6\\]" --firefly-ratio 0.5)
 bnr_viewer_bad_input(bad_view "unknown view 'foo'" --view split:mc,foo)
 add_test(NAME viewer.bad_input.setup COMMAND viewer_test_tool write-exr-without-m2 ${BNR_VIEWER_BAD}/no_m2.exr)
 set_tests_properties(viewer.bad_input.setup PROPERTIES LABELS viewer FIXTURES_SETUP viewer_bad_exr)

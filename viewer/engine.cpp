@@ -94,7 +94,8 @@ void Engine::set_settings(const EngineSettings& settings) {
         std::lock_guard<std::mutex> lock(shared_mutex_);
         const bool changed = !same_settings(settings.settings, pending_.settings) || !(settings.mask == pending_.mask) ||
                              settings.mask_offset_per_frame != pending_.mask_offset_per_frame ||
-                             settings.frames_per_batch != pending_.frames_per_batch;
+                             settings.frames_per_batch != pending_.frames_per_batch ||
+                             settings.emission_inputs != pending_.emission_inputs;
         if (!changed) return;
         pending_ = settings;
         settled_ = false;
@@ -160,8 +161,8 @@ void Engine::run_batch(std::unique_lock<std::mutex>& lock) {
     automation_done_ = source_->automation_done();
     // A settings change with unchanged inputs is reconstructed before anything is traced, so that a
     // slider moves the picture after one reconstruction, not after a batch of tracing.
-    const bool settings_dirty =
-        source_->ready() && recon_->valid() && recon_->needed(source_->version(), settings_for(current_, source_->spp()));
+    const bool settings_dirty = source_->ready() && recon_->valid() &&
+                                recon_->needed(source_->version(), settings_for(current_, source_->spp()), current_.emission_inputs);
     const bool trace = source_->busy() && !settings_dirty;
     const bool reference_changed = source_->reference_version() != published_reference_;
     if (!trace && !settings_dirty && source_->ready() && recon_->valid() && !reference_changed &&
@@ -205,10 +206,10 @@ void Engine::run_batch(std::unique_lock<std::mutex>& lock) {
     bnr::Settings used = settings_for(current_, source_->spp());
     if (source_->ready()) {
         source_->record_visibility(cmd_);
-        if (recon_->needed(source_->version(), used)) {
+        if (recon_->needed(source_->version(), used, current_.emission_inputs)) {
             try {
                 used.validate();
-                recon_->record(cmd_, source_->inputs(), used, source_->version());
+                recon_->record(cmd_, source_->inputs(), used, source_->version(), current_.emission_inputs);
                 reconstructed = true;
             } catch (const bnr::Error& e) {
                 error = std::string("settings: ") + e.what();

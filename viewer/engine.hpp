@@ -32,6 +32,7 @@ struct EngineSettings {
     MaskChoice mask;
     bool mask_offset_per_frame = false;
     int frames_per_batch = 0;  // samples traced per batch, 0: automatic (about 100 ms of GPU time)
+    bool emission_inputs = true;  // pass the source's emission images (if it has them) to bnr
 };
 
 // One published state: the images at sample count `spp`, as the UI shows them.

@@ -67,7 +67,8 @@ ExrSource::ExrSource(const UploadContext& upload, const ExrConfig& config) : upl
             upload_image(upload_, reference_, ref);
         }
     } catch (...) {
-        for (bnr::pt::GpuImage* g : {&mean_, &m2_, &normal_depth_, &albedo_, &position_, &reference_})
+        for (bnr::pt::GpuImage* g :
+             {&mean_, &m2_, &normal_depth_, &albedo_, &position_, &reference_, &emission_, &emission_m2_, &converged_emission_})
             if (g->image) bnr::pt::destroy(upload_.device, *g);
         throw;
     }
@@ -75,7 +76,8 @@ ExrSource::ExrSource(const UploadContext& upload, const ExrConfig& config) : upl
 }
 
 ExrSource::~ExrSource() {
-    for (bnr::pt::GpuImage* g : {&mean_, &m2_, &normal_depth_, &albedo_, &position_, &reference_})
+    for (bnr::pt::GpuImage* g :
+         {&mean_, &m2_, &normal_depth_, &albedo_, &position_, &reference_, &emission_, &emission_m2_, &converged_emission_})
         if (g->image) bnr::pt::destroy(upload_.device, *g);
 }
 
@@ -143,6 +145,31 @@ void ExrSource::load(std::size_t index) {
         ensure(position_);
         upload_image(upload_, position_, bnr::io::gather(files, layout, Role::Position, 4));
     }
+    // As `bnr reconstruct`: emission.R/G/B and m2.emission.R/G/B of the input separate the emission;
+    // the G-buffer's emission.R/G/B (converged) is then added back in place of the frame's.
+    const bool e = layout.has(Role::Emission), e2 = layout.has(Role::EmissionSecondMoment);
+    has_emission_ = e && e2;
+    has_converged_emission_ = has_emission_ && layout.has(Role::ConvergedEmission);
+    if (has_emission_) {
+        ensure(emission_);
+        ensure(emission_m2_);
+        upload_image(upload_, emission_, bnr::io::gather(files, layout, Role::Emission, 4));
+        upload_image(upload_, emission_m2_, bnr::io::gather(files, layout, Role::EmissionSecondMoment, 4));
+        if (has_converged_emission_) {
+            ensure(converged_emission_);
+            upload_image(upload_, converged_emission_, bnr::io::gather(files, layout, Role::ConvergedEmission, 4));
+        }
+        emission_note_ = has_converged_emission_ ? "the frame's, converged one added back (G-buffer)"
+                                                 : "the frame's (no converged emission in the G-buffer)";
+    } else if (std::any_of(config_.overrides.begin(), config_.overrides.end(),
+                           [](const bnr::io::ChannelOverride& c) { return c.role == Role::Emission && c.names.empty(); })) {
+        emission_note_ = "not separated (--channels emission=none)";
+    } else if (e || e2) {
+        emission_note_ = e ? "not separated: emission.R/G/B without m2.emission.R/G/B"
+                           : "not separated: m2.emission.R/G/B without emission.R/G/B";
+    } else {
+        emission_note_ = layout.has(Role::ConvergedEmission) ? "not separated: the frame has no emission channels" : "none";
+    }
     spp_ = spp;
     current_ = index;
     ++version_;
@@ -155,11 +182,13 @@ bool ExrSource::update() {
     }
     if (wanted_ != current_) {
         try {
-            const bool had_albedo = has_albedo_, had_position = has_position_;
+            const bool had_albedo = has_albedo_, had_position = has_position_, had_emission = has_emission_,
+                       had_converged = has_converged_emission_;
             load(wanted_);
             error_.clear();
             ++shown_;
-            return had_albedo != has_albedo_ || had_position != has_position_;
+            return had_albedo != has_albedo_ || had_position != has_position_ || had_emission != has_emission_ ||
+                   had_converged != has_converged_emission_;
         } catch (const std::exception& e) {
             error_ = e.what();
             wanted_ = current_;
@@ -180,6 +209,11 @@ bnr::Inputs ExrSource::inputs() const {
     in.normal_depth = {normal_depth_.image, normal_depth_.view, f, g};
     if (has_albedo_) in.albedo = {albedo_.image, albedo_.view, f, g};
     if (has_position_) in.position = {position_.image, position_.view, f, g};
+    if (has_emission_) {
+        in.emission = {emission_.image, emission_.view, f, g};
+        in.emission_second_moment = {emission_m2_.image, emission_m2_.view, f, g};
+        if (has_converged_emission_) in.converged_emission = {converged_emission_.image, converged_emission_.view, f, g};
+    }
     in.spp = spp_;
     in.final_layout = g;
     return in;
@@ -203,6 +237,7 @@ void ExrSource::draw_controls() {
         ImGui::SameLine();
         if (ImGui::Button(">")) wanted_ = (current_ + 1) % inputs_.size();
     }
+    ImGui::TextWrapped("emission: %s", emission_note_.c_str());
     ImGui::TextWrapped("reference: %s", has_reference_ ? config_.reference.c_str() : "none (--reference FILE.exr)");
     if (!error_.empty()) ImGui::TextColored(ImVec4(1, 0.4f, 0.4f, 1), "%s", error_.c_str());
 }

@@ -57,7 +57,12 @@ private:
     std::uint32_t width_ = 0, height_ = 0;
     float spp_ = 0;
     bool has_albedo_ = false, has_position_ = false;
+    // Emission separation (as the CLI): the frame's emission and its second moment (input file) as a
+    // pair, and optionally the converged emission (G-buffer file) that is added back instead.
+    bool has_emission_ = false, has_converged_emission_ = false;
+    std::string emission_note_;
     bnr::pt::GpuImage mean_{}, m2_{}, normal_depth_{}, albedo_{}, position_{}, reference_{};
+    bnr::pt::GpuImage emission_{}, emission_m2_{}, converged_emission_{};
     bool has_reference_ = false;
     std::uint64_t version_ = 1;
     bool playing_ = false;

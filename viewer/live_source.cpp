@@ -18,6 +18,8 @@ namespace {
 
 constexpr const char* kReferenceVersion = "pt1";  // the tracer version key of bnr_pathtracer compare's cache
 constexpr std::uint32_t kReferenceSeedOffset = 7919;  // compare's: independent of the compared renders
+constexpr std::uint32_t kEmissionSeedOffset = 104729;  // bnr_pathtracer's emission-only pass
+constexpr int kEmissionSpp = 64;                       // bnr_pathtracer's --emission-spp default
 
 }  // namespace
 
@@ -37,14 +39,34 @@ LiveSource::LiveSource(const UploadContext& upload, const LiveConfig& config) : 
 
 LiveSource::~LiveSource() {
     tracer_.reset();
+    emission_tracer_.reset();
     ref_tracer_.reset();
     if (has_loaded_reference_) bnr::pt::destroy(upload_.device, loaded_reference_);
 }
 
 void LiveSource::create_tracer() {
     tracer_.reset();
+    emission_tracer_.reset();
     tracer_ = std::make_unique<bnr::pt::Tracer>(upload_.device, config_.tracer);
+    // Traced in the first record(): it does not depend on N, so a reset keeps it.
+    bnr::pt::TracerConfig ec = config_.tracer;
+    ec.emission_only = true;
+    ec.sampler = bnr::pt::Sampler::White;
+    ec.seed = config_.tracer.seed + kEmissionSeedOffset;
+    emission_tracer_ = std::make_unique<bnr::pt::Tracer>(upload_.device, ec);
     ++version_;
+}
+
+bnr::Inputs LiveSource::inputs() const {
+    bnr::Inputs in = tracer_->bnr_inputs();
+    if (emission_tracer_->frames() >= kEmissionSpp) {
+        const VkFormat f = VK_FORMAT_R32G32B32A32_SFLOAT;
+        auto ref = [&](const bnr::pt::GpuImage& g) { return bnr::ImageRef{g.image, g.view, f, VK_IMAGE_LAYOUT_GENERAL}; };
+        in.emission = ref(tracer_->image(bnr::pt::Tracer::kEmissionId));  // RGB; A (the object id) is not read
+        in.emission_second_moment = ref(tracer_->image(bnr::pt::Tracer::kEmissionSecondMoment));
+        in.converged_emission = ref(emission_tracer_->image(bnr::pt::Tracer::kMean));
+    }
+    return in;
 }
 
 std::string LiveSource::cache_path() const {
@@ -112,6 +134,10 @@ bool LiveSource::update() {
 
 void LiveSource::record(VkCommandBuffer cmd, int frames_wanted) {
     frames_recorded_ = 0;
+    if (emission_tracer_->frames() < kEmissionSpp) {
+        while (emission_tracer_->frames() < kEmissionSpp) emission_tracer_->record_frame(cmd);
+        ++version_;
+    }
     if (!config_.paused || tracer_->frames() == 0) {
         int n = std::max(1, frames_wanted);
         if (config_.target_frames > 0) n = std::min(n, config_.target_frames - tracer_->frames());
@@ -165,6 +191,8 @@ void LiveSource::save_rendered_reference() {
 void LiveSource::record_visibility(VkCommandBuffer cmd) const {
     tracer_->record_visibility(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT,
                                VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_TRANSFER_READ_BIT);
+    if (emission_tracer_->frames() > 0)
+        emission_tracer_->record_visibility(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_READ_BIT);
     if (ref_tracer_ && ref_tracer_->frames() > 0)
         ref_tracer_->record_visibility(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT,
                                        VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_TRANSFER_READ_BIT);
@@ -203,6 +231,7 @@ void LiveSource::draw_controls() {
     ImGui::InputInt("stop at N (0: never)", &config_.target_frames, 16, 256);
     config_.target_frames = std::max(0, config_.target_frames);
     ImGui::Text("N = %d spp, %ux%u", tracer_->frames(), width(), height());
+    ImGui::TextDisabled("converged emission: %d spp emission-only pass", emission_tracer_->frames());
     ImGui::TextWrapped("reference: %s", reference_note_.c_str());
     if (rendering_reference_) {
         ImGui::ProgressBar(static_cast<float>(ref_tracer_->frames()) / static_cast<float>(config_.reference_spp));

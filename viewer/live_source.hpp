@@ -2,6 +2,10 @@
 // rendering paused, reset, and stopped at a target N. The reference is, in this order: the file
 // given with --reference, the `bnr_pathtracer compare` cache (same key), or one rendered here on
 // demand by a second tracer (white sampler, another seed, as compare does) and then written to the cache.
+// Emission separation: a third, emission-only tracer (white sampler, seed + 104729, as the path
+// tracer example does) traces kEmissionSpp samples once per scene / size / tracer change, in the
+// first batch: the converged emission. The frame's own emission and its share of M2 come from the
+// main tracer (kEmissionId, kEmissionSecondMoment).
 #pragma once
 
 #include <memory>
@@ -36,7 +40,7 @@ public:
     void record(VkCommandBuffer cmd, int frames_wanted) override;
     void frame_done() override;
     void record_visibility(VkCommandBuffer cmd) const override;
-    bnr::Inputs inputs() const override { return tracer_->bnr_inputs(); }
+    bnr::Inputs inputs() const override;
     bool ready() const override { return tracer_->frames() > 0; }
     std::uint64_t version() const override { return version_; }
     const bnr::pt::GpuImage* reference() const override;
@@ -65,6 +69,7 @@ private:
     std::vector<std::string> scenes_;
     int scene_index_ = 0;
     std::unique_ptr<bnr::pt::Tracer> tracer_;
+    std::unique_ptr<bnr::pt::Tracer> emission_tracer_;  // the converged emission (emission_only)
     std::uint64_t version_ = 1;
     int frames_recorded_ = 0;  // in the frame being executed
 

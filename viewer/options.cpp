@@ -31,6 +31,9 @@ settings:
   --sigma0 S  --sigma-exponent E  --normal-power P  --plane-sigma S  --depth-sigma S
   --albedo-sigma S  --color-sigma S  --channel-mode shared|decorrelated  --poster
   --no-variance-correction  --mask-size N  --mask-seed S  --mask-offset X,Y  --mask-offset-per-frame
+  --marginal uniform|power|lognormal (power)  --firefly-ratio R (0: off; 32 suggested)
+  --no-emission           do not separate the directly visible emission (live: the emission pass;
+                          EXR: emission.R/G/B + m2.emission.R/G/B, G-buffer emission.R/G/B)
   --view V | split:A,B    V in mc, ours, ref, err-mc, err-ours, mean, var  (split:mc,ours)
   --divider F             split position, fraction of the width          (0.5)
   --exposure EV  --tonemap clamp|reinhard|aces  --error-gain EV
@@ -114,6 +117,14 @@ Options parse_options(int argc, char** argv) {
             o.settings = bnr::Settings::poster();
             o.settings.channel_mode = mode;
         } else if (a == "--no-variance-correction") o.settings.residual_variance_correction = false;
+        else if (a == "--marginal") {
+            const std::string v = value();
+            if (v == "uniform") o.settings.marginal = bnr::Marginal::Uniform;
+            else if (v == "power") o.settings.marginal = bnr::Marginal::Power;
+            else if (v == "lognormal") o.settings.marginal = bnr::Marginal::Lognormal;
+            else throw std::runtime_error("--marginal: uniform, power or lognormal, got '" + v + "'");
+        } else if (a == "--firefly-ratio") o.settings.firefly_ratio = number(0, 1e6);
+        else if (a == "--no-emission") o.emission_inputs = false;
         else if (a == "--mask-size") o.mask_size = static_cast<int>(integer(4, 1024));
         else if (a == "--mask-seed") o.mask_seed = static_cast<std::uint64_t>(integer(0, 1L << 40));
         else if (a == "--mask-offset") {

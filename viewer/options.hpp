@@ -37,6 +37,7 @@ struct Options {
     int mask_size = 128;
     std::uint64_t mask_seed = 1;
     bool mask_offset_per_frame = false;
+    bool emission_inputs = true;  // --no-emission: do not pass the source's emission images to bnr
     ViewState view;
     float center_x = -1, center_y = -1;  // image pixel at the canvas centre with --zoom (-1: the image centre)
 

@@ -10,7 +10,8 @@ bool same_settings(const bnr::Settings& a, const bnr::Settings& b) {
            a.edges.depth_sigma == b.edges.depth_sigma && a.edges.plane_sigma == b.edges.plane_sigma &&
            a.edges.albedo_sigma == b.edges.albedo_sigma && a.edges.color_sigma == b.edges.color_sigma &&
            a.channel_mode == b.channel_mode && a.residual_variance_correction == b.residual_variance_correction &&
-           a.mask_offset_x == b.mask_offset_x && a.mask_offset_y == b.mask_offset_y;
+           a.mask_offset_x == b.mask_offset_x && a.mask_offset_y == b.mask_offset_y && a.marginal == b.marginal &&
+           a.firefly_ratio == b.firefly_ratio;
 }
 
 Reconstruction::Reconstruction(std::shared_ptr<bnr::Context> context, const UploadContext& upload, std::uint32_t width,
@@ -61,11 +62,14 @@ void Reconstruction::configure(std::uint32_t width, std::uint32_t height, const 
     version_ = 0;  // nothing reconstructed with this reconstructor yet
 }
 
-bool Reconstruction::needed(std::uint64_t source_version, const bnr::Settings& settings) const {
-    return version_ == 0 || source_version != last_source_ || !same_settings(settings, last_settings_);
+bool Reconstruction::needed(std::uint64_t source_version, const bnr::Settings& settings, bool emission) const {
+    return version_ == 0 || source_version != last_source_ || !same_settings(settings, last_settings_) || emission != last_emission_;
 }
 
-void Reconstruction::record(VkCommandBuffer cmd, const bnr::Inputs& inputs, const bnr::Settings& settings, std::uint64_t source_version) {
+void Reconstruction::record(VkCommandBuffer cmd, const bnr::Inputs& source_inputs, const bnr::Settings& settings,
+                            std::uint64_t source_version, bool emission) {
+    bnr::Inputs inputs = source_inputs;
+    if (!emission) inputs.emission = inputs.emission_second_moment = inputs.converged_emission = bnr::ImageRef{};
     bnr::Outputs out;
     const VkFormat f = VK_FORMAT_R32G32B32A32_SFLOAT;
     out.color = {color_.image, color_.view, f, VK_IMAGE_LAYOUT_GENERAL};
@@ -76,6 +80,7 @@ void Reconstruction::record(VkCommandBuffer cmd, const bnr::Inputs& inputs, cons
     passes_ = 2 + bnr::plan_passes(settings, inputs.spp).dispatched_levels;
     last_source_ = source_version;
     last_settings_ = settings;
+    last_emission_ = emission;
     ++version_;
 }
 

@@ -34,9 +34,11 @@ public:
     // The source's images were recreated: bnr's cached descriptor sets must go (GPU idle).
     void forget_image_views() { reconstructor_->forget_image_views(); }
 
-    // True if `source_version` or `settings` differ from the last record().
-    bool needed(std::uint64_t source_version, const bnr::Settings& settings) const;
-    void record(VkCommandBuffer cmd, const bnr::Inputs& inputs, const bnr::Settings& settings, std::uint64_t source_version);
+    // True if `source_version`, `settings` or `emission` differ from the last record().
+    bool needed(std::uint64_t source_version, const bnr::Settings& settings, bool emission) const;
+    // `emission` false: the inputs' emission images (if any) are not passed to bnr (no separation).
+    void record(VkCommandBuffer cmd, const bnr::Inputs& inputs, const bnr::Settings& settings, std::uint64_t source_version,
+                bool emission);
     std::uint64_t version() const { return version_; }  // number of reconstructions recorded
     bool valid() const { return version_ > 0; }
     int passes() const { return passes_; }  // dispatches in the last reconstruction (1 + L + 1)
@@ -57,6 +59,7 @@ private:
     std::uint64_t version_ = 0;
     std::uint64_t last_source_ = 0;
     bnr::Settings last_settings_;
+    bool last_emission_ = true;
     int passes_ = 0;
 };
 

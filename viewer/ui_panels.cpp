@@ -126,6 +126,18 @@ void draw_control_panel(UiState& ui, FrameSource* source, const std::string& dev
         const char* modes[] = {"shared", "decorrelated"};
         if (ImGui::Combo("channel mode", &mode, modes, 2)) s.channel_mode = mode ? bnr::ChannelMode::Decorrelated : bnr::ChannelMode::Shared;
         ImGui::Checkbox("residual variance correction", &s.residual_variance_correction);
+        int marginal = static_cast<int>(s.marginal);
+        const char* marginals[] = {"uniform (poster)", "power (never negative)", "lognormal (never negative)"};
+        if (ImGui::Combo("marginal", &marginal, marginals, 3)) s.marginal = static_cast<bnr::Marginal>(marginal);
+        bool firefly = s.firefly_ratio > 0;
+        if (ImGui::Checkbox("##firefly", &firefly)) s.firefly_ratio = firefly ? 32.0f : 0.0f;
+        ImGui::SameLine();
+        if (firefly) ImGui::SliderFloat("firefly ratio", &s.firefly_ratio, 2.0f, 1000.0f, "%.0f", ImGuiSliderFlags_Logarithmic);
+        else ImGui::TextDisabled("firefly ratio: off");
+        ImGui::Checkbox("emission inputs", &ui.emission_inputs);
+        if (ImGui::IsItemHovered())
+            ImGui::SetTooltip("separate the directly visible emission (if the source has it): bnr filters the rest and adds\n"
+                              "the converged emission back");
         if (ImGui::Button("defaults")) s = bnr::Settings{};
         ImGui::SameLine();
         if (ImGui::Button("poster (sigma0 64)")) s = bnr::Settings::poster();

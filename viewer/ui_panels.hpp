@@ -19,6 +19,7 @@ struct UiState {
     MaskChoice mask;                  // applied
     MaskChoice mask_edit;             // being edited (applied with a button: generation takes a moment)
     bool mask_offset_per_frame = false;
+    bool emission_inputs = true;      // pass the source's emission images to bnr (emission separation)
     ViewState view;
     int frames_per_display = 0;       // samples traced per displayed frame, 0: automatic
     bool show_ui = true;

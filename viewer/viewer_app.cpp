@@ -173,7 +173,7 @@ struct ViewerApp::Impl {
     void finish_automation();
     PixelProbe probe_at(float sx, float sy) const;
     EngineSettings engine_settings() const {
-        return {ui.settings, ui.mask, ui.mask_offset_per_frame, ui.frames_per_display};
+        return {ui.settings, ui.mask, ui.mask_offset_per_frame, ui.frames_per_display, ui.emission_inputs};
     }
 };
 
@@ -212,6 +212,7 @@ ViewerApp::Impl::Impl(const Options& o) : opt(o) {
     ui.settings = opt.settings;
     ui.mask = ui.mask_edit = MaskChoice{opt.mask_size, opt.mask_seed};
     ui.mask_offset_per_frame = opt.mask_offset_per_frame;
+    ui.emission_inputs = opt.emission_inputs;
     ui.view = opt.view;
     ui.show_ui = !opt.hide_ui;
     ui.show_spectrum = opt.show_spectrum;
