@@ -165,10 +165,28 @@ def whitened_lf(e, sigma_mc, r=0.125, tile=64):
     return float((power[band].sum() / tot) / (band.sum() / band.size))
 
 
-def metrics(img, ref_y, mc_in, sigma_mc):
+def away_from_emitters(gbuffer_path, radius=2):
+    """True where no pixel within `radius` (Chebyshev) shows emission in the G-buffer's converged
+    `emission.R/G/B` (all True without that channel): the region "outside the emitters"."""
+    g = read_exr(gbuffer_path)
+    if "emission.R" not in g:
+        return None
+    lit = luminance(np.stack([g["emission." + c] for c in "RGB"], -1)) > 0
+    near = lit.copy()
+    p = np.pad(lit, radius, mode="constant")
+    h, w = lit.shape
+    for dy in range(-radius, radius + 1):
+        for dx in range(-radius, radius + 1):
+            near |= p[radius + dy:radius + dy + h, radius + dx:radius + dx + w]
+    return ~near
+
+
+def metrics(img, ref_y, mc_in, sigma_mc, outside=None):
     y = luminance(img)
     e = y - ref_y
     m = {"mse": float(np.mean(e * e))}
+    # MSE outside the emitters (2 px around them excluded): error moved there, not added or removed
+    m["mse_out"] = float(np.mean((e * e)[outside])) if outside is not None else m["mse"]
     for s, key in ((1.0, "pmse"), (1.48, "pmse_1.48"), (2.0, "pmse_2")):
         g = gaussian_blur(e, s)
         m[key] = float(np.mean(g * g))
@@ -212,6 +230,7 @@ def evaluate_scene(args, scene):
     ref_y = luminance(ref_rgb)
     ref_var = np.maximum(0.0, np.stack([ref["m2." + c] for c in "RGB"], -1) - ref_rgb ** 2)
     gbuffer = os.path.join(sdir, "gbuffer.exr")
+    outside = away_from_emitters(gbuffer)
     odir = os.path.join(args.work, scene)
     os.makedirs(odir, exist_ok=True)
     stripped = {}
@@ -242,7 +261,7 @@ def evaluate_scene(args, scene):
             raise SystemExit(f"{out}: size {ours.shape} differs from the input's {mc.shape}")
         sigma_mc = np.sqrt(ref_var / n) @ LUM
         r = {"n": n, "seed": seed, "time_s": round(dt, 3),
-             "mc": metrics(mc, ref_y, mc, sigma_mc), "ours": metrics(ours, ref_y, mc, sigma_mc),
+             "mc": metrics(mc, ref_y, mc, sigma_mc, outside), "ours": metrics(ours, ref_y, mc, sigma_mc, outside),
              "emission_inputs": args.emission and has_emission(p),
              "cli_emission_messages": args.emission_messages}
         per_frame[os.path.basename(p)] = r
@@ -255,7 +274,7 @@ def evaluate_scene(args, scene):
         def avg(method, key):
             return float(np.mean([r[method][key] for r in rs]))
         s = {"frames": len(rs)}
-        for key in ("mse", "pmse", "pmse_1.48", "pmse_2"):
+        for key in ("mse", "mse_out", "pmse", "pmse_1.48", "pmse_2"):
             s[key + "_mc"] = avg("mc", key)
             s[key + "_ours"] = avg("ours", key)
             s[key + "_ratio"] = s[key + "_ours"] / s[key + "_mc"]
@@ -272,7 +291,8 @@ def has_emission(path):
     return any(EMISSION_RE.match(n) for n in read_exr(path))
 
 
-COLUMNS = [("MSE ratio", "mse_ratio", "{:.4f}"), ("pMSE ratio σ=1", "pmse_ratio", "{:.4f}"),
+COLUMNS = [("MSE ratio", "mse_ratio", "{:.4f}"), ("MSE ratio outside emitters", "mse_out_ratio", "{:.4f}"),
+           ("pMSE ratio σ=1", "pmse_ratio", "{:.4f}"),
            ("LF(0.25) MC", "lf25_mc", "{:.3f}"), ("LF(0.25) ours", "lf25_ours", "{:.3f}"),
            ("wLF MC", "wlf_mc", "{:.3f}"), ("wLF ours", "wlf_ours", "{:.3f}"),
            ("energy ours", "energy_ours", "{:+.2%}"),
