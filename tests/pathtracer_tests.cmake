@@ -19,6 +19,6 @@ bnr_set_warnings(bnr_pathtracer_tests)
 # gtest_discover_tests splits a list-valued property (only its first item would be kept as the
 # environment), so the test gets the driver here and passes the shader cache folder to the child.
 gtest_discover_tests(bnr_pathtracer_tests
-  PROPERTIES LABELS pathtracer TIMEOUT 120
+  PROPERTIES LABELS pathtracer TIMEOUT 300
              ENVIRONMENT "${BNR_TEST_DRIVER}"
   DISCOVERY_TIMEOUT 60)

@@ -280,6 +280,54 @@ TEST(PathtracerCompare, WritesComparisonAndReusesCachedReference) {
 
 #ifdef BNR_CLI_EXE
 // The EXRs are the generic layout: `bnr reconstruct` on them gives what the embedded record gave.
+// The value of `key` in the metrics.json row of N = n and `method` (NaN when absent).
+double metric(const std::string& json, int n, const std::string& method, const std::string& key) {
+    const std::string row = "{\"n\": " + std::to_string(n) + ", \"method\": \"" + method + "\"";
+    const std::size_t at = json.find(row);
+    if (at == std::string::npos) return NAN;
+    const std::size_t end = json.find('}', at);
+    const std::size_t k = json.find("\"" + key + "\": ", at);
+    if (k == std::string::npos || k > end) return NAN;
+    return std::strtod(json.c_str() + k + key.size() + 4, nullptr);
+}
+
+std::string read_text(const std::string& path) {
+    std::string text;
+    FILE* f = std::fopen(path.c_str(), "rb");
+    if (!f) return text;
+    char buf[4096];
+    std::size_t got;
+    while ((got = std::fread(buf, 1, sizeof buf, f)) > 0) text.append(buf, got);
+    std::fclose(f);
+    return text;
+}
+
+// The fast quality subset (CI): bnr with its defaults and the emission inputs on the Cornell box
+// and the fog at 128x128, N = 4, against a 512 spp reference of the same tracer. Measured on
+// lavapipe: pMSE ratio 0.18 (cornell) and 0.21 (fog), MSE ratio 0.25 and 0.56, LF(0.25) ratio 0.54
+// and 0.42, energy +0.4% and +1.7% (the fog's: the converged emission replaces the frame's noisy
+// view of the light). The thresholds are the quality issue's bar at N = 4 (pMSE <= 0.35, MSE <= 1.05,
+// no negative pixels), with room for other drivers' rounding.
+void expect_quality(const std::string& scene, double max_pmse_ratio) {
+    const std::string dir = std::string(BNR_PATHTRACER_OUT_DIR) + "/quality_" + scene;
+    std::filesystem::remove_all(dir);
+    const PtRun r = run_pathtracer_command("compare --quiet --scene " + scene + " --size 128 --spp 4 --ref-spp 512 --out '" + dir + "'");
+    ASSERT_EQ(r.rc, 0) << r.output;
+    const std::string json = read_text(dir + "/metrics.json");
+    const double pmse = metric(json, 4, "ours", "pmse_s1") / metric(json, 4, "mc", "pmse_s1");
+    const double mse = metric(json, 4, "ours", "mse") / metric(json, 4, "mc", "mse");
+    const double lf = metric(json, 4, "ours", "lf_025") / metric(json, 4, "mc", "lf_025");
+    std::printf("%s, 128x128, N = 4: pMSE ratio %.3f, MSE ratio %.3f, LF(0.25) ratio %.3f, negative %.4f, energy %+.4f\n",
+                scene.c_str(), pmse, mse, lf, metric(json, 4, "ours", "negative_fraction"), metric(json, 4, "ours", "energy"));
+    EXPECT_LT(pmse, max_pmse_ratio) << json;
+    EXPECT_LT(mse, 1.05) << json;
+    EXPECT_LT(lf, 0.8) << json;
+    EXPECT_EQ(metric(json, 4, "ours", "negative_fraction"), 0.0) << json;
+    EXPECT_LT(std::abs(metric(json, 4, "ours", "energy")), 0.03) << json;
+}
+TEST(PathtracerQuality, CornellAtFourSamples) { expect_quality("cornell", 0.35); }
+TEST(PathtracerQuality, FogAtFourSamples) { expect_quality("fog", 0.35); }
+
 // `bnr reconstruct` on the written EXRs (which carry the emission channels when the embedded run
 // used them) reproduces the embedded reconstruction.
 void expect_offline_matches_embedded(const std::string& name, const std::string& args) {
