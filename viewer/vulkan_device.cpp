@@ -1,29 +1,19 @@
 #include "vulkan_device.hpp"
 
 #include <algorithm>
-#include <atomic>
 #include <cctype>
 #include <cstdio>
 #include <cstdlib>
 #include <stdexcept>
 #include <vector>
 
+#include "validation.hpp"
+
 #define GLFW_INCLUDE_VULKAN
 #include <GLFW/glfw3.h>
 
 namespace bnr::viewer {
 namespace {
-
-std::atomic<int> g_validation_messages{0};
-
-VKAPI_ATTR VkBool32 VKAPI_CALL debug_callback(VkDebugUtilsMessageSeverityFlagBitsEXT severity, VkDebugUtilsMessageTypeFlagsEXT,
-                                              const VkDebugUtilsMessengerCallbackDataEXT* data, void*) {
-    if (severity >= VK_DEBUG_UTILS_MESSAGE_SEVERITY_WARNING_BIT_EXT) {
-        ++g_validation_messages;
-        std::fprintf(stderr, "validation: %s\n", data->pMessage);
-    }
-    return VK_FALSE;
-}
 
 std::string lower(std::string s) {
     std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
@@ -32,7 +22,7 @@ std::string lower(std::string s) {
 
 }  // namespace
 
-int VulkanDevice::validation_messages() { return g_validation_messages.load(); }
+int VulkanDevice::validation_messages() { return bnr::pt::validation_message_count(); }
 
 VulkanDevice::VulkanDevice(GLFWwindow* window, bool validation, const std::string& device_name) {
     std::uint32_t glfw_count = 0;
@@ -44,33 +34,13 @@ VulkanDevice::VulkanDevice(GLFWwindow* window, bool validation, const std::strin
     app.apiVersion = VK_API_VERSION_1_1;
     VkInstanceCreateInfo ici{VK_STRUCTURE_TYPE_INSTANCE_CREATE_INFO};
     ici.pApplicationInfo = &app;
-    const char* layer = "VK_LAYER_KHRONOS_validation";
-    VkValidationFeatureEnableEXT enables[] = {VK_VALIDATION_FEATURE_ENABLE_SYNCHRONIZATION_VALIDATION_EXT};
-    VkValidationFeaturesEXT features{VK_STRUCTURE_TYPE_VALIDATION_FEATURES_EXT};
-    features.enabledValidationFeatureCount = 1;
-    features.pEnabledValidationFeatures = enables;
-    VkDebugUtilsMessengerCreateInfoEXT mci{VK_STRUCTURE_TYPE_DEBUG_UTILS_MESSENGER_CREATE_INFO_EXT};
-    mci.messageSeverity = VK_DEBUG_UTILS_MESSAGE_SEVERITY_WARNING_BIT_EXT | VK_DEBUG_UTILS_MESSAGE_SEVERITY_ERROR_BIT_EXT;
-    mci.messageType = VK_DEBUG_UTILS_MESSAGE_TYPE_GENERAL_BIT_EXT | VK_DEBUG_UTILS_MESSAGE_TYPE_VALIDATION_BIT_EXT |
-                      VK_DEBUG_UTILS_MESSAGE_TYPE_PERFORMANCE_BIT_EXT;
-    mci.pfnUserCallback = debug_callback;
-    if (validation) {
-        exts.push_back(VK_EXT_DEBUG_UTILS_EXTENSION_NAME);
-        ici.enabledLayerCount = 1;
-        ici.ppEnabledLayerNames = &layer;
-        features.pNext = &mci;  // also reports during vkCreateInstance / vkDestroyInstance
-        ici.pNext = &features;
-    }
+    bnr::pt::ValidationSetup setup;
+    if (validation) bnr::pt::enable_validation(ici, exts, setup);
     ici.enabledExtensionCount = static_cast<std::uint32_t>(exts.size());
     ici.ppEnabledExtensionNames = exts.data();
     bnr::pt::check(vkCreateInstance(&ici, nullptr, &instance), "vkCreateInstance");
     try {
-        if (validation) {
-            auto create = reinterpret_cast<PFN_vkCreateDebugUtilsMessengerEXT>(
-                vkGetInstanceProcAddr(instance, "vkCreateDebugUtilsMessengerEXT"));
-            if (!create) throw std::runtime_error("vkCreateDebugUtilsMessengerEXT not available");
-            bnr::pt::check(create(instance, &mci, nullptr, &messenger_), "vkCreateDebugUtilsMessengerEXT");
-        }
+        if (validation) messenger_ = bnr::pt::create_validation_messenger(instance, setup);
         bnr::pt::check(glfwCreateWindowSurface(instance, window, nullptr, &surface), "glfwCreateWindowSurface");
 
         std::uint32_t count = 0;
@@ -137,11 +107,7 @@ VulkanDevice::~VulkanDevice() { release(); }
 void VulkanDevice::release() {
     if (device) vkDestroyDevice(device, nullptr);
     if (surface) vkDestroySurfaceKHR(instance, surface, nullptr);
-    if (messenger_) {
-        auto destroy_messenger = reinterpret_cast<PFN_vkDestroyDebugUtilsMessengerEXT>(
-            vkGetInstanceProcAddr(instance, "vkDestroyDebugUtilsMessengerEXT"));
-        if (destroy_messenger) destroy_messenger(instance, messenger_, nullptr);
-    }
+    if (instance) bnr::pt::destroy_validation_messenger(instance, messenger_);
     if (instance) vkDestroyInstance(instance, nullptr);
     device = VK_NULL_HANDLE;
     surface = VK_NULL_HANDLE;

@@ -6,7 +6,7 @@ endif()
 
 # The tracer as a component (scenes, the trace pipeline, Vulkan helpers): used by the
 # command-line tool below and by the viewer.
-add_library(bnr_pathtracer_core STATIC scene.cpp tracer.cpp vk_util.cpp headless_device.cpp)
+add_library(bnr_pathtracer_core STATIC scene.cpp tracer.cpp vk_util.cpp validation.cpp headless_device.cpp)
 bnr_embed_shaders(bnr_pathtracer_core ${CMAKE_CURRENT_SOURCE_DIR}/pt_trace.comp)
 target_include_directories(bnr_pathtracer_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(bnr_pathtracer_core PUBLIC bnr::bnr Vulkan::Vulkan)

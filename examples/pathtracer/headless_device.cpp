@@ -1,27 +1,13 @@
 #include "headless_device.hpp"
 
-#include <atomic>
-#include <cstdio>
 #include <stdexcept>
 #include <vector>
 
+#include "validation.hpp"
+
 namespace bnr::pt {
-namespace {
 
-std::atomic<int> g_validation_messages{0};
-
-VKAPI_ATTR VkBool32 VKAPI_CALL debug_callback(VkDebugUtilsMessageSeverityFlagBitsEXT severity, VkDebugUtilsMessageTypeFlagsEXT,
-                                              const VkDebugUtilsMessengerCallbackDataEXT* data, void*) {
-    if (severity >= VK_DEBUG_UTILS_MESSAGE_SEVERITY_WARNING_BIT_EXT) {
-        ++g_validation_messages;
-        std::fprintf(stderr, "validation: %s\n", data->pMessage);
-    }
-    return VK_FALSE;
-}
-
-}  // namespace
-
-int HeadlessDevice::validation_messages() { return g_validation_messages.load(); }
+int HeadlessDevice::validation_messages() { return validation_message_count(); }
 
 HeadlessDevice::HeadlessDevice(bool validation) {
     VkApplicationInfo app{VK_STRUCTURE_TYPE_APPLICATION_INFO};
@@ -29,33 +15,14 @@ HeadlessDevice::HeadlessDevice(bool validation) {
     app.apiVersion = VK_API_VERSION_1_1;
     VkInstanceCreateInfo ici{VK_STRUCTURE_TYPE_INSTANCE_CREATE_INFO};
     ici.pApplicationInfo = &app;
-    const char* layer = "VK_LAYER_KHRONOS_validation";
-    const char* ext = VK_EXT_DEBUG_UTILS_EXTENSION_NAME;
-    VkValidationFeatureEnableEXT enables[] = {VK_VALIDATION_FEATURE_ENABLE_SYNCHRONIZATION_VALIDATION_EXT};
-    VkValidationFeaturesEXT features{VK_STRUCTURE_TYPE_VALIDATION_FEATURES_EXT};
-    features.enabledValidationFeatureCount = 1;
-    features.pEnabledValidationFeatures = enables;
-    VkDebugUtilsMessengerCreateInfoEXT mci{VK_STRUCTURE_TYPE_DEBUG_UTILS_MESSENGER_CREATE_INFO_EXT};
-    mci.messageSeverity = VK_DEBUG_UTILS_MESSAGE_SEVERITY_WARNING_BIT_EXT | VK_DEBUG_UTILS_MESSAGE_SEVERITY_ERROR_BIT_EXT;
-    mci.messageType = VK_DEBUG_UTILS_MESSAGE_TYPE_GENERAL_BIT_EXT | VK_DEBUG_UTILS_MESSAGE_TYPE_VALIDATION_BIT_EXT |
-                      VK_DEBUG_UTILS_MESSAGE_TYPE_PERFORMANCE_BIT_EXT;
-    mci.pfnUserCallback = debug_callback;
-    if (validation) {
-        ici.enabledLayerCount = 1;
-        ici.ppEnabledLayerNames = &layer;
-        ici.enabledExtensionCount = 1;
-        ici.ppEnabledExtensionNames = &ext;
-        features.pNext = &mci;  // also reports during vkCreateInstance / vkDestroyInstance
-        ici.pNext = &features;
-    }
+    std::vector<const char*> extensions;
+    ValidationSetup setup;
+    if (validation) enable_validation(ici, extensions, setup);
+    ici.enabledExtensionCount = static_cast<std::uint32_t>(extensions.size());
+    ici.ppEnabledExtensionNames = extensions.data();
     check(vkCreateInstance(&ici, nullptr, &instance), "vkCreateInstance");
     try {
-        if (validation) {
-            auto create = reinterpret_cast<PFN_vkCreateDebugUtilsMessengerEXT>(
-                vkGetInstanceProcAddr(instance, "vkCreateDebugUtilsMessengerEXT"));
-            if (!create) throw std::runtime_error("vkCreateDebugUtilsMessengerEXT not available");
-            check(create(instance, &mci, nullptr, &messenger_), "vkCreateDebugUtilsMessengerEXT");
-        }
+        if (validation) messenger_ = create_validation_messenger(instance, setup);
         std::uint32_t count = 0;
         vkEnumeratePhysicalDevices(instance, &count, nullptr);
         if (count == 0) throw std::runtime_error("no Vulkan device");
@@ -93,11 +60,7 @@ HeadlessDevice::~HeadlessDevice() { release(); }
 
 void HeadlessDevice::release() {
     if (device) vkDestroyDevice(device, nullptr);
-    if (messenger_) {
-        auto destroy_messenger = reinterpret_cast<PFN_vkDestroyDebugUtilsMessengerEXT>(
-            vkGetInstanceProcAddr(instance, "vkDestroyDebugUtilsMessengerEXT"));
-        if (destroy_messenger) destroy_messenger(instance, messenger_, nullptr);
-    }
+    if (instance) destroy_validation_messenger(instance, messenger_);
     if (instance) vkDestroyInstance(instance, nullptr);
     device = VK_NULL_HANDLE;
     messenger_ = VK_NULL_HANDLE;

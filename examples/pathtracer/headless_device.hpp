@@ -25,7 +25,7 @@ public:
 
     DeviceRef ref() const { return DeviceRef{physical, device, queue_family}; }
 
-    // Validation warnings and errors reported so far (by every HeadlessDevice of the process).
+    // Validation warnings and errors reported so far in this process (validation.hpp).
     static int validation_messages();
 
 private:

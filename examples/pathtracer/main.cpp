@@ -42,6 +42,27 @@
 
 namespace {
 
+// What both modes pass to bnr: the emission inputs and the settings changed on the command line.
+struct BnrOptions {
+    // Emission separation: bnr gets the frame's visible emission and a converged emission image
+    // rendered first by an emission-only pass of `emission_spp` samples.
+    bool emission_inputs = true;
+    int emission_spp = 64;
+    bool poster = false;       // bnr::Settings::poster() (the poster's method as stated) instead of the defaults
+    float sigma0 = 0;          // Settings::sigma0; 0 keeps the preset's
+    float color_sigma = -1;    // EdgeSettings::color_sigma; < 0 keeps the preset's
+    float firefly_ratio = -1;  // Settings::firefly_ratio; < 0 keeps the preset's
+
+    bnr::Settings settings() const {
+        bnr::Settings s = poster ? bnr::Settings::poster() : bnr::Settings{};
+        if (sigma0 > 0) s.sigma0 = sigma0;
+        if (color_sigma >= 0) s.edges.color_sigma = color_sigma;
+        if (firefly_ratio >= 0) s.firefly_ratio = firefly_ratio;
+        s.validate();
+        return s;
+    }
+};
+
 struct Options {
     std::string scene = "cornell";
     std::string sampler = "white";
@@ -55,14 +76,7 @@ struct Options {
     bool quiet = false;
     bool nee = true;  // next-event estimation at diffuse vertices
     bool emission_only = false;  // only the directly visible emission (a G-buffer emission pass)
-    // Emission separation: bnr gets the frame's visible emission and a converged emission image
-    // rendered first by an emission-only pass of `emission_spp` samples.
-    bool emission_inputs = true;
-    int emission_spp = 64;
-    float sigma0 = 0;  // bnr's Settings::sigma0; 0 keeps the library's default
-    float color_sigma = -1;  // bnr's EdgeSettings::color_sigma; < 0 keeps the default
-    float firefly_ratio = -1;  // bnr's Settings::firefly_ratio; < 0 keeps the default
-    bool poster = false;     // bnr::Settings::poster() (the poster's method as stated) instead of the defaults
+    BnrOptions bnr;
     int frames_per_submit = 1;
     // Used by `compare` (not command-line options of the plain mode):
     std::vector<int> snapshots;     // frame counts N at which M1, M2 and bnr's output are read back
@@ -100,10 +114,27 @@ float parse_float(const std::string& flag, const std::string& v, double lo, doub
     return static_cast<float>(x);
 }
 
-// "default" -> false, "poster" -> true (bnr::Settings::poster()).
-bool parse_settings_name(const std::string& v) {
-    if (v != "default" && v != "poster") throw std::runtime_error("--settings: default or poster, got '" + v + "'");
-    return v == "poster";
+// "on" -> true, "off" -> false for option `flag`.
+bool parse_on_off(const std::string& flag, const std::string& v) {
+    if (v != "on" && v != "off") throw std::runtime_error(flag + ": on or off, got '" + v + "'");
+    return v == "on";
+}
+
+// Parses option `a` if it is one of BnrOptions' (taking its value from `value`); false otherwise.
+template <class Value>
+bool parse_bnr_option(const std::string& a, Value&& value, BnrOptions& o) {
+    if (a == "--emission") o.emission_inputs = parse_on_off(a, value());
+    else if (a == "--emission-spp") o.emission_spp = parse_int(a, value(), 1, 1 << 16);
+    else if (a == "--sigma0") o.sigma0 = parse_float(a, value(), 0.01, 1000);
+    else if (a == "--color-sigma") o.color_sigma = parse_float(a, value(), 0, 1000);
+    else if (a == "--firefly-ratio") o.firefly_ratio = parse_float(a, value(), 0, 1e6);
+    else if (a == "--settings") {
+        const std::string v = value();
+        if (v != "default" && v != "poster") throw std::runtime_error("--settings: default or poster, got '" + v + "'");
+        o.poster = v == "poster";
+    } else
+        return false;
+    return true;
 }
 
 Options parse(int argc, char** argv) {
@@ -127,21 +158,8 @@ Options parse(int argc, char** argv) {
         else if (a == "--validation") o.validation = true;
         else if (a == "--quiet") o.quiet = true;
         else if (a == "--emission-only") o.emission_only = true;
-        else if (a == "--emission-spp") o.emission_spp = integer(1, 1 << 16);
-        else if (a == "--sigma0") o.sigma0 = parse_float(a, value(), 0.01, 1000);
-        else if (a == "--color-sigma") o.color_sigma = parse_float(a, value(), 0, 1000);
-        else if (a == "--firefly-ratio") o.firefly_ratio = parse_float(a, value(), 0, 1e6);
-        else if (a == "--settings") o.poster = parse_settings_name(value());
-        else if (a == "--emission") {
-            const std::string v = value();
-            if (v != "on" && v != "off") throw std::runtime_error("--emission: on or off, got '" + v + "'");
-            o.emission_inputs = v == "on";
-        }
-        else if (a == "--nee") {
-            const std::string v = value();
-            if (v != "on" && v != "off") throw std::runtime_error("--nee: on or off, got '" + v + "'");
-            o.nee = v == "on";
-        }
+        else if (a == "--nee") o.nee = parse_on_off(a, value());
+        else if (parse_bnr_option(a, value, o.bnr)) continue;
         else if (a == "--help" || a == "-h") {
             std::printf(
                 "usage: bnr_pathtracer [--scene cornell|fog|caustics|textures] [--size N] [--spp K] [--out DIR]\n"
@@ -259,7 +277,7 @@ int run(const Options& opt, RunResult* result = nullptr) {
 
     double record_ms = 0;
     std::chrono::steady_clock::duration frames_time{};
-    const bool use_emission = opt.emission_inputs && !opt.emission_only;
+    const bool use_emission = opt.bnr.emission_inputs && !opt.emission_only;
     bnr::ImageF converged_emission;
     {
         Tracer tracer(host.ref(), tc);
@@ -276,11 +294,7 @@ int run(const Options& opt, RunResult* result = nullptr) {
         bnr::ExternalDevice ext{host.instance, host.physical, dev, host.queue_family, host.queue, vkGetInstanceProcAddr,
                                 vkGetDeviceProcAddr};
         bnr::Reconstructor reconstructor(bnr::Context::borrow(ext), w, h);
-        bnr::Settings settings = opt.poster ? bnr::Settings::poster() : bnr::Settings{};
-        if (opt.sigma0 > 0) settings.sigma0 = opt.sigma0;
-        if (opt.color_sigma >= 0) settings.edges.color_sigma = opt.color_sigma;
-        if (opt.firefly_ratio >= 0) settings.firefly_ratio = opt.firefly_ratio;
-        settings.validate();
+        const bnr::Settings settings = opt.bnr.settings();
         bool bnr_recorded = false;
 
         const auto t_start = std::chrono::steady_clock::now();
@@ -305,7 +319,7 @@ int run(const Options& opt, RunResult* result = nullptr) {
             }
 
             if (frame == 0 && emission_tracer) {
-                for (int k = 0; k < opt.emission_spp; ++k) emission_tracer->record_frame(cmd);
+                for (int k = 0; k < opt.bnr.emission_spp; ++k) emission_tracer->record_frame(cmd);
                 emission_tracer->record_visibility(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT,
                                                    VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_TRANSFER_READ_BIT);
             }
@@ -470,12 +484,7 @@ struct CompareOptions {
     std::string cache;  // default <out>/cache
     std::uint32_t seed = 1;
     int max_depth = 6;
-    bool emission_inputs = true;  // emission separation for "ours" (see Options)
-    int emission_spp = 64;
-    float sigma0 = 0;  // 0: the library's default
-    float color_sigma = -1;
-    float firefly_ratio = -1;
-    bool poster = false;
+    BnrOptions bnr;  // for "ours"
     bool validation = false;
     bool quiet = false;
 };
@@ -497,16 +506,7 @@ CompareOptions parse_compare(int argc, char** argv) {
         else if (a == "--cache") o.cache = value();
         else if (a == "--seed") o.seed = static_cast<std::uint32_t>(to_int(value(), 0, 1 << 29));
         else if (a == "--max-depth") o.max_depth = to_int(value(), 1, 64);
-        else if (a == "--emission-spp") o.emission_spp = to_int(value(), 1, 1 << 16);
-        else if (a == "--sigma0") o.sigma0 = parse_float(a, value(), 0.01, 1000);
-        else if (a == "--color-sigma") o.color_sigma = parse_float(a, value(), 0, 1000);
-        else if (a == "--firefly-ratio") o.firefly_ratio = parse_float(a, value(), 0, 1e6);
-        else if (a == "--settings") o.poster = parse_settings_name(value());
-        else if (a == "--emission") {
-            const std::string v = value();
-            if (v != "on" && v != "off") throw std::runtime_error("--emission: on or off, got '" + v + "'");
-            o.emission_inputs = v == "on";
-        }
+        else if (parse_bnr_option(a, value, o.bnr)) continue;
         else if (a == "--validation") o.validation = true;
         else if (a == "--quiet") o.quiet = true;
         else if (a == "--spp") {
@@ -615,12 +615,7 @@ int run_compare(const CompareOptions& co) {
     base.size = co.size;
     base.seed = co.seed;
     base.max_depth = co.max_depth;
-    base.emission_inputs = co.emission_inputs;
-    base.emission_spp = co.emission_spp;
-    base.sigma0 = co.sigma0;
-    base.color_sigma = co.color_sigma;
-    base.firefly_ratio = co.firefly_ratio;
-    base.poster = co.poster;
+    base.bnr = co.bnr;
     base.validation = co.validation;
     base.quiet = co.quiet;
     base.inner = true;
