@@ -27,15 +27,7 @@ void offset_for_frame(int n, int mask_size, bnr::Settings& s) {
 Engine::Engine(VkInstance instance, VkPhysicalDevice physical, std::uint32_t queue_family, float timestamp_period_ns,
                const SourceFactory& make_source, const EngineSettings& initial)
     : queue_family_(queue_family), current_(initial), pending_(initial) {
-    float priority = 1.0f;
-    VkDeviceQueueCreateInfo qci{VK_STRUCTURE_TYPE_DEVICE_QUEUE_CREATE_INFO};
-    qci.queueFamilyIndex = queue_family;
-    qci.queueCount = 1;
-    qci.pQueuePriorities = &priority;
-    VkDeviceCreateInfo dci{VK_STRUCTURE_TYPE_DEVICE_CREATE_INFO};
-    dci.queueCreateInfoCount = 1;
-    dci.pQueueCreateInfos = &qci;
-    check(vkCreateDevice(physical, &dci, nullptr, &device_), "vkCreateDevice (engine)");
+    device_ = bnr::pt::create_single_queue_device(physical, queue_family);
     try {
         vkGetDeviceQueue(device_, queue_family, 0, &queue_);
         VkCommandPoolCreateInfo cpci{VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO};

@@ -83,18 +83,7 @@ VulkanDevice::VulkanDevice(GLFWwindow* window, bool validation, const std::strin
         if (!physical)
             throw std::runtime_error(wanted.empty() ? "no Vulkan device can present to this window (devices: " + names + ")"
                                                     : "no Vulkan device matching '" + wanted + "' can present (devices: " + names + ")");
-        float priority = 1.0f;
-        VkDeviceQueueCreateInfo qci{VK_STRUCTURE_TYPE_DEVICE_QUEUE_CREATE_INFO};
-        qci.queueFamilyIndex = queue_family;
-        qci.queueCount = 1;
-        qci.pQueuePriorities = &priority;
-        const char* dev_ext = VK_KHR_SWAPCHAIN_EXTENSION_NAME;
-        VkDeviceCreateInfo dci{VK_STRUCTURE_TYPE_DEVICE_CREATE_INFO};
-        dci.queueCreateInfoCount = 1;
-        dci.pQueueCreateInfos = &qci;
-        dci.enabledExtensionCount = 1;
-        dci.ppEnabledExtensionNames = &dev_ext;
-        bnr::pt::check(vkCreateDevice(physical, &dci, nullptr, &device), "vkCreateDevice");
+        device = bnr::pt::create_single_queue_device(physical, queue_family, {VK_KHR_SWAPCHAIN_EXTENSION_NAME});
         vkGetDeviceQueue(device, queue_family, 0, &queue);
     } catch (...) {
         release();

@@ -40,15 +40,7 @@ HeadlessDevice::HeadlessDevice(bool validation) {
                 break;
             }
         if (queue_family == nf) throw std::runtime_error("no compute queue");
-        float priority = 1.0f;
-        VkDeviceQueueCreateInfo qci{VK_STRUCTURE_TYPE_DEVICE_QUEUE_CREATE_INFO};
-        qci.queueFamilyIndex = queue_family;
-        qci.queueCount = 1;
-        qci.pQueuePriorities = &priority;
-        VkDeviceCreateInfo dci{VK_STRUCTURE_TYPE_DEVICE_CREATE_INFO};
-        dci.queueCreateInfoCount = 1;
-        dci.pQueueCreateInfos = &qci;
-        check(vkCreateDevice(physical, &dci, nullptr, &device), "vkCreateDevice");
+        device = create_single_queue_device(physical, queue_family);
         vkGetDeviceQueue(device, queue_family, 0, &queue);
     } catch (...) {
         release();

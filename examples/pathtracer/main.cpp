@@ -596,16 +596,6 @@ PixelStats pixel_stats(const bnr::ImageF& img) {
     return s;
 }
 
-// Writes `text` to `path` through a temporary file and a rename (never a half-written file).
-void write_text_file(const std::string& path, const std::string& text) {
-    const std::string tmp = path + ".tmp";
-    FILE* f = std::fopen(tmp.c_str(), "wb");
-    if (!f) throw std::runtime_error("cannot write " + tmp);
-    const bool ok = std::fwrite(text.data(), 1, text.size(), f) == text.size();
-    if (std::fclose(f) != 0 || !ok) throw std::runtime_error("cannot write " + tmp);
-    std::filesystem::rename(tmp, path);
-}
-
 int run_compare(const CompareOptions& co) {
     const auto t0 = std::chrono::steady_clock::now();
     std::filesystem::create_directories(co.out);
@@ -689,6 +679,7 @@ int run_compare(const CompareOptions& co) {
         const std::uint8_t colours[3][3] = {{200, 40, 40}, {40, 110, 220}, {20, 150, 60}};
         std::vector<bnr::analysis::PlotCurve> curves;
         bnr::analysis::ErrorMetrics m[3];
+        const PixelStats ps_mc = pixel_stats(mc);
         for (int j = 0; j < 3; ++j) {
             m[j] = bnr::analysis::error_metrics(*methods[j], reference);
             bnr::analysis::PlotCurve curve;
@@ -698,7 +689,7 @@ int run_compare(const CompareOptions& co) {
             curve.b = colours[j][2];
             curve.label = names[j];
             curves.push_back(std::move(curve));
-            const PixelStats ps = pixel_stats(*methods[j]), ps_mc = pixel_stats(mc);
+            const PixelStats ps = pixel_stats(*methods[j]);
             const double energy = ps.mean_luminance / ps_mc.mean_luminance - 1.0;  // against the MC input
             std::printf("%-6d %-6s %12.5g %12.5g %8.4f %8.3f %10.3f %9.3f %7.2f%% %+7.2f%%\n", n, names[j], m[j].mse, m[j].pmse_s1,
                         m[j].lf_025, m[j].mse / m[0].mse, m[j].pmse_s1 / m[0].pmse_s1, m[j].lf_025 / m[0].lf_025,
@@ -717,7 +708,7 @@ int run_compare(const CompareOptions& co) {
         bnr::io::write_png(co.out + "/spectra" + suffix + ".png", pw, ph, 3, bnr::analysis::plot_radial_spectra(curves, tile, pw, ph));
     }
     json += "\n  ]\n}\n";
-    write_text_file(co.out + "/metrics.json", json);
+    bnr::io::write_file_atomic(co.out + "/metrics.json", json);
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     std::printf("\ncompare: scene=%s size=%u ref_spp=%d time_s=%.1f validation_messages=%d out=%s\n", co.scene.c_str(), co.size,
                 co.ref_spp, seconds, bnr::pt::HeadlessDevice::validation_messages(), co.out.c_str());

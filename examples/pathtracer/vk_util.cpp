@@ -17,6 +17,22 @@ std::uint32_t memory_type(const DeviceRef& d, std::uint32_t bits, VkMemoryProper
     throw std::runtime_error("no suitable Vulkan memory type");
 }
 
+VkDevice create_single_queue_device(VkPhysicalDevice physical, std::uint32_t queue_family, const std::vector<const char*>& extensions) {
+    const float priority = 1.0f;
+    VkDeviceQueueCreateInfo qci{VK_STRUCTURE_TYPE_DEVICE_QUEUE_CREATE_INFO};
+    qci.queueFamilyIndex = queue_family;
+    qci.queueCount = 1;
+    qci.pQueuePriorities = &priority;
+    VkDeviceCreateInfo dci{VK_STRUCTURE_TYPE_DEVICE_CREATE_INFO};
+    dci.queueCreateInfoCount = 1;
+    dci.pQueueCreateInfos = &qci;
+    dci.enabledExtensionCount = static_cast<std::uint32_t>(extensions.size());
+    dci.ppEnabledExtensionNames = extensions.data();
+    VkDevice device = VK_NULL_HANDLE;
+    check(vkCreateDevice(physical, &dci, nullptr, &device), "vkCreateDevice");
+    return device;
+}
+
 GpuImage make_storage_image(const DeviceRef& d, std::uint32_t width, std::uint32_t height, VkImageUsageFlags extra_usage) {
     GpuImage img;
     VkImageCreateInfo ici{VK_STRUCTURE_TYPE_IMAGE_CREATE_INFO};

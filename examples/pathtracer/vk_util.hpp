@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <vector>
 
 #include <vulkan/vulkan.h>
 
@@ -32,6 +33,10 @@ struct GpuBuffer {
 };
 
 std::uint32_t memory_type(const DeviceRef& d, std::uint32_t bits, VkMemoryPropertyFlags flags);
+
+// A logical device with one queue of `queue_family` and the given device extensions.
+VkDevice create_single_queue_device(VkPhysicalDevice physical, std::uint32_t queue_family,
+                                    const std::vector<const char*>& extensions = {});
 
 // A device-local RGBA32F image usable as a storage image and as a copy source (and, with
 // `extra_usage`, whatever else the caller needs, e.g. sampling in the viewer).
