@@ -1,6 +1,7 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
-// One a-trous level: 5x5 taps at step 2^level, edge-avoiding weights, M1 and M2 filtered together.
+// One a-trous level: 5x5 taps at step 2^level, edge-avoiding weights; M1, M2 and the squared-means
+// image C (bnr_math.h, squared_means_entry) filtered together.
 // Off-centre weight f(q,p) = h(p-q) w(p,q) with w symmetric; the centre keeps 1 - sum f. With one N
 // for the frame the level matrix is symmetric and doubly stochastic, so the image's total M1 and
 // M2 are preserved exactly. kappa tracks the sum of squared weights (the residual noise of E).
@@ -15,6 +16,8 @@ layout(set = 0, binding = 8, rgba32f) uniform readonly image2D level_b_in;
 layout(set = 0, binding = 9, rgba32f) uniform writeonly image2D level_a_out;
 layout(set = 0, binding = 10, rgba32f) uniform writeonly image2D level_b_out;
 layout(set = 0, binding = 16, rgba32f) uniform readonly image2D position_guide_in;
+layout(set = 0, binding = 21, rgba32f) uniform readonly image2D level_c_in;
+layout(set = 0, binding = 22, rgba32f) uniform writeonly image2D level_c_out;
 
 float luminance_variance(vec4 a, vec4 b, float n) {
     return luminance(max(b.rgb - a.rgb * a.rgb, vec3(0.0))) / max(n, 1.0);
@@ -31,6 +34,7 @@ void main() {
     if (bq.a == STATE_ISOLATED) {  // a firefly keeps its own value (and takes nothing)
         imageStore(level_a_out, q, aq);
         imageStore(level_b_out, q, bq);
+        imageStore(level_c_out, q, imageLoad(level_c_in, q));
         return;
     }
 
@@ -40,6 +44,7 @@ void main() {
         if (!hole || bq.a > 0.0) {
             imageStore(level_a_out, q, aq);
             imageStore(level_b_out, q, bq);
+            imageStore(level_c_out, q, imageLoad(level_c_in, q));
             return;
         }
         taps = vec4(0.375, 0.25, 0.0625, 1.0);
@@ -54,6 +59,7 @@ void main() {
 
     vec3 sum_mean = vec3(0.0);
     vec3 sum_m2 = vec3(0.0);
+    vec4 sum_c = vec4(0.0);
     float sum_w = 0.0;
     float sum_kappa = 0.0;
     for (int dy = -2; dy <= 2; ++dy) {
@@ -82,6 +88,7 @@ void main() {
             float f = h[abs(dx)] * h[abs(dy)] * w;
             sum_mean += f * ap.rgb;
             sum_m2 += f * bp.rgb;
+            sum_c += f * imageLoad(level_c_in, p);
             sum_w += f;
             sum_kappa += f * f * ap.a;
         }
@@ -91,11 +98,14 @@ void main() {
         float fc = 1.0 - sum_w;
         imageStore(level_a_out, q, vec4(fc * aq.rgb + sum_mean, fc * fc * aq.a + sum_kappa));
         imageStore(level_b_out, q, vec4(fc * bq.rgb + sum_m2, STATE_VALID));
+        imageStore(level_c_out, q, fc * imageLoad(level_c_in, q) + sum_c);
     } else if (sum_w > 0.0) {
         imageStore(level_a_out, q, vec4(sum_mean / sum_w, sum_kappa / (sum_w * sum_w)));
         imageStore(level_b_out, q, vec4(sum_m2 / sum_w, STATE_FILLED));
+        imageStore(level_c_out, q, sum_c / sum_w);
     } else {
         imageStore(level_a_out, q, aq);
         imageStore(level_b_out, q, bq);
+        imageStore(level_c_out, q, imageLoad(level_c_in, q));
     }
 }

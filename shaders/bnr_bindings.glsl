@@ -20,7 +20,7 @@ layout(push_constant) uniform Params {
     float color_sigma;
     int use_spp_image;
     int use_albedo;
-    int channel_mode;       // 0 shared, 1 decorrelated
+    int channel_mode;       // 0 shared, 1 decorrelated, 2 matched (correlation from the filter)
     int variance_correction;
     int mask_width;
     int mask_height;
@@ -34,10 +34,15 @@ layout(push_constant) uniform Params {
     int marginal;           // BNR_MARGINAL_* of bnr_math.h
     int use_host_mean;      // the host's mean replaces the filtered one in the remap
     float firefly_ratio;    // > 0: isolate fireflies (see bnr_math.h, is_firefly)
+    int variance_within;    // 1: within-pixel variance where N >= 2, 0: pooled (bnr_math.h)
 } params;
 
 const int EMISSION_OF_FRAME = 1;
 const int EMISSION_CONVERGED = 2;
+
+const int CHANNELS_SHARED = 0;
+const int CHANNELS_DECORRELATED = 1;
+const int CHANNELS_MATCHED = 2;
 
 // Pixel states kept in the alpha of the second-moment ping-pong images.
 const float STATE_VALID = 1.0;       // a pixel with finite samples: it contributes to neighbours

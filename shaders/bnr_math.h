@@ -16,6 +16,7 @@ using std::abs;
 using std::exp;
 using std::log;
 using std::pow;
+using std::sin;
 using std::sqrt;
 using glm::dot;
 inline real maxr(real a, real b) { return a > b ? a : b; }
@@ -190,8 +191,6 @@ BNR_FN real3 non_emitted_second_moment(real3 m2, real3 emission_m2) {
 
 // ---- The remap. ----
 
-// Variance of the pixel's MC estimate, Var(P) = V_int / N, less (optionally) the residual noise
-// that the filtered mean already carries, kappa * Var(P) (kappa = sum of squared filter weights).
 // ---- Fireflies: a pixel counts as one when its luminance exceeds `ratio` times that of at least
 // BNR_FIREFLY_DARKER_NEIGHBOURS of its 8 neighbours (clamped at the image border), i.e. when it
 // stands above the neighbourhood's lower median by that ratio. One bright pixel among darker ones,
@@ -201,10 +200,107 @@ BNR_FN bool firefly_darker_neighbour(real y_centre, real y_neighbour, real ratio
     return ratio * y_neighbour < y_centre;
 }
 
-BNR_FN real remap_variance(real m2, real mean, real spp, real kappa, bool correct) {
-    real v = maxr(real(0.0), m2 - mean * mean) / spp;
+// Standard normal quantile Phi^-1(p), Acklam's rational approximation (relative error 1.2e-9).
+BNR_FN real normal_quantile(real p) {
+    p = minr(maxr(p, real(1e-7)), real(1.0) - real(1e-7));
+    real q;
+    real r;
+    if (p < real(0.02425) || p > real(0.97575)) {
+        q = sqrt(real(-2.0) * log(p < real(0.5) ? p : real(1.0) - p));
+        real t = (((((real(-7.784894002430293e-03) * q + real(-3.223964580411365e-01)) * q + real(-2.400758277161838e+00)) * q +
+                    real(-2.549732539343734e+00)) * q + real(4.374664141464968e+00)) * q + real(2.938163982698783e+00)) /
+                 ((((real(7.784695709041462e-03) * q + real(3.224671290700398e-01)) * q + real(2.445134137142996e+00)) * q +
+                   real(3.754408661907416e+00)) * q + real(1.0));
+        return p < real(0.5) ? t : -t;
+    }
+    q = p - real(0.5);
+    r = q * q;
+    return (((((real(-3.969683028665376e+01) * r + real(2.209460984245205e+02)) * r + real(-2.759285104469687e+02)) * r +
+              real(1.383577518672690e+02)) * r + real(-3.066479806614716e+01)) * r + real(2.506628277459239e+00)) * q /
+           (((((real(-5.447609879822406e+01) * r + real(1.615858368580409e+02)) * r + real(-1.556989798598866e+02)) * r +
+              real(6.680131188771972e+01)) * r + real(-1.328068155288572e+01)) * r + real(1.0));
+}
+
+// ---- The variance of the integrand, V_int, from the filtered sums. Two estimators: ----
+// Pooled (the poster's): sum f M2 - E^2. The spread of the pixel means around E counts as variance,
+// which is what makes it work at N = 1, but it also counts the signal wherever the image varies
+// inside the kernel (a shadow or caustic boundary that no G-buffer term sees).
+BNR_FN real integrand_variance_pooled(real filtered_m2, real mean) {
+    return maxr(real(0.0), filtered_m2 - mean * mean);
+}
+
+// Within-pixel: N/(N-1) (sum f M2 - sum f M1^2), the filtered unbiased sample variance of each
+// pixel's own samples: a boundary inside the kernel adds nothing. Needs N >= 2 (the caller falls
+// back to pooled).
+BNR_FN real integrand_variance_within(real filtered_m2, real filtered_m1_squared, real spp) {
+    return maxr(real(0.0), filtered_m2 - filtered_m1_squared) * spp / (spp - real(1.0));
+}
+
+// The integrand variance of one channel: within-pixel where asked for and N >= 2, else pooled.
+BNR_FN real integrand_variance(real filtered_m2, real filtered_m1_squared, real mean, real spp, bool within) {
+    if (within && spp >= real(2.0)) return integrand_variance_within(filtered_m2, filtered_m1_squared, spp);
+    return integrand_variance_pooled(filtered_m2, mean);
+}
+
+// What the third level image carries per pixel and the levels filter like M1 and M2:
+// (M1^2 per channel, Y(M1)^2). sum f M2 - sum f M1^2 is the within-pixel variance, sum f M1^2 - E^2
+// the spread of the means (for the channel correlation).
+BNR_FN real4 squared_means_entry(real3 m1) {
+    real y = luminance(m1);
+    return real4(m1 * m1, y * y);
+}
+
+// Variance of the pixel's MC estimate, Var(P) = V_int / N, less (optionally) the residual noise
+// that the filtered mean already carries, kappa * Var(P) (kappa = sum of squared filter weights).
+BNR_FN real remap_variance(real v_int, real spp, real kappa, bool correct) {
+    real v = v_int / spp;
     if (correct) v *= maxr(real(0.0), real(1.0) - kappa);
     return v;
+}
+
+// ---- How correlated the three channels' noise is (ChannelMode::Matched). ----
+// From the spread of the pixel means inside the kernel, per channel B_c = sum f M1_c^2 - E_c^2 and
+// for the luminance B_Y = sum f Y(M1)^2 - Y(E)^2 (Y is linear, so Y(E) is the filtered luminance).
+// With one correlation r for every pair of channels, B_Y = S2 + r (S1^2 - S2), S1 = sum w_c sqrt(B_c),
+// S2 = sum w_c^2 B_c. Returns r in [0, 1] (1 where it is undetermined: the Shared behaviour).
+// B is a difference of large sums: a B below 1e-4 of its channel's sum f M1^2 (`scale`)
+// is float rounding, not spread, and counts as 0, so that the GPU and the double-precision reference
+// agree on what is undetermined.
+BNR_FN real channel_correlation(real3 between, real between_y, real3 scale) {
+    real3 b = max3(between, real3(real(0.0)));
+    real3 s = max3(scale, real3(real(0.0)));
+    if (b.x <= real(1e-4) * s.x) b.x = real(0.0);
+    if (b.y <= real(1e-4) * s.y) b.y = real(0.0);
+    if (b.z <= real(1e-4) * s.z) b.z = real(0.0);
+    real3 w = real3(real(0.2126), real(0.7152), real(0.0722));
+    real s1 = w.x * sqrt(b.x) + w.y * sqrt(b.y) + w.z * sqrt(b.z);
+    real s2 = w.x * w.x * b.x + w.y * w.y * b.y + w.z * w.z * b.z;
+    real cross = s1 * s1 - s2;
+    if (!(cross > real(1e-3) * s1 * s1)) return real(1.0);
+    return minr(real(1.0), maxr(real(0.0), (maxr(between_y, real(0.0)) - s2) / cross));
+}
+
+// Standard normal CDF, Phi(x) = erfc(-x / sqrt 2) / 2 with Abramowitz & Stegun 7.1.26 for erfc
+// (absolute error below 1.5e-7).
+BNR_FN real normal_cdf(real x) {
+    real z = abs(x) * real(0.7071067811865476);
+    real t = real(1.0) / (real(1.0) + real(0.3275911) * z);
+    real poly = t * (real(0.254829592) + t * (real(-0.284496736) + t * (real(1.421413741) +
+                t * (real(-1.453152027) + t * real(1.061405429)))));
+    real half_erfc = real(0.5) * poly * exp(-z * z);
+    return x >= real(0.0) ? real(1.0) - half_erfc : half_erfc;
+}
+
+// A channel's mask value whose rank correlation with the other channels' is r: the Gaussian copula
+// Phi(sqrt(g) z_shared + sqrt(1 - g) z_own), z = Phi^-1 of two independent blue-noise values, with
+// g = 2 sin(pi r / 6) so that the uniform values correlate by r (Pearson). It stays uniform on
+// [0, 1] and a mix of two blue-noise fields, so the remap's variance and spectrum are kept.
+BNR_FN real correlated_mask_value(real x_shared, real x_own, real r) {
+    if (r >= real(1.0)) return x_shared;
+    if (r <= real(0.0)) return x_own;
+    real g = real(2.0) * sin(real(0.5235987755982988) * r);
+    real z = sqrt(g) * normal_quantile(x_shared) + sqrt(real(1.0) - g) * normal_quantile(x_own);
+    return normal_cdf(z);
 }
 
 // P~ = E + (X - 1/2) sqrt(12) sqrt(Var): X uniform on [0,1] has mean 1/2 and variance 1/12.
@@ -231,27 +327,6 @@ BNR_FN real remap_value_power(real mean, real variance, real x) {
     if (c <= real(1.0) / real(3.0)) return remap_value(mean, variance, x);
     real k = c + sqrt(c * c + c);
     return mean * (k + real(1.0)) * pow(maxr(x, real(1e-7)), k);
-}
-
-// Standard normal quantile Phi^-1(p), Acklam's rational approximation (relative error 1.2e-9).
-BNR_FN real normal_quantile(real p) {
-    p = minr(maxr(p, real(1e-7)), real(1.0) - real(1e-7));
-    real q;
-    real r;
-    if (p < real(0.02425) || p > real(0.97575)) {
-        q = sqrt(real(-2.0) * log(p < real(0.5) ? p : real(1.0) - p));
-        real t = (((((real(-7.784894002430293e-03) * q + real(-3.223964580411365e-01)) * q + real(-2.400758277161838e+00)) * q +
-                    real(-2.549732539343734e+00)) * q + real(4.374664141464968e+00)) * q + real(2.938163982698783e+00)) /
-                 ((((real(7.784695709041462e-03) * q + real(3.224671290700398e-01)) * q + real(2.445134137142996e+00)) * q +
-                   real(3.754408661907416e+00)) * q + real(1.0));
-        return p < real(0.5) ? t : -t;
-    }
-    q = p - real(0.5);
-    r = q * q;
-    return (((((real(-3.969683028665376e+01) * r + real(2.209460984245205e+02)) * r + real(-2.759285104469687e+02)) * r +
-              real(1.383577518672690e+02)) * r + real(-3.066479806614716e+01)) * r + real(2.506628277459239e+00)) * q /
-           (((((real(-5.447609879822406e+01) * r + real(1.615858368580409e+02)) * r + real(-1.556989798598866e+02)) * r +
-              real(6.680131188771972e+01)) * r + real(-1.328068155288572e+01)) * r + real(1.0));
 }
 
 // Lognormal with mean E and variance V: s^2 = ln(1 + V/E^2), mu = ln E - s^2/2.

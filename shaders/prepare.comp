@@ -1,7 +1,7 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
 // Pass 0: validate and pack the inputs into what every a-trous level reads per tap.
-//   level input A = (M1.rgb, kappa = 1), B = (M2.rgb, state)
+//   level input A = (M1.rgb, kappa = 1), B = (M2.rgb, state), C = (M1.rgb^2, Y(M1)^2)
 //   guide = (unit normal, inverse depth u)     (all 0 for background)
 //   aux   = (du/dx, du/dy, sigma^2, N)
 //   position guide = (world position, 0) when a position image is given
@@ -25,6 +25,7 @@ layout(set = 0, binding = 15, rgba32f) uniform readonly image2D position_in;
 layout(set = 0, binding = 16, rgba32f) uniform writeonly image2D position_guide_out;
 layout(set = 0, binding = 17, rgba32f) uniform readonly image2D emission_in;
 layout(set = 0, binding = 18, rgba32f) uniform readonly image2D emission_m2_in;
+layout(set = 0, binding = 22, rgba32f) uniform writeonly image2D level_c_out;
 
 bool finite3(vec3 v) {
     return !any(isnan(v)) && !any(isinf(v));
@@ -107,6 +108,7 @@ void main() {
     float state = valid ? STATE_VALID : STATE_HOLE;
     if (valid && params.firefly_ratio > 0.0 && is_firefly(q, luminance(m1))) state = STATE_ISOLATED;
     imageStore(level_b_out, q, vec4(m2, state));
+    imageStore(level_c_out, q, squared_means_entry(m1));
     imageStore(guide_out, q, vec4(normal, u));
     imageStore(aux_out, q, vec4(grad, kernel_variance(n_kernel, params.sigma0, params.sigma_exponent), n));
     if (params.use_position != 0) {

@@ -1,7 +1,8 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
 // Final pass: P~ = E + (X - 1/2) sqrt(12) sqrt(Var) per channel (or another marginal with the same
-// mean and variance, bnr_math.h), X from the tiled mask, plus the
+// mean and variance, bnr_math.h), X from the tiled mask (per channel: shared, decorrelated, or
+// correlated as the frame's noise, ChannelMode::Matched), plus the
 // directly visible emission when the frame's was taken out before filtering (the converged
 // emission image if given, else the frame's own emission mean).
 // With the host's own mean (of the whole radiance), that mean replaces the filtered one plus the
@@ -21,6 +22,7 @@ layout(set = 0, binding = 14, rgba32f) uniform writeonly image2D variance_out;
 layout(set = 0, binding = 17, rgba32f) uniform readonly image2D emission_in;
 layout(set = 0, binding = 19, rgba32f) uniform readonly image2D converged_emission_in;
 layout(set = 0, binding = 20, rgba32f) uniform readonly image2D host_mean_in;
+layout(set = 0, binding = 21, rgba32f) uniform readonly image2D level_c_in;
 
 float mask_at(ivec2 p, int channel) {
     ivec2 m = ivec2(params.mask_width, params.mask_height);
@@ -28,14 +30,20 @@ float mask_at(ivec2 p, int channel) {
     return mask_values[(t.y * params.mask_width + t.x) * params.mask_channels + channel];
 }
 
-// Channel c's mask value: channel c of the mask, or for a mask with fewer channels a toroidal
-// offset copy of channel 0 (offsets of half the mask size).
-float mask_for_channel(ivec2 q, int c) {
-    if (params.channel_mode == 0) return mask_at(q, 0);
-    if (c < params.mask_channels) return mask_at(q, c);
-    ivec2 offsets[3] = ivec2[3](ivec2(0, 0), ivec2(params.mask_width / 2, params.mask_height / 2),
-                                ivec2(params.mask_width / 2, 0));
-    return mask_at(q + offsets[c], 0);
+// Independent copy i (0..3) of the mask: channel i of the mask, or for a mask with fewer channels a
+// toroidal offset copy of channel 0 (offsets of half the mask size).
+float mask_copy(ivec2 q, int i) {
+    if (i < params.mask_channels) return mask_at(q, i);
+    ivec2 offsets[4] = ivec2[4](ivec2(0, 0), ivec2(params.mask_width / 2, params.mask_height / 2),
+                                ivec2(params.mask_width / 2, 0), ivec2(0, params.mask_height / 2));
+    return mask_at(q + offsets[i], 0);
+}
+
+// Channel c's mask value; r is the channels' estimated noise correlation (Matched only).
+float mask_for_channel(ivec2 q, int c, float r) {
+    if (params.channel_mode == CHANNELS_SHARED) return mask_copy(q, 0);
+    if (params.channel_mode == CHANNELS_DECORRELATED) return mask_copy(q, c);
+    return correlated_mask_value(mask_copy(q, 3), mask_copy(q, c), r);
 }
 
 void main() {
@@ -44,12 +52,17 @@ void main() {
 
     vec4 a = imageLoad(level_a_in, q);
     vec4 b = imageLoad(level_b_in, q);
+    vec4 sq = imageLoad(level_c_in, q);
     float n = imageLoad(aux_in, q).w;
     bool correct = params.variance_correction != 0;
+    bool within = params.variance_within != 0;
 
-    vec3 variance = vec3(remap_variance(b.r, a.r, n, a.a, correct),
-                         remap_variance(b.g, a.g, n, a.a, correct),
-                         remap_variance(b.b, a.b, n, a.a, correct));
+    vec3 variance = vec3(remap_variance(integrand_variance(b.r, sq.r, a.r, n, within), n, a.a, correct),
+                         remap_variance(integrand_variance(b.g, sq.g, a.g, n, within), n, a.a, correct),
+                         remap_variance(integrand_variance(b.b, sq.b, a.b, n, within), n, a.a, correct));
+    // The spread of the pixel means around E (sum f M1^2 - E^2), per channel and of the luminance.
+    float y = luminance(a.rgb);
+    float r = params.channel_mode == CHANNELS_MATCHED ? channel_correlation(sq.rgb - a.rgb * a.rgb, sq.a - y * y, sq.rgb) : 1.0;
     if (b.a == STATE_ISOLATED) variance = vec3(0.0);  // a firefly is left as Monte Carlo rendered it
     // The emission to add back (none without the emission inputs).
     vec3 e = vec3(0.0);
@@ -65,9 +78,9 @@ void main() {
         if (any(isnan(mean)) || any(isinf(mean))) b.a = STATE_HOLE;
         a.rgb = mean - e;
     }
-    vec3 color = vec3(remap_value_marginal(a.r, variance.r, mask_for_channel(q, 0), params.marginal),
-                      remap_value_marginal(a.g, variance.g, mask_for_channel(q, 1), params.marginal),
-                      remap_value_marginal(a.b, variance.b, mask_for_channel(q, 2), params.marginal));
+    vec3 color = vec3(remap_value_marginal(a.r, variance.r, mask_for_channel(q, 0, r), params.marginal),
+                      remap_value_marginal(a.g, variance.g, mask_for_channel(q, 1, r), params.marginal),
+                      remap_value_marginal(a.b, variance.b, mask_for_channel(q, 2, r), params.marginal));
     color += e;
     if (b.a == STATE_HOLE) {
         float nan_value = uintBitsToFloat(0x7fc00000u);

@@ -7,6 +7,7 @@ add_executable(bnr_gpu_tests
   ${CMAKE_CURRENT_LIST_DIR}/test_marginal.cpp
   ${CMAKE_CURRENT_LIST_DIR}/test_fireflies.cpp
   ${CMAKE_CURRENT_LIST_DIR}/test_host_mean.cpp
+  ${CMAKE_CURRENT_LIST_DIR}/test_channel_noise.cpp
   ${CMAKE_CURRENT_LIST_DIR}/test_statistics.cpp)
 # The marginal test calls the shared math header (shaders/bnr_math.h) directly.
 target_include_directories(bnr_gpu_tests PRIVATE ${CMAKE_CURRENT_LIST_DIR} ${PROJECT_SOURCE_DIR}/shaders)

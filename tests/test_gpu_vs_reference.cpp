@@ -16,10 +16,13 @@ struct Case {
     int w, h;
     float sigma0;
     float spp;
-    bool albedo, per_pixel_spp, color_term, shared, position = false;
+    bool albedo, per_pixel_spp, color_term;
+    int channels;  // 0 (false): decorrelated, 1 (true): shared, 2: matched
+    bool position = false;
     int emission = 0;  // 0: none, 1: the frame's (added back), 2: also the converged one
     Marginal marginal = Marginal::Power;
     bool host_mean = false;  // the host's mean (here: 3x the albedo) replaces the filtered one
+    VarianceEstimate estimate = VarianceEstimate::WithinPixel;
 };
 
 void expect_close(const ImageF& gpu, const ImageF& cpu, const char* what, double tol) {
@@ -46,7 +49,8 @@ TEST_P(GpuVsReference, MatchesCpuReference) {
     Settings s;
     s.sigma0 = c.sigma0;
     s.edges.color_sigma = c.color_term ? 2.0f : 0.0f;
-    s.channel_mode = c.shared ? ChannelMode::Shared : ChannelMode::Decorrelated;
+    s.channel_mode = c.channels == 1 ? ChannelMode::Shared : c.channels == 0 ? ChannelMode::Decorrelated : ChannelMode::Matched;
+    s.variance_estimate = c.estimate;
     s.mask_offset_x = 5;
     s.mask_offset_y = -3;
     s.marginal = c.marginal;
@@ -71,7 +75,10 @@ TEST_P(GpuVsReference, MatchesCpuReference) {
     HostResult cpu = reference::reconstruct(frame, s);
     expect_close(gpu.mean, cpu.mean, "mean", 2e-4);
     expect_close(gpu.variance, cpu.variance, "variance", 2e-3);
-    expect_close(gpu.color, cpu.color, "color", 2e-3);
+    // Matched: the channel correlation r is a ratio of differences of filtered sums, so float and
+    // double differ in its last digits, and the copula is steep in r (0.6% measured on these
+    // random frames, whose kernels are often nearly the identity).
+    expect_close(gpu.color, cpu.color, "color", c.channels == 2 ? 1e-2 : 2e-3);
 }
 
 INSTANTIATE_TEST_SUITE_P(
@@ -96,7 +103,15 @@ INSTANTIATE_TEST_SUITE_P(
                       Case{64, 48, 8.0f, 1.0f, true, false, false, true, true, 0, Marginal::Lognormal},
                       Case{33, 17, 2.0f, 2.0f, false, true, false, false, false, 2, Marginal::Lognormal},
                       Case{64, 48, 8.0f, 2.0f, true, false, false, true, true, 0, Marginal::Power, true},
-                      Case{33, 17, 4.0f, 1.0f, false, true, false, false, false, 2, Marginal::Uniform, true}));
+                      Case{33, 17, 4.0f, 1.0f, false, true, false, false, false, 2, Marginal::Uniform, true},
+                      // matched channels (the default) and the pooled variance estimate
+                      Case{64, 48, 8.0f, 4.0f, true, false, false, 2},
+                      Case{33, 17, 8.0f, 1.0f, false, false, false, 2, true, 2},
+                      Case{64, 48, 8.0f, 3.0f, true, true, true, 2, true, 2, Marginal::Uniform},
+                      Case{101, 67, 12.0f, 4.0f, true, false, false, 2, true, 0, Marginal::Power, false,
+                           VarianceEstimate::Pooled},
+                      Case{33, 17, 4.0f, 2.0f, false, true, false, 0, false, 1, Marginal::Lognormal, true,
+                           VarianceEstimate::Pooled}));
 
 }  // namespace
 }  // namespace bnr::test

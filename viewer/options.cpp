@@ -29,7 +29,8 @@ source (default: live path tracing of --scene):
   --channels role=NAME    channel override, as in the CLI (repeatable)
 settings:
   --sigma0 S  --sigma-exponent E  --normal-power P  --plane-sigma S  --depth-sigma S
-  --albedo-sigma S  --color-sigma S  --channel-mode shared|decorrelated  --poster
+  --albedo-sigma S  --color-sigma S  --channel-mode shared|decorrelated|matched
+  --variance-estimate pooled|within  --poster
   --no-variance-correction  --mask-size N  --mask-seed S  --mask-offset X,Y  --mask-offset-per-frame
   --marginal uniform|power|lognormal (power)  --firefly-ratio R (0: off; 32 suggested)
   --no-emission           do not separate the directly visible emission (live: the emission pass;
@@ -111,7 +112,13 @@ Options parse_options(int argc, char** argv) {
             const std::string v = value();
             if (v == "shared") o.settings.channel_mode = bnr::ChannelMode::Shared;
             else if (v == "decorrelated") o.settings.channel_mode = bnr::ChannelMode::Decorrelated;
-            else throw std::runtime_error("--channel-mode: shared or decorrelated, got '" + v + "'");
+            else if (v == "matched") o.settings.channel_mode = bnr::ChannelMode::Matched;
+            else throw std::runtime_error("--channel-mode: shared, decorrelated or matched, got '" + v + "'");
+        } else if (a == "--variance-estimate") {
+            const std::string v = value();
+            if (v == "pooled") o.settings.variance_estimate = bnr::VarianceEstimate::Pooled;
+            else if (v == "within") o.settings.variance_estimate = bnr::VarianceEstimate::WithinPixel;
+            else throw std::runtime_error("--variance-estimate: pooled or within, got '" + v + "'");
         } else if (a == "--poster") {
             const bnr::ChannelMode mode = o.settings.channel_mode;
             o.settings = bnr::Settings::poster();

@@ -122,9 +122,13 @@ void draw_control_panel(UiState& ui, FrameSource* source, const std::string& dev
         edge_slider("depth sigma", s.edges.depth_sigma, 1e-5f, 0.1f, "%.5f");
         edge_slider("albedo sigma", s.edges.albedo_sigma, 1e-3f, 1.0f, "%.3f");
         edge_slider("color sigma", s.edges.color_sigma, 0.05f, 10.0f, "%.2f");
-        int mode = s.channel_mode == bnr::ChannelMode::Decorrelated ? 1 : 0;
-        const char* modes[] = {"shared", "decorrelated"};
-        if (ImGui::Combo("channel mode", &mode, modes, 2)) s.channel_mode = mode ? bnr::ChannelMode::Decorrelated : bnr::ChannelMode::Shared;
+        int mode = static_cast<int>(s.channel_mode);
+        const char* modes[] = {"shared", "decorrelated", "matched"};
+        if (ImGui::Combo("channel mode", &mode, modes, 3)) s.channel_mode = static_cast<bnr::ChannelMode>(mode);
+        int estimate = static_cast<int>(s.variance_estimate);
+        const char* estimates[] = {"pooled (poster)", "within-pixel"};
+        if (ImGui::Combo("variance estimate", &estimate, estimates, 2))
+            s.variance_estimate = static_cast<bnr::VarianceEstimate>(estimate);
         ImGui::Checkbox("residual variance correction", &s.residual_variance_correction);
         int marginal = static_cast<int>(s.marginal);
         const char* marginals[] = {"uniform (poster)", "power (never negative)", "lognormal (never negative)"};

@@ -85,11 +85,21 @@ void add_settings_options(CLI::App& app, SettingsOptions& o) {
                                        "A pixel brighter than this many times at least 4 of its 8 neighbours is a firefly: "
                                        "it keeps its Monte Carlo value and is not spread, 0: off" +
                                            dflt(d.firefly_ratio, p.firefly_ratio));
+    auto mode_name = [](ChannelMode m) {
+        return m == ChannelMode::Shared ? "shared" : m == ChannelMode::Decorrelated ? "decorrelated" : "matched";
+    };
     app.add_option("--channel-mode", o.channel_mode,
-                   std::string("shared (one mask value for R, G, B) or decorrelated (mask channels 0, 1, 2)") +
-                       " (default " + (d.channel_mode == ChannelMode::Shared ? "shared" : "decorrelated") +
-                       ", poster " + (p.channel_mode == ChannelMode::Shared ? "shared" : "decorrelated") + ")")
-        ->check(CLI::IsMember({"shared", "decorrelated"}));
+                   std::string("shared (one mask value for R, G, B), decorrelated (mask channels 0, 1, 2) or matched "
+                               "(correlated as much as the frame's noise, estimated per pixel)") +
+                       " (default " + mode_name(d.channel_mode) + ", poster " + mode_name(p.channel_mode) + ")")
+        ->check(CLI::IsMember({"shared", "decorrelated", "matched"}));
+    auto estimate_name = [](VarianceEstimate v) { return v == VarianceEstimate::Pooled ? "pooled" : "within"; };
+    app.add_option("--variance-estimate", o.variance_estimate,
+                   std::string("pooled (sum f M2 - E^2: also counts the signal varying inside the kernel) or within "
+                               "(the pixels' own sample variances, pooled at N < 2)") +
+                       " (default " + estimate_name(d.variance_estimate) + ", poster " +
+                       estimate_name(p.variance_estimate) + ")")
+        ->check(CLI::IsMember({"pooled", "within"}));
     auto marginal_name = [](Marginal m) {
         return m == Marginal::Uniform ? "uniform" : m == Marginal::Power ? "power" : "lognormal";
     };
@@ -115,6 +125,9 @@ Settings make_settings(const SettingsOptions& o) {
     if (o.o_firefly_ratio && o.o_firefly_ratio->count()) s.firefly_ratio = o.firefly_ratio;
     if (o.channel_mode == "shared") s.channel_mode = ChannelMode::Shared;
     if (o.channel_mode == "decorrelated") s.channel_mode = ChannelMode::Decorrelated;
+    if (o.channel_mode == "matched") s.channel_mode = ChannelMode::Matched;
+    if (o.variance_estimate == "pooled") s.variance_estimate = VarianceEstimate::Pooled;
+    if (o.variance_estimate == "within") s.variance_estimate = VarianceEstimate::WithinPixel;
     if (o.no_variance_correction) s.residual_variance_correction = false;
     if (o.marginal == "uniform") s.marginal = Marginal::Uniform;
     if (o.marginal == "power") s.marginal = Marginal::Power;

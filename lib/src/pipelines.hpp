@@ -32,7 +32,9 @@ enum Binding : std::uint32_t {
     kEmissionSecondMomentIn = 18,
     kConvergedEmissionIn = 19,
     kHostMeanIn = 20,
-    kBindingCount = 21,
+    kLevelCIn = 21,
+    kLevelCOut = 22,
+    kBindingCount = 23,
 };
 
 // Must match `Params` in shaders/bnr_bindings.glsl, member for member.
@@ -48,8 +50,9 @@ struct PushParams {
     std::int32_t marginal;         // BNR_MARGINAL_* of shaders/bnr_math.h
     std::int32_t use_host_mean;    // the host's mean replaces the filtered one in the remap
     float firefly_ratio;           // Settings::firefly_ratio
+    std::int32_t variance_within;  // Settings::variance_estimate == WithinPixel
 };
-static_assert(sizeof(PushParams) == 112, "PushParams must match the GLSL push constant block");
+static_assert(sizeof(PushParams) == 116, "PushParams must match the GLSL push constant block");
 
 struct Pipelines {
     VkDescriptorSetLayout set_layout = VK_NULL_HANDLE;

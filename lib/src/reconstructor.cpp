@@ -51,7 +51,7 @@ struct Reconstructor::State {
     std::uint32_t width = 0;
     std::uint32_t height = 0;
     Pipelines pipes;
-    GpuImage guide, aux, position_guide, level_a[2], level_b[2];
+    GpuImage guide, aux, position_guide, level_a[2], level_b[2], level_c[2];
     GpuImage dummy_rgba, dummy_r32;  // bound where the host gives no optional image
     GpuBuffer mask;
     int mask_w = 0, mask_h = 0, mask_c = 0;
@@ -90,7 +90,7 @@ void Reconstructor::State::destroy() {
     destroy_buffer(c, conv.readback);
     for (VkDescriptorPool p : pools) fn().vkDestroyDescriptorPool(dev, p, nullptr);
     pools.clear();
-    for (GpuImage* img : {&guide, &aux, &position_guide, &level_a[0], &level_a[1], &level_b[0], &level_b[1], &dummy_rgba,
+    for (GpuImage* img : {&guide, &aux, &position_guide, &level_a[0], &level_a[1], &level_b[0], &level_b[1], &level_c[0], &level_c[1], &dummy_rgba,
                           &dummy_r32})
         destroy_image(c, *img);
     destroy_buffer(c, mask);
@@ -117,6 +117,7 @@ Reconstructor::Reconstructor(std::shared_ptr<Context> context, std::uint32_t wid
         for (int i = 0; i < 2; ++i) {
             s.level_a[i] = create_storage_image(*s.ctx, width, height, kRgba32f);
             s.level_b[i] = create_storage_image(*s.ctx, width, height, kRgba32f);
+            s.level_c[i] = create_storage_image(*s.ctx, width, height, kRgba32f);
         }
         s.dummy_rgba = create_storage_image(*s.ctx, 1, 1, kRgba32f);
         s.dummy_r32 = create_storage_image(*s.ctx, 1, 1, kR32f);
@@ -188,6 +189,8 @@ DescriptorPair& Reconstructor::State::descriptor_pair(const Inputs& in, const Ou
         views[kLevelBIn] = level_b[src].view;
         views[kLevelAOut] = level_a[dst].view;
         views[kLevelBOut] = level_b[dst].view;
+        views[kLevelCIn] = level_c[src].view;
+        views[kLevelCOut] = level_c[dst].view;
         views[kColorOut] = out.color.view;
         views[kMeanOut] = view_or(out.mean, dummy_rgba);
         views[kVarianceOut] = view_or(out.variance, dummy_rgba);
@@ -278,7 +281,7 @@ void Reconstructor::record(VkCommandBuffer cmd, const Inputs& in, const Outputs&
                             nullptr, static_cast<std::uint32_t>(barriers.size()), barriers.data());
     // bnr's own images: their contents are rewritten every frame, so they start from UNDEFINED.
     barriers.clear();
-    for (GpuImage* img : {&s.guide, &s.aux, &s.position_guide, &s.level_a[0], &s.level_a[1], &s.level_b[0], &s.level_b[1],
+    for (GpuImage* img : {&s.guide, &s.aux, &s.position_guide, &s.level_a[0], &s.level_a[1], &s.level_b[0], &s.level_b[1], &s.level_c[0], &s.level_c[1],
                           &s.dummy_rgba, &s.dummy_r32})
         transition(img->image, VK_IMAGE_LAYOUT_UNDEFINED, VK_ACCESS_SHADER_WRITE_BIT,
                    VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT);  // after a previous record()'s writes
@@ -298,7 +301,10 @@ void Reconstructor::record(VkCommandBuffer cmd, const Inputs& in, const Outputs&
     p.color_sigma = settings.edges.color_sigma;
     p.use_spp_image = per_pixel_spp ? 1 : 0;
     p.use_albedo = in.albedo.present() ? 1 : 0;
-    p.channel_mode = settings.channel_mode == ChannelMode::Shared ? 0 : 1;
+    p.channel_mode = settings.channel_mode == ChannelMode::Shared         ? 0
+                     : settings.channel_mode == ChannelMode::Decorrelated ? 1
+                                                                          : 2;
+    p.variance_within = settings.variance_estimate == VarianceEstimate::WithinPixel ? 1 : 0;
     p.variance_correction = settings.residual_variance_correction ? 1 : 0;
     p.mask_width = s.mask_w;
     p.mask_height = s.mask_h;

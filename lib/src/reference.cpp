@@ -49,7 +49,7 @@ real4 load(const ImageF& img, int x, int y) {
 }
 
 struct Level {
-    Plane a, b;  // a = (mean, kappa), b = (m2, state)
+    Plane a, b, c;  // a = (mean, kappa), b = (m2, state), c = squared_means_entry
 };
 
 double inverse_depth(const ImageF& nd, int x, int y) {
@@ -121,6 +121,7 @@ void prepare(const Params& p, const HostFrame& f, Level& out, Plane& guide, Plan
             double state = valid ? kStateValid : kStateHole;
             if (valid && p.s.firefly_ratio > 0.0f && is_firefly(p, f, x, y, luminance(m1))) state = kStateIsolated;
             out.b.at(x, y) = real4(m2, state);
+            out.c.at(x, y) = squared_means_entry(m1);
             guide.at(x, y) = real4(normal, u);
             aux.at(x, y) = real4(grad.x, grad.y, kernel_variance(n_kernel, p.s.sigma0, p.s.sigma_exponent), n);
             if (p.use_position) {
@@ -150,6 +151,7 @@ void atrous_level(const Params& p, const HostFrame& f, int level, const Level& s
             if (bq.w == kStateIsolated) {  // a firefly keeps its own value (and takes nothing)
                 dst.a.at(x, y) = aq;
                 dst.b.at(x, y) = bq;
+                dst.c.at(x, y) = src.c.at(x, y);
                 continue;
             }
             real4 taps = level_taps(auxq.z, level);
@@ -157,6 +159,7 @@ void atrous_level(const Params& p, const HostFrame& f, int level, const Level& s
                 if (!hole || bq.w > 0.0) {
                     dst.a.at(x, y) = aq;
                     dst.b.at(x, y) = bq;
+                    dst.c.at(x, y) = src.c.at(x, y);
                     continue;
                 }
                 taps = real4(0.375, 0.25, 0.0625, 1.0);
@@ -168,6 +171,7 @@ void atrous_level(const Params& p, const HostFrame& f, int level, const Level& s
             double yq = luminance(real3(aq));
             double vq = e.color_sigma > 0.0f ? luminance_variance(aq, bq, auxq.w) : 0.0;
             real3 sum_mean(0.0), sum_m2(0.0);
+            real4 sum_c(0.0);
             double sum_w = 0.0, sum_kappa = 0.0;
             for (int dy = -2; dy <= 2; ++dy)
                 for (int dx = -2; dx <= 2; ++dx) {
@@ -189,6 +193,7 @@ void atrous_level(const Params& p, const HostFrame& f, int level, const Level& s
                     double fw = h[std::abs(dx)] * h[std::abs(dy)] * w;
                     sum_mean += fw * real3(ap);
                     sum_m2 += fw * real3(bp);
+                    sum_c += fw * src.c.at(px, py);
                     sum_w += fw;
                     sum_kappa += fw * fw * ap.w;
                 }
@@ -196,12 +201,15 @@ void atrous_level(const Params& p, const HostFrame& f, int level, const Level& s
                 double fc = 1.0 - sum_w;
                 dst.a.at(x, y) = real4(fc * real3(aq) + sum_mean, fc * fc * aq.w + sum_kappa);
                 dst.b.at(x, y) = real4(fc * real3(bq) + sum_m2, kStateValid);
+                dst.c.at(x, y) = fc * src.c.at(x, y) + sum_c;
             } else if (sum_w > 0.0) {
                 dst.a.at(x, y) = real4(sum_mean / sum_w, sum_kappa / (sum_w * sum_w));
                 dst.b.at(x, y) = real4(sum_m2 / sum_w, kStateFilled);
+                dst.c.at(x, y) = sum_c / sum_w;
             } else {
                 dst.a.at(x, y) = aq;
                 dst.b.at(x, y) = bq;
+                dst.c.at(x, y) = src.c.at(x, y);
             }
         }
 }
@@ -212,12 +220,18 @@ double mask_at(const Mask& m, const Settings& s, int x, int y, int c) {
     return m.at(mx, my, c);
 }
 
-double mask_for_channel(const Mask& m, const Settings& s, int x, int y, int c) {
-    if (s.channel_mode == ChannelMode::Shared) return mask_at(m, s, x, y, 0);
-    if (c < m.channels()) return mask_at(m, s, x, y, c);
-    const int ox[3] = {0, m.width() / 2, m.width() / 2};
-    const int oy[3] = {0, m.height() / 2, 0};
-    return mask_at(m, s, x + ox[c], y + oy[c], 0);
+// Mirrors mask_copy and mask_for_channel of shaders/remap.comp.
+double mask_copy(const Mask& m, const Settings& s, int x, int y, int i) {
+    if (i < m.channels()) return mask_at(m, s, x, y, i);
+    const int ox[4] = {0, m.width() / 2, m.width() / 2, 0};
+    const int oy[4] = {0, m.height() / 2, 0, m.height() / 2};
+    return mask_at(m, s, x + ox[i], y + oy[i], 0);
+}
+
+double mask_for_channel(const Mask& m, const Settings& s, int x, int y, int c, double r) {
+    if (s.channel_mode == ChannelMode::Shared) return mask_copy(m, s, x, y, 0);
+    if (s.channel_mode == ChannelMode::Decorrelated) return mask_copy(m, s, x, y, c);
+    return correlated_mask_value(mask_copy(m, s, x, y, 3), mask_copy(m, s, x, y, c), r);
 }
 
 // Mirrors shaders/remap.comp.
@@ -225,14 +239,19 @@ void remap(const Params& p, const HostFrame& f, const Mask& m, const Level& src,
     const float nan = std::numeric_limits<float>::quiet_NaN();
     for (int y = 0; y < p.height; ++y)
         for (int x = 0; x < p.width; ++x) {
-            real4 a = src.a.at(x, y), b = src.b.at(x, y);
+            real4 a = src.a.at(x, y), b = src.b.at(x, y), sq = src.c.at(x, y);
             double n = aux.at(x, y).w;
             bool correct = p.s.residual_variance_correction;
+            bool within = p.s.variance_estimate == VarianceEstimate::WithinPixel;
             const int marginal = p.s.marginal == Marginal::Uniform ? BNR_MARGINAL_UNIFORM
                                  : p.s.marginal == Marginal::Power ? BNR_MARGINAL_POWER
                                                                    : BNR_MARGINAL_LOGNORMAL;
             real3 variance;
-            for (int c = 0; c < 3; ++c) variance[c] = remap_variance(b[c], a[c], n, a.w, correct);
+            for (int c = 0; c < 3; ++c) variance[c] = remap_variance(integrand_variance(b[c], sq[c], a[c], n, within), n, a.w, correct);
+            const double ya = luminance(real3(a));
+            const double r = p.s.channel_mode == ChannelMode::Matched
+                                 ? channel_correlation(real3(sq) - real3(a) * real3(a), sq.w - ya * ya, real3(sq))
+                                 : 1.0;
             if (b.w == kStateIsolated) variance = real3(0.0);  // a firefly is left as Monte Carlo rendered it
             real3 e(0.0);  // the emission to add back
             if (p.emission_inputs & kEmissionOfFrame)
@@ -245,7 +264,7 @@ void remap(const Params& p, const HostFrame& f, const Mask& m, const Level& src,
             bool hole = b.w == kStateHole || !finite3(e) || !finite3(mean);
             for (int c = 0; c < 3; ++c) {
                 double var = variance[c];
-                double col = remap_value_marginal(a[c], var, mask_for_channel(m, p.s, x, y, c), marginal) + e[c];
+                double col = remap_value_marginal(a[c], var, mask_for_channel(m, p.s, x, y, c, r), marginal) + e[c];
                 out.color.at(x, y, c) = hole ? nan : static_cast<float>(col);
                 out.mean.at(x, y, c) = hole ? nan : static_cast<float>(mean[c]);
                 out.variance.at(x, y, c) = hole ? nan : static_cast<float>(var);
@@ -298,7 +317,7 @@ HostResult reconstruct(const HostFrame& f, const Settings& settings, const Mask&
     // Like the GPU path: the kernel variance is computed from float parameters.
     const PassPlan plan = plan_passes(settings, p.use_spp_image ? p.spp_lower_bound : p.spp);
 
-    Level levels[2] = {{Plane(w, h), Plane(w, h)}, {Plane(w, h), Plane(w, h)}};
+    Level levels[2] = {{Plane(w, h), Plane(w, h), Plane(w, h)}, {Plane(w, h), Plane(w, h), Plane(w, h)}};
     Plane guide(w, h), aux(w, h), position_guide(w, h);
     prepare(p, f, levels[0], guide, aux, position_guide);
     for (int level = 0; level < plan.dispatched_levels; ++level)

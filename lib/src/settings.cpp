@@ -27,6 +27,7 @@ Settings Settings::poster() {
     s.edges.color_sigma = 0.0f;
     s.channel_mode = ChannelMode::Shared;
     s.residual_variance_correction = false;
+    s.variance_estimate = VarianceEstimate::Pooled;
     s.marginal = Marginal::Uniform;
     s.firefly_ratio = 0.0f;
     return s;
@@ -42,7 +43,11 @@ void Settings::validate() const {
     require(finite_nonneg(edges.plane_sigma), "edges.plane_sigma must be finite and >= 0, got " + std::to_string(edges.plane_sigma));
     require(finite_nonneg(edges.albedo_sigma), "edges.albedo_sigma must be finite and >= 0, got " + std::to_string(edges.albedo_sigma));
     require(finite_nonneg(edges.color_sigma), "edges.color_sigma must be finite and >= 0, got " + std::to_string(edges.color_sigma));
-    require(channel_mode == ChannelMode::Shared || channel_mode == ChannelMode::Decorrelated, "channel_mode is not a ChannelMode");
+    require(channel_mode == ChannelMode::Shared || channel_mode == ChannelMode::Decorrelated ||
+                channel_mode == ChannelMode::Matched,
+            "channel_mode is not a ChannelMode");
+    require(variance_estimate == VarianceEstimate::Pooled || variance_estimate == VarianceEstimate::WithinPixel,
+            "variance_estimate is not a VarianceEstimate");
     require(marginal == Marginal::Uniform || marginal == Marginal::Power || marginal == Marginal::Lognormal,
             "marginal is not a Marginal");
     require(std::isfinite(firefly_ratio) && (firefly_ratio == 0.0f || (firefly_ratio >= 1.0f && firefly_ratio <= 1e6f)),

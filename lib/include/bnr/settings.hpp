@@ -7,8 +7,18 @@ namespace bnr {
 
 // How the three colour channels draw from the blue-noise mask.
 enum class ChannelMode {
-    Shared,        // one mask value for R, G and B: luminance-like noise
+    Shared,        // one mask value for R, G and B: perfectly correlated, luminance-like noise
     Decorrelated,  // mask channels 0,1,2 (or toroidal offset copies of a 1-channel mask)
+    Matched,       // correlated as much as the frame's own noise is, per pixel: r estimated from the
+                   // spread of the means in the kernel, the channels' mask values mixed by a Gaussian
+                   // copula (bnr_math.h, correlated_mask_value). Keeps the luminance error variance.
+};
+
+// How the integrand's variance V_int is estimated from the filtered moments.
+enum class VarianceEstimate {
+    Pooled,       // sum f M2 - E^2 (the poster's): also counts the signal varying inside the kernel
+    WithinPixel,  // N/(N-1) sum f (M2 - M1^2): the pixels' own sample variances, blind to edges that
+                  // no G-buffer term sees; pooled at N < 2, where a pixel has no sample variance
 };
 
 // The distribution a mask value X (uniform on [0,1]) is sent through by the remap, with the
@@ -41,7 +51,8 @@ struct Settings {
     float sigma0 = 10.0f;
     float sigma_exponent = 0.5f;
     EdgeSettings edges;
-    ChannelMode channel_mode = ChannelMode::Shared;
+    ChannelMode channel_mode = ChannelMode::Matched;
+    VarianceEstimate variance_estimate = VarianceEstimate::WithinPixel;
     // Subtract from the remap variance the residual noise that the filtered mean already carries
     // (METHOD.md "honest variance"), so the output's error variance matches the MC error's.
     bool residual_variance_correction = true;
@@ -59,8 +70,8 @@ struct Settings {
     // measured better on most renders (docs/method.md "Fireflies"); 32 is the suggested value.
     float firefly_ratio = 0.0f;
 
-    // The poster's method as stated: sigma0 = 64, G-buffer terms only, no variance correction,
-    // the uniform marginal, no firefly isolation.
+    // The poster's method as stated: sigma0 = 64, G-buffer terms only, pooled variance without the
+    // residual correction, one shared mask value, the uniform marginal, no firefly isolation.
     static Settings poster();
 
     void validate() const;
