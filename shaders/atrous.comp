@@ -34,7 +34,7 @@ void main() {
     if (bq.a == STATE_ISOLATED) {  // a firefly keeps its own value (and takes nothing)
         imageStore(level_a_out, q, aq);
         imageStore(level_b_out, q, bq);
-        imageStore(level_c_out, q, imageLoad(level_c_in, q));
+        if (params.use_squared_means != 0) imageStore(level_c_out, q, imageLoad(level_c_in, q));
         return;
     }
 
@@ -44,7 +44,7 @@ void main() {
         if (!hole || bq.a > 0.0) {
             imageStore(level_a_out, q, aq);
             imageStore(level_b_out, q, bq);
-            imageStore(level_c_out, q, imageLoad(level_c_in, q));
+            if (params.use_squared_means != 0) imageStore(level_c_out, q, imageLoad(level_c_in, q));
             return;
         }
         taps = vec4(0.375, 0.25, 0.0625, 1.0);
@@ -88,7 +88,7 @@ void main() {
             float f = h[abs(dx)] * h[abs(dy)] * w;
             sum_mean += f * ap.rgb;
             sum_m2 += f * bp.rgb;
-            sum_c += f * imageLoad(level_c_in, p);
+            if (params.use_squared_means != 0) sum_c += f * imageLoad(level_c_in, p);
             sum_w += f;
             sum_kappa += f * f * ap.a;
         }
@@ -98,14 +98,14 @@ void main() {
         float fc = 1.0 - sum_w;
         imageStore(level_a_out, q, vec4(fc * aq.rgb + sum_mean, fc * fc * aq.a + sum_kappa));
         imageStore(level_b_out, q, vec4(fc * bq.rgb + sum_m2, STATE_VALID));
-        imageStore(level_c_out, q, fc * imageLoad(level_c_in, q) + sum_c);
+        if (params.use_squared_means != 0) imageStore(level_c_out, q, fc * imageLoad(level_c_in, q) + sum_c);
     } else if (sum_w > 0.0) {
         imageStore(level_a_out, q, vec4(sum_mean / sum_w, sum_kappa / (sum_w * sum_w)));
         imageStore(level_b_out, q, vec4(sum_m2 / sum_w, STATE_FILLED));
-        imageStore(level_c_out, q, sum_c / sum_w);
+        if (params.use_squared_means != 0) imageStore(level_c_out, q, sum_c / sum_w);
     } else {
         imageStore(level_a_out, q, aq);
         imageStore(level_b_out, q, bq);
-        imageStore(level_c_out, q, imageLoad(level_c_in, q));
+        if (params.use_squared_means != 0) imageStore(level_c_out, q, imageLoad(level_c_in, q));
     }
 }

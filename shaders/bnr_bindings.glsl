@@ -35,6 +35,7 @@ layout(push_constant) uniform Params {
     int use_host_mean;      // the host's mean replaces the filtered one in the remap
     float firefly_ratio;    // > 0: isolate fireflies (see bnr_math.h, is_firefly)
     int variance_within;    // 1: within-pixel variance where N >= 2, 0: pooled (bnr_math.h)
+    int use_squared_means;  // the levels filter image C (needed by matched channels or within variance)
 } params;
 
 const int EMISSION_OF_FRAME = 1;

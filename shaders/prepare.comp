@@ -108,7 +108,7 @@ void main() {
     float state = valid ? STATE_VALID : STATE_HOLE;
     if (valid && params.firefly_ratio > 0.0 && is_firefly(q, luminance(m1))) state = STATE_ISOLATED;
     imageStore(level_b_out, q, vec4(m2, state));
-    imageStore(level_c_out, q, squared_means_entry(m1));
+    if (params.use_squared_means != 0) imageStore(level_c_out, q, squared_means_entry(m1));
     imageStore(guide_out, q, vec4(normal, u));
     imageStore(aux_out, q, vec4(grad, kernel_variance(n_kernel, params.sigma0, params.sigma_exponent), n));
     if (params.use_position != 0) {

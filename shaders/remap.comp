@@ -52,7 +52,7 @@ void main() {
 
     vec4 a = imageLoad(level_a_in, q);
     vec4 b = imageLoad(level_b_in, q);
-    vec4 sq = imageLoad(level_c_in, q);
+    vec4 sq = params.use_squared_means != 0 ? imageLoad(level_c_in, q) : vec4(0.0);
     float n = imageLoad(aux_in, q).w;
     bool correct = params.variance_correction != 0;
     bool within = params.variance_within != 0;

@@ -51,8 +51,9 @@ struct PushParams {
     std::int32_t use_host_mean;    // the host's mean replaces the filtered one in the remap
     float firefly_ratio;           // Settings::firefly_ratio
     std::int32_t variance_within;  // Settings::variance_estimate == WithinPixel
+    std::int32_t use_squared_means;  // the levels filter the third image (matched or within)
 };
-static_assert(sizeof(PushParams) == 116, "PushParams must match the GLSL push constant block");
+static_assert(sizeof(PushParams) == 120, "PushParams must match the GLSL push constant block");
 
 struct Pipelines {
     VkDescriptorSetLayout set_layout = VK_NULL_HANDLE;

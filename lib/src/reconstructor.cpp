@@ -305,6 +305,8 @@ void Reconstructor::record(VkCommandBuffer cmd, const Inputs& in, const Outputs&
                      : settings.channel_mode == ChannelMode::Decorrelated ? 1
                                                                           : 2;
     p.variance_within = settings.variance_estimate == VarianceEstimate::WithinPixel ? 1 : 0;
+    // The third level image costs a load per tap: filter it only where something reads it.
+    p.use_squared_means = (p.variance_within != 0 || settings.channel_mode == ChannelMode::Matched) ? 1 : 0;
     p.variance_correction = settings.residual_variance_correction ? 1 : 0;
     p.mask_width = s.mask_w;
     p.mask_height = s.mask_h;

@@ -1,7 +1,8 @@
 // Benchmark (not a test): one reconstruction of a synthetic frame, median of several runs.
 //   bnr_bench_reconstruct [width height [spp...]]     default 1920 1080, N = 1 4 16 64
 // Reports the median wall time of Reconstructor::run (upload + all passes + download) and of the
-// upload/download alone (a run with sigma0 = 0: one identity level), so the passes' share shows.
+// upload/download alone (a run with sigma0 = 0: one identity level), so the passes' share shows,
+// and the run without the third level image (Shared channels + Pooled variance, which read none).
 #include <algorithm>
 #include <cmath>
 #include <chrono>
@@ -38,7 +39,8 @@ int main(int argc, char** argv) {
         auto ctx = bnr::Context::create();
         bnr::Reconstructor rec(ctx, static_cast<std::uint32_t>(w), static_cast<std::uint32_t>(h));
         std::printf("device: %s, %dx%d, median of 5 runs\n", ctx->device_name().c_str(), w, h);
-        std::printf("| N | sigma (px) | levels | run (ms) | upload+download, identity (ms) | passes (ms) |\n|---|---|---|---|---|---|\n");
+        std::printf("| N | sigma (px) | levels | run (ms) | upload+download, identity (ms) | passes (ms) | "
+                    "run, shared + pooled (ms) | passes, shared + pooled (ms) |\n|---|---|---|---|---|---|---|---|\n");
         for (int spp : spps) {
             bnr::synthetic::SceneSpec spec;
             spec.width = w;
@@ -56,8 +58,12 @@ int main(int argc, char** argv) {
             const bnr::PassPlan plan = bnr::plan_passes(s, spp);
             const double full = median_ms(rec, f, s, 5);
             const double base = median_ms(rec, f, identity, 5);
-            std::printf("| %d | %.2f | %d | %.1f | %.1f | %.1f |\n", spp, std::sqrt(plan.max_kernel_variance), plan.levels, full,
-                        base, full - base);
+            bnr::Settings two_images = s;
+            two_images.channel_mode = bnr::ChannelMode::Shared;
+            two_images.variance_estimate = bnr::VarianceEstimate::Pooled;
+            const double lean = median_ms(rec, f, two_images, 5);
+            std::printf("| %d | %.2f | %d | %.1f | %.1f | %.1f | %.1f | %.1f |\n", spp, std::sqrt(plan.max_kernel_variance),
+                        plan.levels, full, base, full - base, lean, lean - base);
         }
     } catch (const bnr::Error& e) {
         std::fprintf(stderr, "bnr: error: %s\n", e.what());
