@@ -135,6 +135,53 @@ bnr_cli_test(analyze_refuses_to_overwrite_input RC 2 REQUIRES cli_demo
        --spectrum-csv ${BNR_CLI_DEMO}/reference.exr
   REGEX "--spectrum-csv [^\n]*reference.exr is the same file as the input --reference")
 
+# The image statistics and the region outside_emitters, on a 16 x 16 scene with known numbers
+# (AnalysisCliFixture.WriteEmitterScene in tests/test_analysis.cpp): reference Y = 1, input Y = 1.25,
+# the image Y = 3 within 2 px (Chebyshev) of the emitter at (4, 4) (25 px, one of them (3, 3, -1)),
+# 1.5 elsewhere except 3 pixels (-0.5, 1.5, 1.5) (Y = 1.0748). Outside: 231 px,
+# mse = (228 * 0.25 + 3 * 0.0748^2) / 231, mean Y = (228 * 1.5 + 3 * 1.0748) / 231, 3 / 231 negative.
+set(BNR_CLI_EMIT ${BNR_CLI_DIR}/emitters)
+add_test(NAME cli.make_analyze_emitters COMMAND bnr_analysis_tests --gtest_filter=AnalysisCliFixture.WriteEmitterScene)
+set_tests_properties(cli.make_analyze_emitters PROPERTIES
+  LABELS "cli" FIXTURES_SETUP cli_analyze_emitters FIXTURES_REQUIRED cli_clean
+  ENVIRONMENT "BNR_ANALYZE_EMITTER_OUT=${BNR_CLI_EMIT}"
+  FAIL_REGULAR_EXPRESSION "SKIPPED|FAILED")
+bnr_cli_test(analyze_outside_emitters RC 0 REQUIRES cli_analyze_emitters
+  ARGS analyze --image ${BNR_CLI_EMIT}/image.exr --reference ${BNR_CLI_EMIT}/reference.exr
+       --input ${BNR_CLI_EMIT}/input.exr --gbuffer ${BNR_CLI_EMIT}/gbuffer.exr
+  REGEX "\"all\": {\n    \"image\": {\"mse\": 0.6091601[0-9]*, [^}]*\"pixels\": 256, \"mean_luminance\": 1.640373[0-9]*, \"negative_fraction\": 0.015625}.*\"input\": {[^}]*\"mean_luminance\": 1.25, \"negative_fraction\": 0}.*\"energy\": 0.3122987[0-9]*}.*\"flat\".*\"outside_emitters\": {\n    \"image\": {\"mse\": 0.2468259[0-9]*, [^}]*\"pixels\": 231, \"mean_luminance\": 1.494477[0-9]*, \"negative_fraction\": 0.01298701[0-9]*}.*\"energy\": 0.1955823[0-9]*}")
+bnr_cli_test(analyze_outside_emitters_radius RC 0 REQUIRES cli_analyze_emitters
+  ARGS analyze --image ${BNR_CLI_EMIT}/image.exr --reference ${BNR_CLI_EMIT}/reference.exr
+       --gbuffer ${BNR_CLI_EMIT}/gbuffer.exr --emitter-radius 0
+  REGEX "\"outside_emitters\": {\n    \"image\": {[^}]*\"pixels\": 255, ")
+# Several images: mean_luminance and negative_fraction are averaged, energy uses the average.
+bnr_cli_test(analyze_outside_emitters_seeds RC 0 REQUIRES cli_analyze_emitters
+  ARGS analyze --image ${BNR_CLI_EMIT}/image.exr --image ${BNR_CLI_EMIT}/input.exr
+       --reference ${BNR_CLI_EMIT}/reference.exr --input ${BNR_CLI_EMIT}/input.exr
+  REGEX "\"all\": {\n    \"image\": {[^}]*\"mean_luminance\": 1.445186[0-9]*, \"negative_fraction\": 0.0078125}.*\"energy\": 0.1561493[0-9]*}")
+bnr_cli_test(analyze_emission_without_normal_depth RC 0 REQUIRES cli_analyze_emitters
+  ARGS analyze --image ${BNR_CLI_EMIT}/image.exr --reference ${BNR_CLI_EMIT}/reference.exr
+       --gbuffer ${BNR_CLI_EMIT}/gbuffer_emission_only.exr
+  REGEX "\"outside_emitters\": {\n    \"image\": {\"mse\": 0.2468259.*warning: [^\n]*no normal and depth channels: no regions 'edge' and 'flat'"
+  NOT_REGEX "\"edge\"")
+bnr_cli_test(analyze_gbuffer_without_emission RC 0 REQUIRES cli_analyze_emitters
+  ARGS analyze --image ${BNR_CLI_EMIT}/image.exr --reference ${BNR_CLI_EMIT}/reference.exr
+       --gbuffer ${BNR_CLI_EMIT}/gbuffer_no_emission.exr
+  REGEX "\"flat\": {"
+  NOT_REGEX "outside_emitters|warning")
+bnr_cli_test(analyze_emission_incomplete RC 1 REQUIRES cli_analyze_emitters
+  ARGS analyze --image ${BNR_CLI_EMIT}/image.exr --reference ${BNR_CLI_EMIT}/reference.exr
+       --gbuffer ${BNR_CLI_EMIT}/gbuffer_emission_r.exr
+  REGEX "bnr: error: [^\n]*gbuffer_emission_r.exr: incomplete emission channels: has emission.R [^\n]*needs emission.R, emission.G and emission.B \\(missing emission.G, emission.B\\)")
+bnr_cli_test(analyze_gbuffer_without_regions RC 1 REQUIRES cli_analyze_emitters
+  ARGS analyze --image ${BNR_CLI_EMIT}/image.exr --reference ${BNR_CLI_EMIT}/reference.exr
+       --gbuffer ${BNR_CLI_EMIT}/input.exr
+  REGEX "missing channels for roles normal, depth.*or emission.R, emission.G, emission.B for outside_emitters")
+bnr_cli_test(analyze_emitter_radius_range RC 2 REQUIRES cli_analyze_emitters
+  ARGS analyze --image ${BNR_CLI_EMIT}/image.exr --reference ${BNR_CLI_EMIT}/reference.exr
+       --gbuffer ${BNR_CLI_EMIT}/gbuffer.exr --emitter-radius 65
+  REGEX "--emitter-radius must be [^\n]*in \\[0, 64\\], got 65")
+
 bnr_cli_test(reconstruct_poster_options RC 0 REQUIRES cli_demo
   ARGS reconstruct --input ${BNR_CLI_DEMO}/input_4.exr --gbuffer ${BNR_CLI_DEMO}/gbuffer.exr --spp 4
        --settings poster --sigma0 16 --channel-mode decorrelated --no-variance-correction --mask-offset 3,-5 --marginal power

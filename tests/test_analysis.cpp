@@ -7,15 +7,19 @@
 #include <complex>
 #include <cstddef>
 #include <cstdint>
+#include <cstdlib>
+#include <filesystem>
 #include <iostream>
 #include <limits>
 #include <numbers>
+#include <string>
 #include <utility>
 #include <vector>
 
 #include "bnr/analysis/metrics.hpp"
 #include "bnr/error.hpp"
 #include "bnr/image.hpp"
+#include "bnr/io/exr.hpp"
 #include "bnr/mask.hpp"
 
 using bnr::ImageF;
@@ -740,4 +744,209 @@ TEST(AnalysisAnalyze, SpectrumPlot) {
     EXPECT_GT(black, 300u);  // the axes
     expect_throws_invalid_argument([&] { ba::plot_radial_spectra({}, 64, 10, 10); });
     expect_throws_invalid_argument([&] { ba::plot_radial_spectra({}, 48, 320, 200); });
+}
+
+// ---- Image statistics, the emitter region (regions.cpp) ------------------------------------------------
+
+TEST(AnalysisImageStats, MeanLuminanceAndNegativesOfRgb) {
+    // 3 x 2, RGB: Y = 0.2126 R + 0.7152 G + 0.0722 B per pixel, negatives in R, G and B.
+    ImageF img(3, 2, 3);
+    const float px[6][3] = {{1, 1, 1}, {2, 0, 0}, {0, 4, 0}, {-1, 1, 1}, {1, -0.5f, 1}, {0.5f, 0.5f, -2}};
+    for (int p = 0; p < 6; ++p)
+        for (int c = 0; c < 3; ++c) img.data[static_cast<std::size_t>(p) * 3 + static_cast<std::size_t>(c)] = px[p][c];
+    auto y = [&](int p) { return 0.2126 * px[p][0] + 0.7152 * px[p][1] + 0.0722 * px[p][2]; };
+    double sum = 0.0;
+    for (int p = 0; p < 6; ++p) sum += y(p);
+    const ba::ImageStats s = ba::image_stats(img);
+    EXPECT_EQ(s.pixels, 6u);
+    EXPECT_NEAR(s.mean_luminance, sum / 6.0, 1e-12);
+    EXPECT_NEAR(s.mean_luminance, (1.0 + 0.4252 + 2.8608 + 0.5748 - 0.0728 + 0.3195) / 6.0, 1e-12);
+    EXPECT_DOUBLE_EQ(s.negative_fraction, 0.5);  // pixels 3, 4, 5
+
+    // A region: pixels 0, 2 and 5 (one negative).
+    ImageF region(3, 2, 1, 0.0f);
+    region.data[0] = region.data[2] = region.data[5] = 1.0f;
+    region.data[3] = 0.5f;  // not > 0.5: outside
+    const ba::ImageStats r = ba::image_stats(img, &region);
+    EXPECT_EQ(r.pixels, 3u);
+    EXPECT_NEAR(r.mean_luminance, (y(0) + y(2) + y(5)) / 3.0, 1e-12);
+    EXPECT_DOUBLE_EQ(r.negative_fraction, 1.0 / 3.0);
+
+    // A fourth channel (alpha) is ignored, for the luminance and for the negatives.
+    ImageF rgba(3, 2, 4);
+    for (int p = 0; p < 6; ++p) {
+        for (int c = 0; c < 3; ++c) rgba.data[static_cast<std::size_t>(p) * 4 + static_cast<std::size_t>(c)] = px[p][c];
+        rgba.data[static_cast<std::size_t>(p) * 4 + 3] = -5.0f;
+    }
+    const ba::ImageStats a = ba::image_stats(rgba);
+    EXPECT_NEAR(a.mean_luminance, s.mean_luminance, 1e-12);
+    EXPECT_DOUBLE_EQ(a.negative_fraction, 0.5);
+
+    // Empty region: NaN, no pixels.
+    const ImageF none(3, 2, 1, 0.0f);
+    const ba::ImageStats e = ba::image_stats(img, &none);
+    EXPECT_EQ(e.pixels, 0u);
+    EXPECT_TRUE(std::isnan(e.mean_luminance));
+    EXPECT_TRUE(std::isnan(e.negative_fraction));
+}
+
+TEST(AnalysisImageStats, LuminanceImagesAveragesAndBadInput) {
+    ImageF y(4, 1, 1);
+    y.data = {1.0f, -2.0f, 3.0f, 0.0f};  // 0 is not negative
+    const ba::ImageStats s = ba::image_stats(y);
+    EXPECT_DOUBLE_EQ(s.mean_luminance, 0.5);
+    EXPECT_DOUBLE_EQ(s.negative_fraction, 0.25);
+
+    ba::ImageStats a, b;
+    a.mean_luminance = 1.0;
+    b.mean_luminance = 2.0;
+    a.negative_fraction = 0.0;
+    b.negative_fraction = 0.5;
+    a.pixels = b.pixels = 9;
+    const ba::ImageStats av = ba::average_stats({a, b});
+    EXPECT_DOUBLE_EQ(av.mean_luminance, 1.5);
+    EXPECT_DOUBLE_EQ(av.negative_fraction, 0.25);
+    EXPECT_EQ(av.pixels, 9u);
+    expect_throws_invalid_argument([] { ba::average_stats({}); });
+
+    expect_throws_invalid_input([] { ba::image_stats(ImageF(4, 4, 2, 1.0f)); });
+    expect_throws_invalid_input([] { ba::image_stats(ImageF()); });
+    ImageF nan = y;
+    nan.data[2] = std::numeric_limits<float>::quiet_NaN();
+    expect_throws_invalid_input([&] { ba::image_stats(nan); });
+    const ImageF wrong(4, 2, 1, 1.0f);
+    expect_throws_invalid_input([&] { ba::image_stats(y, &wrong); });
+}
+
+TEST(AnalysisEmitters, ChebyshevSquareAroundEmittingPixels) {
+    const int w = 11, h = 9;
+    ImageF em(w, h, 3, 0.0f);
+    auto set = [&](int x, int y, float r, float g, float b) {
+        em.at(x, y, 0) = r;
+        em.at(x, y, 1) = g;
+        em.at(x, y, 2) = b;
+    };
+    set(5, 4, 0.0f, 0.0f, 2.0f);   // Y = 0.1444 > 0: emits
+    set(9, 0, -1.0f, 0.0f, 0.0f);  // Y < 0: does not emit
+    set(0, 8, 1.0f, -1.0f, 0.0f);  // Y = 0.2126 - 0.7152 < 0: does not emit
+    const ImageF m = ba::outside_emitters_mask(em);  // radius 2
+    ASSERT_EQ(m.channels, 1);
+    std::size_t outside = 0;
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            const bool near = std::max(std::abs(x - 5), std::abs(y - 4)) <= 2;
+            EXPECT_EQ(m.at(x, y, 0), near ? 0.0f : 1.0f) << "pixel " << x << ", " << y;
+            outside += m.at(x, y, 0) > 0.5f ? 1 : 0;
+        }
+    EXPECT_EQ(outside, static_cast<std::size_t>(w * h - 25));
+    // The corner (3, 2) is at Chebyshev distance 2 (Euclidean 2.83): near; (2, 4) at 3: outside.
+    EXPECT_EQ(m.at(3, 2, 0), 0.0f);
+    EXPECT_EQ(m.at(2, 4, 0), 1.0f);
+
+    // Radius 0: only the emitting pixel; radius 3 grows the square to 7 x 7.
+    const ImageF m0 = ba::outside_emitters_mask(em, 0);
+    const ImageF m3 = ba::outside_emitters_mask(em, 3);
+    std::size_t out0 = 0, out3 = 0;
+    for (std::size_t i = 0; i < m0.data.size(); ++i) {
+        out0 += m0.data[i] > 0.5f ? 1 : 0;
+        out3 += m3.data[i] > 0.5f ? 1 : 0;
+    }
+    EXPECT_EQ(out0, static_cast<std::size_t>(w * h - 1));
+    EXPECT_EQ(m0.at(5, 4, 0), 0.0f);
+    EXPECT_EQ(out3, static_cast<std::size_t>(w * h - 49));
+
+    // An emitter at the corner: the square is cut by the border (3 x 3 inside the image).
+    ImageF corner(w, h, 1, 0.0f);
+    corner.at(0, 0, 0) = 0.5f;
+    const ImageF mc = ba::outside_emitters_mask(corner, 2);
+    std::size_t outc = 0;
+    for (float v : mc.data) outc += v > 0.5f ? 1 : 0;
+    EXPECT_EQ(outc, static_cast<std::size_t>(w * h - 9));
+    // Nothing emits: every pixel is outside.
+    const ImageF dark = ba::outside_emitters_mask(ImageF(w, h, 3, 0.0f));
+    for (float v : dark.data) ASSERT_EQ(v, 1.0f);
+
+    expect_throws_invalid_argument([&] { ba::outside_emitters_mask(em, -1); });
+    expect_throws_invalid_input([&] { ba::outside_emitters_mask(ImageF(w, h, 2, 1.0f)); });
+    ImageF bad = em;
+    bad.at(1, 1, 1) = std::numeric_limits<float>::infinity();
+    expect_throws_invalid_input([&] { ba::outside_emitters_mask(bad); });
+}
+
+TEST(AnalysisEmitters, OutsideMseAndStatisticsOfAKnownScene) {
+    // 16 x 16, reference Y = 1, one emitter at (4, 4): the 5 x 5 square around it (25 px) has error 2,
+    // the 231 pixels outside it have error 0.5, except three with error -0.25.
+    const int w = 16, h = 16;
+    ImageF em(w, h, 3, 0.0f);
+    for (int c = 0; c < 3; ++c) em.at(4, 4, c) = 1.0f;
+    const ImageF outside = ba::outside_emitters_mask(em, 2);
+    const ImageF ref(w, h, 1, 1.0f);
+    ImageF img(w, h, 1, 1.5f);
+    for (int y = 2; y <= 6; ++y)
+        for (int x = 2; x <= 6; ++x) img.at(x, y, 0) = 3.0f;
+    img.at(10, 0, 0) = img.at(11, 0, 0) = img.at(15, 15, 0) = 0.75f;
+    const ba::ErrorMetrics m = ba::error_metrics(img, ref, &outside);
+    EXPECT_EQ(m.pixels, 231u);
+    EXPECT_NEAR(m.mse, (228 * 0.25 + 3 * 0.0625) / 231.0, 1e-9);
+    const ba::ErrorMetrics all = ba::error_metrics(img, ref);
+    EXPECT_NEAR(all.mse, (228 * 0.25 + 3 * 0.0625 + 25 * 4.0) / 256.0, 1e-9);
+    const ba::ImageStats s = ba::image_stats(img, &outside);
+    EXPECT_NEAR(s.mean_luminance, (228 * 1.5 + 3 * 0.75) / 231.0, 1e-12);
+    EXPECT_EQ(s.negative_fraction, 0.0);
+    // The energy of the image against an input of Y = 1.25 everywhere: mean Y / 1.25 - 1.
+    const ba::ImageStats si = ba::image_stats(img), sc = ba::image_stats(ImageF(w, h, 1, 1.25f));
+    EXPECT_NEAR(si.mean_luminance / sc.mean_luminance - 1.0, (228 * 1.5 + 3 * 0.75 + 25 * 3.0) / 256.0 / 1.25 - 1.0,
+                1e-12);
+}
+
+// With BNR_ANALYZE_EMITTER_OUT (a folder) set, writes the 16 x 16 scene of the CLI tests of
+// `bnr analyze` with an emitter (tests/cli_tests.cmake): reference.exr (grey 1), input.exr (grey
+// 1.25), image.exr (grey 3 within 2 px of the emitter at (4, 4), 1.5 elsewhere; (4, 4) is (3, 3, -1)
+// and (10..12, 0) are (-0.5, 1.5, 1.5)), and the G-buffers gbuffer.exr (normal, depth, emission:
+// (1, 1, 1) at (4, 4), (-1, 0, 0) at (12, 12), which does not emit), gbuffer_emission_only.exr (the
+// emission alone), gbuffer_emission_r.exr (normal, depth, emission.R only) and
+// gbuffer_no_emission.exr (normal, depth). Skipped otherwise.
+TEST(AnalysisCliFixture, WriteEmitterScene) {
+    const char* out = std::getenv("BNR_ANALYZE_EMITTER_OUT");
+    if (!out) GTEST_SKIP() << "only used by the CLI tests";
+    const std::string dir = out;
+    std::filesystem::create_directories(dir);
+    const int w = 16, h = 16;
+    auto grey = [&](float v) {
+        ImageF im(w, h, 3, v);
+        return im;
+    };
+    auto write = [&](const std::string& name, const ImageF& im, const std::vector<std::string>& names) {
+        bnr::io::ExrImage ex;
+        ex.add(im, names);
+        bnr::io::write_exr(dir + "/" + name, ex);
+    };
+    write("reference.exr", grey(1.0f), {"R", "G", "B"});
+    write("input.exr", grey(1.25f), {"R", "G", "B"});
+    ImageF img = grey(1.5f);
+    for (int y = 2; y <= 6; ++y)
+        for (int x = 2; x <= 6; ++x)
+            for (int c = 0; c < 3; ++c) img.at(x, y, c) = 3.0f;
+    img.at(4, 4, 2) = -1.0f;
+    for (int x = 10; x <= 12; ++x) img.at(x, 0, 0) = -0.5f;
+    write("image.exr", img, {"R", "G", "B"});
+
+    ImageF normal(w, h, 3, 0.0f), depth(w, h, 1, 1.0f), em(w, h, 3, 0.0f);
+    for (std::size_t p = 0; p < normal.pixel_count(); ++p) normal.data[p * 3 + 2] = 1.0f;
+    for (int c = 0; c < 3; ++c) em.at(4, 4, c) = 1.0f;
+    em.at(12, 12, 0) = -1.0f;
+    ImageF em_r(w, h, 1, 0.0f);
+    em_r.at(4, 4, 0) = 1.0f;
+    bnr::io::ExrImage full, only, red, none;
+    for (bnr::io::ExrImage* ex : {&full, &red, &none}) {
+        ex->add(normal, {"normal.X", "normal.Y", "normal.Z"});
+        ex->add(depth, {"depth"});
+    }
+    full.add(em, {"emission.R", "emission.G", "emission.B"});
+    only.add(em, {"emission.R", "emission.G", "emission.B"});
+    red.add(em_r, {"emission.R"});
+    bnr::io::write_exr(dir + "/gbuffer.exr", full);
+    bnr::io::write_exr(dir + "/gbuffer_emission_only.exr", only);
+    bnr::io::write_exr(dir + "/gbuffer_emission_r.exr", red);
+    bnr::io::write_exr(dir + "/gbuffer_no_emission.exr", none);
 }

@@ -1,4 +1,6 @@
 // bnr analyze: the error metrics of an image against a reference (and of the MC input, with ratios).
+#include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <iostream>
 #include <limits>
@@ -24,6 +26,7 @@ struct Options {
     double spp = 0.0;
     bool spp_given = false;
     int edge_radius = 3;
+    int emitter_radius = 2;
     bool quiet = false;
 };
 
@@ -68,24 +71,54 @@ void check_match(const ImageF& a, const std::string& pa, const ImageF& b, const 
                                                  " has " + (b.channels == 3 ? "R,G,B" : "Y only"));
 }
 
-std::string ratio_json(const analysis::ErrorMetrics& a, const analysis::ErrorMetrics& b) {
+// The ratios image / input; "energy" is the signed relative change of the mean luminance,
+// mean_luminance(image) / mean_luminance(input) - 1, not a ratio.
+std::string ratio_json(const analysis::ErrorMetrics& a, const analysis::ErrorMetrics& b, const analysis::ImageStats& sa,
+                       const analysis::ImageStats& sb) {
     std::ostringstream s;
     s << "{\"mse\": " << json_number(ratio(a.mse, b.mse)) << ", \"pmse_s1\": " << json_number(ratio(a.pmse_s1, b.pmse_s1))
       << ", \"pmse_s1_48\": " << json_number(ratio(a.pmse_s1_48, b.pmse_s1_48))
       << ", \"pmse_s2\": " << json_number(ratio(a.pmse_s2, b.pmse_s2))
       << ", \"lf_010\": " << json_number(ratio(a.lf_010, b.lf_010))
       << ", \"lf_025\": " << json_number(ratio(a.lf_025, b.lf_025))
-      << ", \"hf_lf_db\": " << json_number(a.hf_lf_db - b.hf_lf_db) << "}";
+      << ", \"hf_lf_db\": " << json_number(a.hf_lf_db - b.hf_lf_db)
+      << ", \"energy\": " << json_number(ratio(sa.mean_luminance, sb.mean_luminance) - 1.0) << "}";
     return s.str();
 }
 
-// metrics_json(m) with the whitened LF added when it was computed.
-std::string metrics_with_wlf(const analysis::ErrorMetrics& m, double wlf, bool have_wlf) {
+// metrics_json(m) with the image's own statistics and, when it was computed, the whitened LF added.
+std::string metrics_with_wlf(const analysis::ErrorMetrics& m, const analysis::ImageStats& st, double wlf,
+                             bool have_wlf) {
     std::string s = metrics_json(m);
-    if (have_wlf && !s.empty() && s.back() == '}') {
-        s.pop_back();
-        s += ", \"wlf\": " + json_number(wlf) + "}";
+    if (s.empty() || s.back() != '}') return s;
+    s.pop_back();
+    s += ", \"mean_luminance\": " + json_number(st.mean_luminance) +
+         ", \"negative_fraction\": " + json_number(st.negative_fraction);
+    if (have_wlf) s += ", \"wlf\": " + json_number(wlf);
+    return s + "}";
+}
+
+// Channels that look like an emission (emission.X, <prefix>.emit.X, ...; not second moments): used
+// to report an incomplete set instead of silently leaving out the region outside_emitters.
+std::vector<std::string> emission_like_channels(const io::ExrImage& exr) {
+    std::vector<std::string> found;
+    for (const std::string& name : exr.channel_names()) {
+        std::string l = name;
+        std::transform(l.begin(), l.end(), l.begin(), [](unsigned char ch) { return static_cast<char>(std::tolower(ch)); });
+        if (l.rfind("m2.", 0) == 0 || l.rfind("m2_", 0) == 0) continue;
+        const std::size_t dot = l.rfind('.');
+        if (dot == std::string::npos || dot == 0) continue;
+        const std::string stem = l.substr(0, dot);
+        const std::size_t d2 = stem.rfind('.');
+        const std::string last = d2 == std::string::npos ? stem : stem.substr(d2 + 1);
+        if (last == "emission" || last == "emit" || last == "emitted") found.push_back(name);
     }
+    return found;
+}
+
+std::string join_names(const std::vector<std::string>& names) {
+    std::string s;
+    for (const std::string& n : names) s += (s.empty() ? "" : ", ") + n;
     return s;
 }
 
@@ -97,6 +130,7 @@ std::string join_paths(const std::vector<std::string>& paths) {
 
 void run(const Options& o) {
     check_range("--edge-radius", o.edge_radius, 0, 64);
+    check_range("--emitter-radius", o.emitter_radius, 0, 64);
     if (o.spp_given) check_range("--spp", o.spp, 1, 1e9);
     NamedPaths inputs = {{"--reference", o.reference}, {"--input", o.input}, {"--gbuffer", o.gbuffer}};
     for (const std::string& p : o.images) inputs.push_back({"--image", p});
@@ -153,37 +187,75 @@ void run(const Options& o) {
         }
     }
 
-    // Regions: the whole image, and with --gbuffer the edge pixels (G-buffer discontinuity within
-    // --edge-radius pixels) and the flat rest.
+    // Regions: the whole image; with --gbuffer normal and depth the edge pixels (G-buffer
+    // discontinuity within --edge-radius pixels) and the flat rest; with --gbuffer converged emission
+    // (emission.R/G/B) the pixels farther than --emitter-radius (Chebyshev) from any emitting pixel.
     std::vector<std::pair<std::string, const ImageF*>> regions = {{"all", nullptr}};
-    ImageF edge, flat;
+    ImageF edge, flat, outside;
     if (!o.gbuffer.empty()) {
         const io::ExrImage gb = io::read_exr(o.gbuffer);
-        const std::vector<io::LayoutFile> files = {{o.gbuffer, io::FileKind::GBuffer, &gb}};
-        io::LayoutOptions lo;
-        lo.required = {io::Role::Normal, io::Role::Depth};
-        const io::Layout layout = io::resolve_layout(files, lo);
-        const ImageF n = io::gather(files, layout, io::Role::Normal, 3);
-        const ImageF d = io::gather(files, layout, io::Role::Depth, 1);
-        if (n.width != reference.width || n.height != reference.height)
+        if (gb.width != reference.width || gb.height != reference.height)
             throw Error(ErrorCode::InvalidInput, "size mismatch: " + o.reference + " is " +
                                                      std::to_string(reference.width) + " x " +
                                                      std::to_string(reference.height) + " but " + o.gbuffer + " is " +
-                                                     std::to_string(n.width) + " x " + std::to_string(n.height));
-        ImageF nd(n.width, n.height, 4);
-        for (std::size_t i = 0; i < nd.pixel_count(); ++i) {
-            for (int c = 0; c < 3; ++c) nd.data[i * 4 + static_cast<std::size_t>(c)] = n.data[i * 3 + static_cast<std::size_t>(c)];
-            nd.data[i * 4 + 3] = d.data[i];
+                                                     std::to_string(gb.width) + " x " + std::to_string(gb.height));
+        const std::vector<io::LayoutFile> files = {{o.gbuffer, io::FileKind::GBuffer, &gb}};
+        io::LayoutOptions lo;
+        lo.required = {};
+        io::Layout layout = io::resolve_layout(files, lo);
+        const bool have_emission = layout.has(io::Role::ConvergedEmission);
+        if (!have_emission) {
+            const std::vector<std::string> partial = emission_like_channels(gb);
+            if (!partial.empty()) {
+                std::vector<std::string> missing;
+                for (const char* n : {"emission.R", "emission.G", "emission.B"})
+                    if (!gb.has(n)) missing.push_back(n);
+                throw Error(ErrorCode::InvalidInput,
+                            o.gbuffer + ": incomplete emission channels: has " + join_names(partial) +
+                                " but the region outside_emitters needs emission.R, emission.G and emission.B" +
+                                (missing.empty() ? std::string() : " (missing " + join_names(missing) + ")") +
+                                "; the file has " + join_names(gb.channel_names()));
+            }
+            // Without emission, normal and depth are required (the message names what is missing).
+            lo.required = {io::Role::Normal, io::Role::Depth};
+            try {
+                layout = io::resolve_layout(files, lo);
+            } catch (const Error& e) {
+                throw Error(e.code(), std::string(e.what()) +
+                                          "\n  (--gbuffer needs normal and depth for the regions edge and flat, "
+                                          "or emission.R, emission.G, emission.B for outside_emitters)");
+            }
         }
-        try {
-            edge = analysis::edge_mask(nd, o.edge_radius);
-        } catch (const Error& e) {
-            throw Error(e.code(), o.gbuffer + ": " + e.what());
+        if (layout.has(io::Role::Normal) && layout.has(io::Role::Depth)) {
+            const ImageF n = io::gather(files, layout, io::Role::Normal, 3);
+            const ImageF d = io::gather(files, layout, io::Role::Depth, 1);
+            ImageF nd(n.width, n.height, 4);
+            for (std::size_t i = 0; i < nd.pixel_count(); ++i) {
+                for (int c = 0; c < 3; ++c) nd.data[i * 4 + static_cast<std::size_t>(c)] = n.data[i * 3 + static_cast<std::size_t>(c)];
+                nd.data[i * 4 + 3] = d.data[i];
+            }
+            try {
+                edge = analysis::edge_mask(nd, o.edge_radius);
+            } catch (const Error& e) {
+                throw Error(e.code(), o.gbuffer + ": " + e.what());
+            }
+            flat = edge;
+            for (float& v : flat.data) v = v > 0.5f ? 0.0f : 1.0f;
+            regions.push_back({"edge", &edge});
+            regions.push_back({"flat", &flat});
+        } else {
+            warn(o.gbuffer + ": no " + (layout.has(io::Role::Normal) ? "depth" : layout.has(io::Role::Depth) ? "normal" : "normal and depth") +
+                 " channels: no regions 'edge' and 'flat', only 'outside_emitters'");
         }
-        flat = edge;
-        for (float& v : flat.data) v = v > 0.5f ? 0.0f : 1.0f;
-        regions.push_back({"edge", &edge});
-        regions.push_back({"flat", &flat});
+        if (have_emission) {
+            const ImageF em = io::gather(files, layout, io::Role::ConvergedEmission, 3);
+            try {
+                outside = analysis::outside_emitters_mask(em, o.emitter_radius);
+            } catch (const Error& e) {
+                throw Error(e.code(), o.gbuffer + ": " + e.what());
+            }
+            regions.push_back({"outside_emitters", &outside});
+        }
     }
 
     std::ostringstream js;
@@ -195,12 +267,17 @@ void run(const Options& o) {
         std::vector<analysis::ErrorMetrics> per;
         for (const ImageF& e : errors) per.push_back(analysis::error_metrics(e, ImageF(e.width, e.height, 1, 0.0f), region));
         const analysis::ErrorMetrics mi = analysis::average(per);
-        js << ",\n  \"" << name << "\": {\n    \"image\": " << metrics_with_wlf(mi, wlf_image, have_wlf);
+        // The images' own statistics, averaged over the images like every other metric.
+        std::vector<analysis::ImageStats> per_stats;
+        for (const ImageF& im : images) per_stats.push_back(analysis::image_stats(im, region));
+        const analysis::ImageStats si = analysis::average_stats(per_stats);
+        js << ",\n  \"" << name << "\": {\n    \"image\": " << metrics_with_wlf(mi, si, wlf_image, have_wlf);
         analysis::ErrorMetrics mc;
         if (have_input) {
             mc = analysis::error_metrics(input_error, ImageF(input_error.width, input_error.height, 1, 0.0f), region);
-            js << ",\n    \"input\": " << metrics_with_wlf(mc, wlf_input, have_wlf) << ",\n    \"ratio\": ";
-            std::string r = ratio_json(mi, mc);
+            const analysis::ImageStats sc = analysis::image_stats(input, region);
+            js << ",\n    \"input\": " << metrics_with_wlf(mc, sc, wlf_input, have_wlf) << ",\n    \"ratio\": ";
+            std::string r = ratio_json(mi, mc, si, sc);
             if (have_wlf) {
                 r.pop_back();
                 r += ", \"wlf\": " + json_number(ratio(wlf_image, wlf_input)) + "}";
@@ -280,8 +357,13 @@ void add_analyze(CLI::App& app) {
     sub->add_option("--reference", o->reference, "The converged reference (EXR, R,G,B or Y)")->required();
     sub->add_option("--input", o->input, "The plain MC input: its metrics and the ratios image / input are added");
     sub->add_option("--gbuffer", o->gbuffer,
-                    "G-buffer EXR (normal, depth): adds the regions 'edge' and 'flat' beside 'all'");
+                    "G-buffer EXR: normal and depth add the regions 'edge' and 'flat', converged emission "
+                    "(emission.R/G/B) adds 'outside_emitters', beside 'all'");
     sub->add_option("--edge-radius", o->edge_radius, "Edge region: pixels within this distance of a G-buffer edge")
+        ->capture_default_str();
+    sub->add_option("--emitter-radius", o->emitter_radius,
+                    "Region outside_emitters: the pixels farther than this (Chebyshev distance, pixels) from "
+                    "any pixel whose G-buffer emission luminance is > 0")
         ->capture_default_str();
     CLI::Option* spp = sub->add_option("--spp", o->spp,
                                        "The images' sample count N: with second moments m2.R,G,B in the reference, "

@@ -7,6 +7,7 @@ add_library(bnr_analysis STATIC
   src/metrics.cpp
   src/edge.cpp
   src/report.cpp
+  src/regions.cpp
 )
 add_library(bnr::analysis ALIAS bnr_analysis)
 target_include_directories(bnr_analysis PUBLIC

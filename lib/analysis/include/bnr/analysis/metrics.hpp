@@ -173,6 +173,37 @@ struct ErrorMetrics {
 // hf_lf_db for white noise ~ 10 log10(0.804 / 0.196) ~ 6.1 dB; larger is bluer.
 ErrorMetrics error_metrics(const ImageF& image, const ImageF& reference, const ImageF* region = nullptr);
 
+// ---- Image statistics and the emitter region (regions.cpp) ---------------------------------------------
+
+// Statistics of an image itself (not of its error), over a region (1 channel, same size, a pixel is
+// inside when its value > 0.5; all pixels without one):
+//   mean_luminance     mean over the region of Y = 0.2126 R + 0.7152 G + 0.0722 B (channels 0..2 of
+//                      an image with >= 3 channels, further channels ignored; a 1-channel image is
+//                      taken as Y itself), accumulated in double from the float values;
+//   negative_fraction  share of the region's pixels with R < 0, G < 0 or B < 0 (any of channels
+//                      0..2; a 1-channel image: Y < 0).
+// 2-channel images, non-finite values and a region of another size throw InvalidInput. An empty
+// region gives pixels = 0 and NaN for both.
+struct ImageStats {
+    double mean_luminance = 0.0;
+    double negative_fraction = 0.0;
+    std::size_t pixels = 0;
+};
+ImageStats image_stats(const ImageF& image, const ImageF* region = nullptr);
+
+// The field-wise mean of several ImageStats (pixels: the first one's). Throws InvalidArgument for an
+// empty list.
+ImageStats average_stats(const std::vector<ImageStats>& stats);
+
+// The region "outside the emitters": 1 (inside the region) at every pixel farther than `radius`
+// pixels in Chebyshev distance (max(|dx|, |dy|) > radius) from every emitting pixel, else 0. A pixel
+// emits when the luminance of its emission is > 0: Y = 0.2126 R + 0.7152 G + 0.0722 B (computed in
+// double) of channels 0..2 of an image with >= 3 channels, or the value of a 1-channel image; a
+// negative or zero emission does not count. Pixels beyond the image border never emit. radius >= 0
+// (0: only the emitting pixels themselves are left out); negative throws InvalidArgument. 2-channel
+// or non-finite emission throws InvalidInput. 1-channel result.
+ImageF outside_emitters_mask(const ImageF& emission, int radius = 2);
+
 // ---- Several images, bias, plots (report.cpp) ---------------------------------------------------------
 
 // The signed luminance error e = Y(image) - Y(reference), exactly as error_metrics computes it
