@@ -295,12 +295,16 @@ BNR_FN real normal_cdf(real x) {
 // Phi(sqrt(g) z_shared + sqrt(1 - g) z_own), z = Phi^-1 of two independent blue-noise values, with
 // g = 2 sin(pi r / 6) so that the uniform values correlate by r (Pearson). It stays uniform on
 // [0, 1] and a mix of two blue-noise fields, so the remap's variance and spectrum are kept.
-BNR_FN real correlated_mask_value(real x_shared, real x_own, real r) {
+// The result is clamped to the mask's own range [1/(2n), 1 - 1/(2n)] (n texels): the sum can reach
+// further into the tails than any texel, and the power marginal's largest values grow without bound
+// there (a remap of a mean 1000x below its deviation would otherwise make a new firefly).
+BNR_FN real correlated_mask_value(real x_shared, real x_own, real r, real n_values) {
     if (r >= real(1.0)) return x_shared;
     if (r <= real(0.0)) return x_own;
     real g = real(2.0) * sin(real(0.5235987755982988) * r);
     real z = sqrt(g) * normal_quantile(x_shared) + sqrt(real(1.0) - g) * normal_quantile(x_own);
-    return normal_cdf(z);
+    real lo = real(0.5) / n_values;
+    return minr(maxr(normal_cdf(z), lo), real(1.0) - lo);
 }
 
 // P~ = E + (X - 1/2) sqrt(12) sqrt(Var): X uniform on [0,1] has mean 1/2 and variance 1/12.

@@ -43,7 +43,7 @@ float mask_copy(ivec2 q, int i) {
 float mask_for_channel(ivec2 q, int c, float r) {
     if (params.channel_mode == CHANNELS_SHARED) return mask_copy(q, 0);
     if (params.channel_mode == CHANNELS_DECORRELATED) return mask_copy(q, c);
-    return correlated_mask_value(mask_copy(q, 3), mask_copy(q, c), r);
+    return correlated_mask_value(mask_copy(q, 3), mask_copy(q, c), r, float(params.mask_width * params.mask_height));
 }
 
 void main() {

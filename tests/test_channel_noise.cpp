@@ -57,8 +57,8 @@ TEST(ChannelNoiseMath, CorrelatedMaskValuesAreUniformWithCorrelationR) {
         double s1 = 0, s2 = 0, s11 = 0, s22 = 0, s12 = 0;
         for (int i = 0; i < n; ++i) {
             const double shared = rng.uniform();
-            const double a = math::correlated_mask_value(shared, rng.uniform(), r);
-            const double b = math::correlated_mask_value(shared, rng.uniform(), r);
+            const double a = math::correlated_mask_value(shared, rng.uniform(), r, 1e9);
+            const double b = math::correlated_mask_value(shared, rng.uniform(), r, 1e9);
             ASSERT_TRUE(a >= 0.0 && a <= 1.0 && b >= 0.0 && b <= 1.0);
             s1 += a, s2 += b, s11 += a * a, s22 += b * b, s12 += a * b;
         }
@@ -69,8 +69,12 @@ TEST(ChannelNoiseMath, CorrelatedMaskValuesAreUniformWithCorrelationR) {
         EXPECT_NEAR(v1 * 12.0, 1.0, 0.01) << "r = " << r;
         EXPECT_NEAR(corr, r, 0.01) << "r = " << r;
     }
-    EXPECT_EQ(math::correlated_mask_value(0.3, 0.8, 1.0), 0.3);
-    EXPECT_EQ(math::correlated_mask_value(0.3, 0.8, 0.0), 0.8);
+    EXPECT_EQ(math::correlated_mask_value(0.3, 0.8, 1.0, 16384.0), 0.3);
+    EXPECT_EQ(math::correlated_mask_value(0.3, 0.8, 0.0, 16384.0), 0.8);
+    // Never beyond the mask's own extremes: two top texels mixed stay at the top texel's value.
+    const double top = 1.0 - 0.5 / 16384.0;
+    EXPECT_EQ(math::correlated_mask_value(top, top, 0.5, 16384.0), top);
+    EXPECT_EQ(math::correlated_mask_value(1.0 - top, 1.0 - top, 0.5, 16384.0), 1.0 - top);
 }
 
 // A flat plane whose samples are x_c = mu_c (1 + s (sqrt(r) z0 + sqrt(1 - r) z_c)): every channel

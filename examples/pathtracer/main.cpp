@@ -52,12 +52,20 @@ struct BnrOptions {
     float sigma0 = 0;          // Settings::sigma0; 0 keeps the preset's
     float color_sigma = -1;    // EdgeSettings::color_sigma; < 0 keeps the preset's
     float firefly_ratio = -1;  // Settings::firefly_ratio; < 0 keeps the preset's
+    float sigma_exponent = -1; // Settings::sigma_exponent; < 0 keeps the preset's
+    std::string channel_mode, variance_estimate;  // "" keeps the preset's
 
     bnr::Settings settings() const {
         bnr::Settings s = poster ? bnr::Settings::poster() : bnr::Settings{};
         if (sigma0 > 0) s.sigma0 = sigma0;
         if (color_sigma >= 0) s.edges.color_sigma = color_sigma;
         if (firefly_ratio >= 0) s.firefly_ratio = firefly_ratio;
+        if (sigma_exponent >= 0) s.sigma_exponent = sigma_exponent;
+        if (channel_mode == "shared") s.channel_mode = bnr::ChannelMode::Shared;
+        if (channel_mode == "decorrelated") s.channel_mode = bnr::ChannelMode::Decorrelated;
+        if (channel_mode == "matched") s.channel_mode = bnr::ChannelMode::Matched;
+        if (variance_estimate == "pooled") s.variance_estimate = bnr::VarianceEstimate::Pooled;
+        if (variance_estimate == "within") s.variance_estimate = bnr::VarianceEstimate::WithinPixel;
         s.validate();
         return s;
     }
@@ -128,6 +136,16 @@ bool parse_bnr_option(const std::string& a, Value&& value, BnrOptions& o) {
     else if (a == "--sigma0") o.sigma0 = parse_float(a, value(), 0.01, 1000);
     else if (a == "--color-sigma") o.color_sigma = parse_float(a, value(), 0, 1000);
     else if (a == "--firefly-ratio") o.firefly_ratio = parse_float(a, value(), 0, 1e6);
+    else if (a == "--sigma-exponent") o.sigma_exponent = parse_float(a, value(), 0, 4);
+    else if (a == "--channel-mode") {
+        o.channel_mode = value();
+        if (o.channel_mode != "shared" && o.channel_mode != "decorrelated" && o.channel_mode != "matched")
+            throw std::runtime_error("--channel-mode: shared, decorrelated or matched, got '" + o.channel_mode + "'");
+    } else if (a == "--variance-estimate") {
+        o.variance_estimate = value();
+        if (o.variance_estimate != "pooled" && o.variance_estimate != "within")
+            throw std::runtime_error("--variance-estimate: pooled or within, got '" + o.variance_estimate + "'");
+    }
     else if (a == "--settings") {
         const std::string v = value();
         if (v != "default" && v != "poster") throw std::runtime_error("--settings: default or poster, got '" + v + "'");
@@ -167,7 +185,8 @@ Options parse(int argc, char** argv) {
                 "                      [--frames-per-submit F]\n"
                 "                      [--nee on|off] [--emission on|off] [--emission-spp K] [--emission-only]\n"
                 "                      [--settings default|poster] [--sigma0 S] [--color-sigma C]\n"
-                "                      [--firefly-ratio R]\n"
+                "                      [--firefly-ratio R] [--sigma-exponent E]\n"
+                "                      [--channel-mode shared|decorrelated|matched] [--variance-estimate pooled|within]\n"
                 "                      [--validation] [--quiet]\n"
                 "       bnr_pathtracer compare --help\n");
             std::exit(0);
@@ -525,7 +544,9 @@ CompareOptions parse_compare(int argc, char** argv) {
                 "usage: bnr_pathtracer compare [--scene cornell|fog|caustics|textures] [--size 128] [--spp 4,16]\n"
                 "                              [--ref-spp 1024] [--out bnr-compare] [--cache DIR] [--seed S] [--max-depth D]\n"
                 "                              [--emission on|off] [--emission-spp 64] [--settings default|poster]\n"
-                "                              [--sigma0 S] [--color-sigma C] [--firefly-ratio R] [--validation] [--quiet]\n");
+                "                              [--sigma0 S] [--color-sigma C] [--firefly-ratio R] [--sigma-exponent E]\n"
+                "                              [--channel-mode shared|decorrelated|matched] [--variance-estimate pooled|within]\n"
+                "                              [--validation] [--quiet]\n");
             std::exit(0);
         } else
             throw std::runtime_error("compare: unknown option '" + a + "' (see compare --help)");

@@ -231,7 +231,8 @@ double mask_copy(const Mask& m, const Settings& s, int x, int y, int i) {
 double mask_for_channel(const Mask& m, const Settings& s, int x, int y, int c, double r) {
     if (s.channel_mode == ChannelMode::Shared) return mask_copy(m, s, x, y, 0);
     if (s.channel_mode == ChannelMode::Decorrelated) return mask_copy(m, s, x, y, c);
-    return correlated_mask_value(mask_copy(m, s, x, y, 3), mask_copy(m, s, x, y, c), r);
+    return correlated_mask_value(mask_copy(m, s, x, y, 3), mask_copy(m, s, x, y, c), r,
+                                 static_cast<double>(m.width()) * m.height());
 }
 
 // Mirrors shaders/remap.comp.
