@@ -119,7 +119,7 @@ class Emission : public GpuTest {};
 TEST_F(Emission, SeparationKeepsTheEmitterOutOfItsNeighbourhood) {
     const EmitterScene s = render_emitter_scene(21);
     Reconstructor rec(ctx, kSize, kSize);
-    const Settings settings;  // sigma = 10 / sqrt(4) = 5 px
+    const Settings settings;  // sigma = 10 / 4^0.7 = 3.8 px
 
     const HostResult plain = rec.run(frame_of(s), settings);
     HostFrame own = frame_of(s);

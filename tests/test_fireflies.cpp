@@ -66,6 +66,10 @@ TEST_P(Fireflies, DamageStaysWithinTheKernelAndEnergyIsKept) {
     dirty.second_moment = &m2;
     Settings settings;
     settings.firefly_ratio = isolate ? 32.0f : 0.0f;
+    // The poster's exponent 1/2 (sigma = 5 px at N = 4, 2.5 at N = 16): its cascade reaches beyond
+    // 4 sigma, so the band from 4 sigma to the support below is not empty. The default's kernel
+    // (3.8 px at N = 4) ends at 3.7 sigma; what is checked holds for any sigma.
+    settings.sigma_exponent = 0.5f;
     ASSERT_EQ(Settings{}.firefly_ratio, 0.0f) << "spreading is the default";
     Reconstructor rec(ctx, kSize, kSize);
     const HostResult a = rec.run(clean, settings);

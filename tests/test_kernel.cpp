@@ -37,6 +37,7 @@ HostFrame host_frame(const Frame& f, float spp) {
 TEST(PassPlan, LevelsFollowSigma) {
     Settings s;
     s.sigma0 = 8.0f;
+    s.sigma_exponent = 0.5f;
     EXPECT_EQ(plan_passes(s, 1.0).levels, 4);          // sigma^2 = 64: 1 + 4 + 16 < 64 <= 85
     EXPECT_DOUBLE_EQ(plan_passes(s, 4.0).max_kernel_variance, 16.0);
     EXPECT_EQ(plan_passes(s, 4.0).levels, 3);          // 16: 5 < 16 <= 21
@@ -45,6 +46,13 @@ TEST(PassPlan, LevelsFollowSigma) {
     EXPECT_EQ(plan_passes(s, 1024.0).dispatched_levels, 1);
     s.sigma0 = 64.0f;
     EXPECT_EQ(plan_passes(s, 1.0).levels, 7);
+    s.sigma0 = 10.0f;
+    s.sigma_exponent = 0.7f;                           // the defaults: sigma = 10 / N^0.7
+    EXPECT_EQ(plan_passes(s, 4.0).levels, 3);          // 3.79^2 = 14.4: 5 < 14.4 <= 21
+    EXPECT_EQ(plan_passes(s, 64.0).levels, 1);         // 0.54 px: one fractional level
+    EXPECT_EQ(plan_passes(s, 72.0).levels, 1);         // 0.501 px
+    EXPECT_EQ(plan_passes(s, 73.0).levels, 0);         // 0.497 px: the identity from N = 73 on
+
     EXPECT_THROW(plan_passes(s, 0.0), Error);
     EXPECT_THROW(plan_passes(s, NAN), Error);
 }

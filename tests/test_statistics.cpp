@@ -80,14 +80,17 @@ class Statistics : public GpuTest, public ::testing::WithParamInterface<int> {};
 TEST_P(Statistics, BlueNoiseEffectAgainstPlainMc) {
     const int spp = GetParam();
     Measured m = measure(ctx, spp, 11, Settings{});
-    // Measured with the defaults (seed 11): N = 4: pMSE ratio 0.203, LF 0.023, whitened LF 0.168,
-    // MSE ratio 1.000; N = 16: 0.274, 0.030, 0.328, 1.005. Without the filter all would be ~1 / 0.196.
-    EXPECT_LT(m.pmse_ratio, spp == 4 ? 0.28 : 0.42);
+    // Measured with the defaults (seed 11): N = 4: pMSE ratio 0.223, LF 0.026, whitened LF 0.211,
+    // MSE ratio 1.005; N = 16: 0.445, 0.055, 0.595, 1.014. Without the filter all would be ~1 / 0.196.
+    // (With the poster's exponent 1/2, sigma = 2.5 px instead of 1.4 at N = 16, this scene gives
+    // 0.274 / 0.328 there: it has no emitter and no edge the G-buffer misses, so it prefers wider
+    // kernels than the real renders the defaults were chosen on, docs/results.md.)
+    EXPECT_LT(m.pmse_ratio, spp == 4 ? 0.28 : 0.52);
     EXPECT_NEAR(m.mse_ratio, 1.0, 0.10) << "error variance must stay within 10% of MC's";
     EXPECT_NEAR(m.lf_mc, 0.19, 0.02) << "plain MC error is white";
     EXPECT_LT(m.lf_ours, spp == 4 ? 0.05 : 0.07);
     EXPECT_NEAR(m.whitened_mc, 1.0, 0.06);
-    EXPECT_LT(m.whitened_ours, spp == 4 ? 0.3 : 0.5);
+    EXPECT_LT(m.whitened_ours, spp == 4 ? 0.3 : 0.7);
 }
 
 INSTANTIATE_TEST_SUITE_P(SampleCounts, Statistics, ::testing::Values(4, 16));

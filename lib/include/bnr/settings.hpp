@@ -47,9 +47,10 @@ struct EdgeSettings {
 struct Settings {
     // Kernel width: sigma = sigma0 / N^sigma_exponent pixels, at the centre pixel's N.
     // Below half a pixel the filter is the identity. Defaults chosen by measurement on Mitsuba
-    // renders (docs/results.md).
+    // renders (docs/results.md, "How sigma shrinks with N"): sigma = 10, 3.8, 1.4, 0.54 px at
+    // N = 1, 4, 16, 64; the identity from N = 73 on. The poster's exponent is 1/2.
     float sigma0 = 10.0f;
-    float sigma_exponent = 0.5f;
+    float sigma_exponent = 0.7f;
     EdgeSettings edges;
     ChannelMode channel_mode = ChannelMode::Matched;
     VarianceEstimate variance_estimate = VarianceEstimate::WithinPixel;
