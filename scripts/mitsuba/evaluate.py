@@ -2,7 +2,9 @@
 """Evaluate bnr (or a stand-in) on the Mitsuba renders made by render_scenes.py.
 
 For every scene in RENDERS/<scene>/ and every frame_n<N>_s<seed>.exr this runs the reconstruction
-command, then measures with numpy, against reference.exr, the error of the luminance
+command, then scores it with `bnr analyze` (--analyze; numpy's implementation below must agree with
+its pixel metrics to float precision), against reference.exr, the
+error of the luminance
 Y = 0.2126 R + 0.7152 G + 0.0722 B of the plain MC input ("mc") and of the output ("ours"):
 
   mse       mean[e^2],                e = Y(image) - Y(reference)
@@ -193,6 +195,7 @@ def metrics(img, ref_y, mc_in, sigma_mc, outside=None):
     m["lf25"] = lf_fraction(e)
     m["wlf"] = whitened_lf(e, sigma_mc)
     m["energy"] = float(y.mean() / luminance(mc_in).mean() - 1.0)
+    m["energy_ref"] = float(y.mean() / ref_y.mean() - 1.0)  # against the converged reference
     m["neg"] = float(np.mean((img < 0).any(-1)))
     m["nonfinite"] = int((~np.isfinite(img)).any(-1).sum())
     return m
@@ -223,6 +226,50 @@ def reconstruct(args, scene, frame, gbuffer, n, seed, out):
     return dt
 
 
+ANALYZE_KEYS = {"mse": "mse", "pmse": "pmse_s1", "pmse_1.48": "pmse_s1_48", "pmse_2": "pmse_s2",
+                "lf25": "lf_025", "wlf": "wlf", "neg": "negative_fraction"}
+
+
+def analyze(args, image, reference, mc_input, gbuffer, n, out_json):
+    """Scores `image` and the MC input with `bnr analyze`; returns (ours, mc) dicts with the keys
+    of metrics()."""
+    argv = [args.analyze, "analyze", "--image", image, "--reference", reference, "--input", mc_input,
+            "--gbuffer", gbuffer, "--spp", str(n), "--json", out_json, "--quiet"]
+    p = subprocess.run(argv, capture_output=True, text=True)
+    if p.returncode != 0:
+        sys.stderr.write(f"bnr analyze failed ({p.returncode}): {shlex.join(argv)}\n{p.stdout}{p.stderr}\n")
+        raise SystemExit(1)
+    with open(out_json) as fh:
+        a = json.load(fh)
+    out = []
+    for side in ("image", "input"):
+        m = {k: float(a["all"][side][v]) for k, v in ANALYZE_KEYS.items()}
+        region = a.get("outside_emitters", a["all"])
+        m["mse_out"] = float(region[side]["mse"])
+        m["energy"] = float(a["all"]["ratio"]["energy"]) if side == "image" else 0.0
+        out.append(m)
+    return out[0], out[1]
+
+
+def check_agreement(what, analyzed, numpy_metrics):
+    """bnr analyze and the numpy metrics above are two implementations of one definition: the
+    pixel metrics must agree to float precision. The spectral ones differ by construction (numpy's
+    wLF removes the mean over every pixel and counts the DC bin in the band; bnr analyze removes it
+    over the pixels with a noise level and leaves DC out): a few % on noise-like errors, more on a
+    blotchy one whose mean is large (the poster's: 1.47 against 1.68). They are not compared; the
+    recorded values are bnr analyze's, numpy's wLF is kept as wlf_numpy."""
+    for k, v in analyzed.items():
+        w = numpy_metrics[k]
+        if k in ("lf25", "wlf"):
+            continue
+        if k in ("energy", "neg"):
+            tol = 1e-6
+        else:
+            tol = 2e-4 * max(abs(v), abs(w)) + 1e-15
+        if not abs(v - w) <= tol:
+            raise SystemExit(f"{what}: bnr analyze and numpy disagree on {k}: {v!r} vs {w!r}")
+
+
 def evaluate_scene(args, scene):
     sdir = os.path.join(args.renders, scene)
     ref = read_exr(os.path.join(sdir, "reference.exr"))
@@ -230,6 +277,7 @@ def evaluate_scene(args, scene):
     ref_y = luminance(ref_rgb)
     ref_var = np.maximum(0.0, np.stack([ref["m2." + c] for c in "RGB"], -1) - ref_rgb ** 2)
     gbuffer = os.path.join(sdir, "gbuffer.exr")
+    gbuffer_scored = gbuffer  # the emitters' region comes from the full G-buffer in every case
     outside = away_from_emitters(gbuffer)
     odir = os.path.join(args.work, scene)
     os.makedirs(odir, exist_ok=True)
@@ -260,8 +308,17 @@ def evaluate_scene(args, scene):
         if ours.shape != mc.shape:
             raise SystemExit(f"{out}: size {ours.shape} differs from the input's {mc.shape}")
         sigma_mc = np.sqrt(ref_var / n) @ LUM
-        r = {"n": n, "seed": seed, "time_s": round(dt, 3),
-             "mc": metrics(mc, ref_y, mc, sigma_mc, outside), "ours": metrics(ours, ref_y, mc, sigma_mc, outside),
+        m_mc, m_ours = metrics(mc, ref_y, mc, sigma_mc, outside), metrics(ours, ref_y, mc, sigma_mc, outside)
+        if args.analyze:  # the numbers recorded are bnr analyze's; numpy's must agree with them
+            a_ours, a_mc = analyze(args, out, os.path.join(sdir, "reference.exr"), p, gbuffer_scored, n,
+                                   os.path.join(odir, f"analyze_n{n}_s{seed}.json"))
+            check_agreement(f"{scene} N={n} s{seed} (ours)", a_ours, m_ours)
+            check_agreement(f"{scene} N={n} s{seed} (MC)", a_mc, m_mc)
+            m_ours["wlf_numpy"], m_mc["wlf_numpy"] = m_ours["wlf"], m_mc["wlf"]
+            m_ours.update(a_ours)
+            m_mc.update(a_mc)
+        r = {"n": n, "seed": seed, "time_s": round(dt, 3), "mc": m_mc, "ours": m_ours,
+             "scored_by": "bnr analyze (numpy agrees)" if args.analyze else "numpy",
              "emission_inputs": args.emission and has_emission(p),
              "cli_emission_messages": args.emission_messages}
         per_frame[os.path.basename(p)] = r
@@ -278,7 +335,7 @@ def evaluate_scene(args, scene):
             s[key + "_mc"] = avg("mc", key)
             s[key + "_ours"] = avg("ours", key)
             s[key + "_ratio"] = s[key + "_ours"] / s[key + "_mc"]
-        for key in ("lf25", "wlf", "energy", "neg"):
+        for key in ("lf25", "wlf", "energy", "energy_ref", "neg"):
             s[key + "_mc"] = avg("mc", key)
             s[key + "_ours"] = avg("ours", key)
         s["nonfinite_ours"] = int(sum(r["ours"]["nonfinite"] for r in rs))
@@ -325,7 +382,9 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--renders", default="/work/renders", help="render_scenes.py's --out")
-    ap.add_argument("--scenes", default="cornell,fog,caustics")
+    ap.add_argument("--scenes", default="",
+                    help="comma-separated scene folders (default: every folder of RENDERS with a "
+                         "reference.exr, in the order cornell, fog, caustics, textures, then the rest)")
     ap.add_argument("--spp", default="", help="only these N, comma-separated (default: all)")
     ap.add_argument("--cmd", default=DEFAULT_CMD,
                     help="reconstruction command template; a relative program path is taken from "
@@ -340,20 +399,37 @@ def main():
                     help="where the reconstructions go (default /tmp/bnr-eval/<identity|bnr>, "
                          "with --no-emission <identity|bnr>_noemission)")
     ap.add_argument("--json", default="", help="write all results to this JSON file")
+    ap.add_argument("--analyze", default="build/examples/cli/bnr",
+                    help="the bnr CLI whose `analyze` scores every frame (numpy's metrics here must "
+                         "agree with it); '' scores with numpy alone (default: %(default)s)")
     ap.add_argument("--verbose", "-v", action="store_true")
     args = ap.parse_args()
     args.spp = [int(s) for s in args.spp.split(",") if s.strip()]
     if not args.work:
         args.work = os.path.join("/tmp/bnr-eval", ("identity" if args.identity else "bnr")
                                  + ("" if args.emission else "_noemission"))
+    if args.analyze:
+        if not os.path.isabs(args.analyze) and os.path.exists(os.path.join(REPO, args.analyze)):
+            args.analyze = os.path.join(REPO, args.analyze)
+        if not (shutil.which(args.analyze) or os.path.exists(args.analyze)):
+            raise SystemExit(f"{args.analyze} not found (build bnr first, or --analyze '')")
     if not args.identity:
         prog = shlex.split(args.cmd)[0]
         if not (shutil.which(prog) or os.path.exists(os.path.join(REPO, prog))):
             raise SystemExit(f"{prog} not found (build bnr first, or use --identity / --cmd)")
 
+    scenes = [s.strip() for s in args.scenes.split(",") if s.strip()]
+    if not scenes:
+        known = ["cornell", "fog", "caustics", "textures"]
+        found = sorted((d for d in os.listdir(args.renders)
+                        if os.path.exists(os.path.join(args.renders, d, "reference.exr"))),
+                       key=lambda d: (known.index(d) if d in known else len(known), d))
+        if not found:
+            raise SystemExit(f"{args.renders}: no scene folder with a reference.exr")
+        scenes = found
     t = time.time()
     results = {}
-    for scene in [s.strip() for s in args.scenes.split(",") if s.strip()]:
+    for scene in scenes:
         results[scene] = evaluate_scene(args, scene)
     md, mean = table(results)
     print(md)

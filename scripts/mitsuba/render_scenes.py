@@ -77,9 +77,10 @@ _setup_llvm()
 import numpy as np  # noqa: E402
 import mitsuba as mi  # noqa: E402
 
-SCENES = ("cornell", "fog", "caustics")
+SCENES = ("cornell", "fog", "caustics", "textures")
 FRAME_SPPS = (1, 4, 16, 64)
 EXTRA_SEEDS_AT_4 = (1, 2, 3)  # seeds 0..3 at N = 4; seed 0 for every N
+EXTRA_SEEDS_ALL_N = (1, 2, 3)  # --extra-seeds-all-n: seeds 1..3 also at every other N
 
 FRAME_CHANNELS = ["R", "G", "B", "m2.R", "m2.G", "m2.B"]
 EMISSION_CHANNELS = ["emission.R", "emission.G", "emission.B",
@@ -103,11 +104,15 @@ FOG_SIGMA_T = 0.5
 FOG_ALBEDO = 0.85
 FOG_CUBE_HALF = 1.001  # the fog cube: Mitsuba's cube [-1, 1]^3 scaled by 1.001
 
+# textures: the extra diffuse sphere (on the floor at y = -1, in front of the large box)
+TEXTURES_SPHERE_RADIUS = 0.28
+TEXTURES_SPHERE_CENTER = [-0.52, -1.0 + TEXTURES_SPHERE_RADIUS, 0.5]
+
 
 def mitsuba_seed(kind, n=0, s=0, chunk=0):
     """Distinct, fixed sampler seed for every render (independent sample streams)."""
     if kind == "frame":
-        return 1 + s + 16 * n          # N=1: 17..20, N=4: 65..68, N=16: 257.., N=64: 1025..
+        return 1 + s + 16 * n          # N=1: 17..20, N=4: 65..68, N=16: 257..260, N=64: 1025..1028
     if kind == "gbuffer":
         return 999_999
     if kind == "reference":
@@ -128,6 +133,15 @@ def _film_box(d, size):
     d["sensor"]["film"]["component_format"] = "float32"
     d["sensor"]["sampler"] = {"type": "independent", "sample_count": 4}
     return d
+
+
+def _checker(c0, c1, su, sv=None):
+    """Mitsuba's checkerboard (2 x 2 checks per unit of uv), uv scaled by (su, sv): 2 su x 2 sv
+    checks over a shape whose uv spans [0, 1]^2."""
+    return {"type": "checkerboard",
+            "color0": {"type": "rgb", "value": list(c0)},
+            "color1": {"type": "rgb", "value": list(c1)},
+            "to_uv": mi.ScalarTransform4f().scale([su, su if sv is None else sv, 1.0])}
 
 
 def scene_dict(name, size, for_gbuffer=False):
@@ -185,6 +199,33 @@ def scene_dict(name, size, for_gbuffer=False):
             "emitter": {"type": "area", "radiance": {"type": "rgb", "value": [24.0, 21.0, 16.0]}},
         }
         return d, {"type": "path", "max_depth": 12}
+    if name == "textures":
+        # The Cornell box (its ceiling light kept, directly visible) with textured surfaces, so that
+        # the G-buffer albedo carries fine detail. Checks at 256^2 (camera fov 39.3 deg at z = 3.9):
+        # back wall (uv = x, y; 146 px wide) 48 x 48 checks of 3.0 px; floor (uv = x, -z) 60 checks
+        # across (2.4 px at the back edge .. 4.1 px at the front) and 16 in depth (foreshortened:
+        # 1.9 px at the back .. 5.3 px at the front, 2.9 px at mid depth); the boxes (every cube
+        # face has uv [0, 1]^2) 6 x 6 checks per face (about 9 px on the small box); a diffuse
+        # sphere (poles vertical) 16 checks around x 8 from pole to pole.
+        d["floor-tex"] = {"type": "diffuse", "reflectance": _checker(
+            [0.75, 0.72, 0.60], [0.12, 0.18, 0.45], 30.0, 8.0)}
+        d["back-tex"] = {"type": "diffuse", "reflectance": _checker(
+            [0.80, 0.80, 0.78], [0.45, 0.10, 0.08], 24.0)}
+        d["box-tex"] = {"type": "diffuse", "reflectance": _checker(
+            [0.80, 0.65, 0.12], [0.10, 0.45, 0.45], 3.0)}
+        d["sphere-tex"] = {"type": "diffuse", "reflectance": _checker(
+            [0.65, 0.15, 0.55], [0.35, 0.75, 0.30], 8.0, 4.0)}
+        d["floor"]["bsdf"] = {"type": "ref", "id": "floor-tex"}
+        d["back"]["bsdf"] = {"type": "ref", "id": "back-tex"}
+        d["large-box"]["bsdf"] = {"type": "ref", "id": "box-tex"}
+        d["small-box"]["bsdf"] = {"type": "ref", "id": "box-tex"}
+        d["textured-sphere"] = {
+            "type": "sphere",  # front left, resting on the floor
+            "to_world": T().translate(TEXTURES_SPHERE_CENTER).rotate([1, 0, 0], -90)
+                           .scale(TEXTURES_SPHERE_RADIUS),
+            "bsdf": {"type": "ref", "id": "sphere-tex"},
+        }
+        return d, {"type": "path", "max_depth": 8}
     raise ValueError(f"unknown scene {name!r}")
 
 
@@ -461,9 +502,16 @@ def scene_checks(sdir, frames):
 
 # ---------------------------------------------------------------------------------------------
 
-def frame_list():
+def frame_list(extra_all_n=False):
     fl = [(n, 0) for n in FRAME_SPPS] + [(4, s) for s in EXTRA_SEEDS_AT_4]
+    if extra_all_n:
+        fl += [(n, s) for n in FRAME_SPPS if n != 4 for s in EXTRA_SEEDS_ALL_N]
     return fl
+
+
+def extra_frame_names():
+    """The frames only --extra-seeds-all-n renders (checked whenever they exist)."""
+    return [f"frame_n{n}_s{s}.exr" for n, s in frame_list(True)[len(frame_list()):]]
 
 
 def render_scene(name, args, log):
@@ -506,7 +554,7 @@ def render_scene(name, args, log):
     frames = []
     info.setdefault("frames_rerendered", {})
     wrote_emission = False
-    for n, s in frame_list():
+    for n, s in frame_list(args.extra_seeds_all_n):
         fname = f"frame_n{n}_s{s}.exr"
         frames.append(fname)
         fpath = os.path.join(sdir, fname)
@@ -677,6 +725,9 @@ def render_scene(name, args, log):
             os.path.join(sdir, "mitsuba_raw_gbuffer.exr")):
         info["raw_gbuffer_channels"] = sorted(read_exr(
             os.path.join(sdir, "mitsuba_raw_gbuffer.exr")).keys())
+    # extra-seed frames from an earlier --extra-seeds-all-n run are checked too
+    frames += [f for f in extra_frame_names()
+               if f not in frames and os.path.exists(os.path.join(sdir, f))]
     info["checks"] = scene_checks(sdir, frames)
     # frame emission vs the converged one: z = (frame mean - converged mean) / standard error
     g = info["checks"]["files"]["gbuffer.exr"]
@@ -717,6 +768,9 @@ def main():
                          "of e^2 (no cross term)")
     ap.add_argument("--spp-emission", type=int, default=1024,
                     help="spp of the G-buffer's converged emission (default 1024)")
+    ap.add_argument("--extra-seeds-all-n", action="store_true",
+                    help="also render seeds 1..3 at N = 1, 16 and 64 (default: seeds 1..3 at N = 4 "
+                         "only)")
     args = ap.parse_args()
     if args.only_emission and not args.emission:
         raise SystemExit("--only-emission and --no-emission exclude each other")
