@@ -34,6 +34,32 @@ HostFrame host_frame(const Frame& f, float spp) {
     return h;
 }
 
+// The names the tools use for the settings' enums: each parses back to itself, others are refused.
+TEST(SettingsNames, RoundTripAndUnknownNames) {
+    for (ChannelMode m : {ChannelMode::Shared, ChannelMode::Decorrelated, ChannelMode::Matched}) {
+        ChannelMode back = m == ChannelMode::Shared ? ChannelMode::Matched : ChannelMode::Shared;
+        EXPECT_TRUE(parse_name(name_of(m), back));
+        EXPECT_EQ(back, m);
+    }
+    for (VarianceEstimate v : {VarianceEstimate::Pooled, VarianceEstimate::WithinPixel}) {
+        VarianceEstimate back = v == VarianceEstimate::Pooled ? VarianceEstimate::WithinPixel : VarianceEstimate::Pooled;
+        EXPECT_TRUE(parse_name(name_of(v), back));
+        EXPECT_EQ(back, v);
+    }
+    for (Marginal m : {Marginal::Uniform, Marginal::Power, Marginal::Lognormal}) {
+        Marginal back = m == Marginal::Uniform ? Marginal::Power : Marginal::Uniform;
+        EXPECT_TRUE(parse_name(name_of(m), back));
+        EXPECT_EQ(back, m);
+    }
+    ChannelMode mode = ChannelMode::Decorrelated;
+    EXPECT_FALSE(parse_name("Shared", mode));  // names are lower case
+    EXPECT_FALSE(parse_name("", mode));
+    EXPECT_EQ(mode, ChannelMode::Decorrelated) << "a refused name leaves the value alone";
+    Marginal marginal = Marginal::Power;
+    EXPECT_FALSE(parse_name("gamma", marginal));
+    EXPECT_EQ(marginal, Marginal::Power);
+}
+
 TEST(PassPlan, LevelsFollowSigma) {
     Settings s;
     s.sigma0 = 8.0f;

@@ -110,15 +110,12 @@ Options parse_options(int argc, char** argv) {
         else if (a == "--color-sigma") o.settings.edges.color_sigma = number(0, 1e6);
         else if (a == "--channel-mode") {
             const std::string v = value();
-            if (v == "shared") o.settings.channel_mode = bnr::ChannelMode::Shared;
-            else if (v == "decorrelated") o.settings.channel_mode = bnr::ChannelMode::Decorrelated;
-            else if (v == "matched") o.settings.channel_mode = bnr::ChannelMode::Matched;
-            else throw std::runtime_error("--channel-mode: shared, decorrelated or matched, got '" + v + "'");
+            if (!bnr::parse_name(v, o.settings.channel_mode))
+                throw std::runtime_error("--channel-mode: shared, decorrelated or matched, got '" + v + "'");
         } else if (a == "--variance-estimate") {
             const std::string v = value();
-            if (v == "pooled") o.settings.variance_estimate = bnr::VarianceEstimate::Pooled;
-            else if (v == "within") o.settings.variance_estimate = bnr::VarianceEstimate::WithinPixel;
-            else throw std::runtime_error("--variance-estimate: pooled or within, got '" + v + "'");
+            if (!bnr::parse_name(v, o.settings.variance_estimate))
+                throw std::runtime_error("--variance-estimate: pooled or within, got '" + v + "'");
         } else if (a == "--poster") {
             const bnr::ChannelMode mode = o.settings.channel_mode;
             o.settings = bnr::Settings::poster();
@@ -126,10 +123,8 @@ Options parse_options(int argc, char** argv) {
         } else if (a == "--no-variance-correction") o.settings.residual_variance_correction = false;
         else if (a == "--marginal") {
             const std::string v = value();
-            if (v == "uniform") o.settings.marginal = bnr::Marginal::Uniform;
-            else if (v == "power") o.settings.marginal = bnr::Marginal::Power;
-            else if (v == "lognormal") o.settings.marginal = bnr::Marginal::Lognormal;
-            else throw std::runtime_error("--marginal: uniform, power or lognormal, got '" + v + "'");
+            if (!bnr::parse_name(v, o.settings.marginal))
+                throw std::runtime_error("--marginal: uniform, power or lognormal, got '" + v + "'");
         } else if (a == "--firefly-ratio") o.settings.firefly_ratio = number(0, 1e6);
         else if (a == "--no-emission") o.emission_inputs = false;
         else if (a == "--mask-size") o.mask_size = static_cast<int>(integer(4, 1024));

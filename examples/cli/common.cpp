@@ -85,28 +85,21 @@ void add_settings_options(CLI::App& app, SettingsOptions& o) {
                                        "A pixel brighter than this many times at least 4 of its 8 neighbours is a firefly: "
                                        "it keeps its Monte Carlo value and is not spread, 0: off" +
                                            dflt(d.firefly_ratio, p.firefly_ratio));
-    auto mode_name = [](ChannelMode m) {
-        return m == ChannelMode::Shared ? "shared" : m == ChannelMode::Decorrelated ? "decorrelated" : "matched";
-    };
     app.add_option("--channel-mode", o.channel_mode,
                    std::string("shared (one mask value for R, G, B), decorrelated (mask channels 0, 1, 2) or matched "
                                "(correlated as much as the frame's noise, estimated per pixel)") +
-                       " (default " + mode_name(d.channel_mode) + ", poster " + mode_name(p.channel_mode) + ")")
+                       " (default " + name_of(d.channel_mode) + ", poster " + name_of(p.channel_mode) + ")")
         ->check(CLI::IsMember({"shared", "decorrelated", "matched"}));
-    auto estimate_name = [](VarianceEstimate v) { return v == VarianceEstimate::Pooled ? "pooled" : "within"; };
     app.add_option("--variance-estimate", o.variance_estimate,
                    std::string("pooled (sum f M2 - E^2: also counts the signal varying inside the kernel) or within "
                                "(the pixels' own sample variances, pooled at N < 2)") +
-                       " (default " + estimate_name(d.variance_estimate) + ", poster " +
-                       estimate_name(p.variance_estimate) + ")")
+                       " (default " + name_of(d.variance_estimate) + ", poster " +
+                       name_of(p.variance_estimate) + ")")
         ->check(CLI::IsMember({"pooled", "within"}));
-    auto marginal_name = [](Marginal m) {
-        return m == Marginal::Uniform ? "uniform" : m == Marginal::Power ? "power" : "lognormal";
-    };
     app.add_option("--marginal", o.marginal,
                    std::string("The remap's marginal: uniform (the poster's, negative where E < sqrt(3 V)), power "
                                "(never negative: the uniform where it stays >= 0, else a power law) or lognormal") +
-                       " (default " + marginal_name(d.marginal) + ", poster " + marginal_name(p.marginal) + ")")
+                       " (default " + name_of(d.marginal) + ", poster " + name_of(p.marginal) + ")")
         ->check(CLI::IsMember({"uniform", "power", "lognormal"}));
     app.add_flag("--no-variance-correction", o.no_variance_correction,
                  "Do not subtract the residual noise of the filtered mean from the remap variance");
@@ -123,15 +116,11 @@ Settings make_settings(const SettingsOptions& o) {
     if (o.o_albedo_sigma && o.o_albedo_sigma->count()) s.edges.albedo_sigma = o.albedo_sigma;
     if (o.o_color_sigma && o.o_color_sigma->count()) s.edges.color_sigma = o.color_sigma;
     if (o.o_firefly_ratio && o.o_firefly_ratio->count()) s.firefly_ratio = o.firefly_ratio;
-    if (o.channel_mode == "shared") s.channel_mode = ChannelMode::Shared;
-    if (o.channel_mode == "decorrelated") s.channel_mode = ChannelMode::Decorrelated;
-    if (o.channel_mode == "matched") s.channel_mode = ChannelMode::Matched;
-    if (o.variance_estimate == "pooled") s.variance_estimate = VarianceEstimate::Pooled;
-    if (o.variance_estimate == "within") s.variance_estimate = VarianceEstimate::WithinPixel;
+    // The names were checked by CLI::IsMember; an empty one keeps the preset's.
+    parse_name(o.channel_mode, s.channel_mode);
+    parse_name(o.variance_estimate, s.variance_estimate);
+    parse_name(o.marginal, s.marginal);
     if (o.no_variance_correction) s.residual_variance_correction = false;
-    if (o.marginal == "uniform") s.marginal = Marginal::Uniform;
-    if (o.marginal == "power") s.marginal = Marginal::Power;
-    if (o.marginal == "lognormal") s.marginal = Marginal::Lognormal;
     if (!o.mask_offset.empty()) {
         long x = 0, y = 0;
         char extra = 0;

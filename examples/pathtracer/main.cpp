@@ -25,6 +25,7 @@
 #include <cstring>
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -53,7 +54,8 @@ struct BnrOptions {
     float color_sigma = -1;    // EdgeSettings::color_sigma; < 0 keeps the preset's
     float firefly_ratio = -1;  // Settings::firefly_ratio; < 0 keeps the preset's
     float sigma_exponent = -1; // Settings::sigma_exponent; < 0 keeps the preset's
-    std::string channel_mode, variance_estimate;  // "" keeps the preset's
+    std::optional<bnr::ChannelMode> channel_mode;           // unset keeps the preset's
+    std::optional<bnr::VarianceEstimate> variance_estimate;  // unset keeps the preset's
 
     bnr::Settings settings() const {
         bnr::Settings s = poster ? bnr::Settings::poster() : bnr::Settings{};
@@ -61,11 +63,8 @@ struct BnrOptions {
         if (color_sigma >= 0) s.edges.color_sigma = color_sigma;
         if (firefly_ratio >= 0) s.firefly_ratio = firefly_ratio;
         if (sigma_exponent >= 0) s.sigma_exponent = sigma_exponent;
-        if (channel_mode == "shared") s.channel_mode = bnr::ChannelMode::Shared;
-        if (channel_mode == "decorrelated") s.channel_mode = bnr::ChannelMode::Decorrelated;
-        if (channel_mode == "matched") s.channel_mode = bnr::ChannelMode::Matched;
-        if (variance_estimate == "pooled") s.variance_estimate = bnr::VarianceEstimate::Pooled;
-        if (variance_estimate == "within") s.variance_estimate = bnr::VarianceEstimate::WithinPixel;
+        if (channel_mode) s.channel_mode = *channel_mode;
+        if (variance_estimate) s.variance_estimate = *variance_estimate;
         s.validate();
         return s;
     }
@@ -138,13 +137,16 @@ bool parse_bnr_option(const std::string& a, Value&& value, BnrOptions& o) {
     else if (a == "--firefly-ratio") o.firefly_ratio = parse_float(a, value(), 0, 1e6);
     else if (a == "--sigma-exponent") o.sigma_exponent = parse_float(a, value(), 0, 4);
     else if (a == "--channel-mode") {
-        o.channel_mode = value();
-        if (o.channel_mode != "shared" && o.channel_mode != "decorrelated" && o.channel_mode != "matched")
-            throw std::runtime_error("--channel-mode: shared, decorrelated or matched, got '" + o.channel_mode + "'");
+        const std::string v = value();
+        bnr::ChannelMode mode{};
+        if (!bnr::parse_name(v, mode))
+            throw std::runtime_error("--channel-mode: shared, decorrelated or matched, got '" + v + "'");
+        o.channel_mode = mode;
     } else if (a == "--variance-estimate") {
-        o.variance_estimate = value();
-        if (o.variance_estimate != "pooled" && o.variance_estimate != "within")
-            throw std::runtime_error("--variance-estimate: pooled or within, got '" + o.variance_estimate + "'");
+        const std::string v = value();
+        bnr::VarianceEstimate estimate{};
+        if (!bnr::parse_name(v, estimate)) throw std::runtime_error("--variance-estimate: pooled or within, got '" + v + "'");
+        o.variance_estimate = estimate;
     }
     else if (a == "--settings") {
         const std::string v = value();

@@ -1,6 +1,7 @@
 #include "bnr/settings.hpp"
 
 #include <cmath>
+#include <cstddef>
 #include <string>
 
 #include "bnr/error.hpp"
@@ -52,6 +53,39 @@ void Settings::validate() const {
             "marginal is not a Marginal");
     require(std::isfinite(firefly_ratio) && (firefly_ratio == 0.0f || (firefly_ratio >= 1.0f && firefly_ratio <= 1e6f)),
             "firefly_ratio must be 0 (off) or in [1, 1e6], got " + std::to_string(firefly_ratio));
+}
+
+const char* name_of(ChannelMode mode) {
+    return mode == ChannelMode::Shared ? "shared" : mode == ChannelMode::Decorrelated ? "decorrelated" : "matched";
+}
+const char* name_of(VarianceEstimate estimate) { return estimate == VarianceEstimate::Pooled ? "pooled" : "within"; }
+const char* name_of(Marginal marginal) {
+    return marginal == Marginal::Uniform ? "uniform" : marginal == Marginal::Power ? "power" : "lognormal";
+}
+
+namespace {
+template <typename Enum, std::size_t K>
+bool parse_among(std::string_view name, const Enum (&values)[K], Enum& out) {
+    for (Enum v : values)
+        if (name == name_of(v)) {
+            out = v;
+            return true;
+        }
+    return false;
+}
+}  // namespace
+
+bool parse_name(std::string_view name, ChannelMode& out) {
+    const ChannelMode all[] = {ChannelMode::Shared, ChannelMode::Decorrelated, ChannelMode::Matched};
+    return parse_among(name, all, out);
+}
+bool parse_name(std::string_view name, VarianceEstimate& out) {
+    const VarianceEstimate all[] = {VarianceEstimate::Pooled, VarianceEstimate::WithinPixel};
+    return parse_among(name, all, out);
+}
+bool parse_name(std::string_view name, Marginal& out) {
+    const Marginal all[] = {Marginal::Uniform, Marginal::Power, Marginal::Lognormal};
+    return parse_among(name, all, out);
 }
 
 PassPlan plan_passes(const Settings& settings, double smallest_spp) {

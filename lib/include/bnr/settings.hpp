@@ -2,6 +2,7 @@
 // What the reconstruction does, as named members with their defaults beside them.
 // Settings::validate() throws bnr::Error(InvalidArgument) naming the first bad member.
 #include <cstdint>
+#include <string_view>
 
 namespace bnr {
 
@@ -77,5 +78,15 @@ struct Settings {
 
     void validate() const;
 };
+
+// The lower-case names the command-line tools and the viewer use for these enums ("shared",
+// "decorrelated", "matched"; "pooled", "within"; "uniform", "power", "lognormal"), and their
+// inverse: parse_name returns false, leaving `out` alone, for any other name.
+const char* name_of(ChannelMode mode);
+const char* name_of(VarianceEstimate estimate);
+const char* name_of(Marginal marginal);
+bool parse_name(std::string_view name, ChannelMode& out);
+bool parse_name(std::string_view name, VarianceEstimate& out);
+bool parse_name(std::string_view name, Marginal& out);
 
 }  // namespace bnr
