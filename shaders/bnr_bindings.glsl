@@ -36,6 +36,8 @@ layout(push_constant) uniform Params {
     float firefly_ratio;    // > 0: isolate fireflies (see bnr_math.h, is_firefly)
     int variance_within;    // 1: within-pixel variance where N >= 2, 0: pooled (bnr_math.h)
     int use_squared_means;  // the levels filter image C (needed by matched channels or within variance)
+    int emission_balance;   // 1: the remap adds back the balanced emission (emission_balance.comp)
+    int balance_stage;      // emission_balance.comp: BNR_BALANCE_* of bnr_math.h
 } params;
 
 const int EMISSION_OF_FRAME = 1;

@@ -4,7 +4,8 @@
 // mean and variance, bnr_math.h), X from the tiled mask (per channel: shared, decorrelated, or
 // correlated as the frame's noise, ChannelMode::Matched), plus the
 // directly visible emission when the frame's was taken out before filtering (the converged
-// emission image if given, else the frame's own emission mean).
+// emission image if given, with the frame's emission energy when balanced (emission_balance.comp),
+// else the frame's own emission mean).
 // With the host's own mean (of the whole radiance), that mean replaces the filtered one plus the
 // emission; the variance is still the filter's.
 // A hole that no level could fill is written as NaN: bnr never invents a value silently; so is a
@@ -23,6 +24,7 @@ layout(set = 0, binding = 17, rgba32f) uniform readonly image2D emission_in;
 layout(set = 0, binding = 19, rgba32f) uniform readonly image2D converged_emission_in;
 layout(set = 0, binding = 20, rgba32f) uniform readonly image2D host_mean_in;
 layout(set = 0, binding = 21, rgba32f) uniform readonly image2D level_c_in;
+layout(set = 0, binding = 23, rgba32f) uniform readonly image2D balanced_emission_in;
 
 float mask_at(ivec2 p, int channel) {
     ivec2 m = ivec2(params.mask_width, params.mask_height);
@@ -67,8 +69,9 @@ void main() {
     // The emission to add back (none without the emission inputs).
     vec3 e = vec3(0.0);
     if ((params.emission_inputs & EMISSION_OF_FRAME) != 0) {
-        e = (params.emission_inputs & EMISSION_CONVERGED) != 0 ? imageLoad(converged_emission_in, q).rgb
-                                                               : imageLoad(emission_in, q).rgb;
+        e = params.emission_balance != 0                         ? imageLoad(balanced_emission_in, q).rgb
+            : (params.emission_inputs & EMISSION_CONVERGED) != 0 ? imageLoad(converged_emission_in, q).rgb
+                                                                 : imageLoad(emission_in, q).rgb;
         if (any(isnan(e)) || any(isinf(e))) b.a = STATE_HOLE;
     }
     vec3 mean = a.rgb + e;

@@ -242,7 +242,18 @@ set_tests_properties(cli.make_emission PROPERTIES
 bnr_cli_test(reconstruct_emission RC 0 REQUIRES cli_emission
   ARGS reconstruct --input ${BNR_CLI_DIR}/frame_emission.exr --gbuffer ${BNR_CLI_DIR}/gbuffer_emission.exr --spp 4
        -o ${BNR_CLI_DIR}/out_emission.exr
-  REGEX "emission +[^\n]*frame_emission.exr: emission.R, emission.G, emission.B \\(generic layout\\)\nm2_emission +[^\n]*frame_emission.exr: m2.emission.R, m2.emission.G, m2.emission.B \\(generic layout\\)\nconverged_emission [^\n]*gbuffer_emission.exr: emission.R, emission.G, emission.B \\(generic layout\\)\nemission: the frame's \\([^\n]*frame_emission.exr: emission.\\*, [^\n]*frame_emission.exr: m2.emission.\\*\\) taken out before filtering; added back: the converged emission \\([^\n]*gbuffer_emission.exr: emission.\\*\\).*wrote ")
+  REGEX "emission +[^\n]*frame_emission.exr: emission.R, emission.G, emission.B \\(generic layout\\)\nm2_emission +[^\n]*frame_emission.exr: m2.emission.R, m2.emission.G, m2.emission.B \\(generic layout\\)\nconverged_emission [^\n]*gbuffer_emission.exr: emission.R, emission.G, emission.B \\(generic layout\\)\nemission: the frame's \\([^\n]*frame_emission.exr: emission.\\*, [^\n]*frame_emission.exr: m2.emission.\\*\\) taken out before filtering; added back: the converged emission \\([^\n]*gbuffer_emission.exr: emission.\\*\\) with the frame's emission energy \\(balanced over 5 levels\\).*wrote ")
+
+# --emission-balance-levels 0: the converged emission added back as it is, and the output says so.
+bnr_cli_test(reconstruct_emission_unbalanced RC 0 REQUIRES cli_emission
+  ARGS reconstruct --input ${BNR_CLI_DIR}/frame_emission.exr --gbuffer ${BNR_CLI_DIR}/gbuffer_emission.exr --spp 4
+       --emission-balance-levels 0 -o ${BNR_CLI_DIR}/out_emission_unbalanced.exr
+  REGEX "added back: the converged emission \\([^\n]*gbuffer_emission.exr: emission.\\*\\) as it is")
+
+bnr_cli_test(bad_emission_balance_levels RC 2 REQUIRES cli_emission
+  ARGS reconstruct --input ${BNR_CLI_DIR}/frame_emission.exr --gbuffer ${BNR_CLI_DIR}/gbuffer_emission.exr --spp 4
+       --emission-balance-levels 13 -o ${BNR_CLI_DIR}/x.exr
+  REGEX "bnr: error: [^\n]*--emission-balance-levels[^\n]*13")
 
 # Without a G-buffer emission the frame's own is added back, and the output says so.
 bnr_cli_test(reconstruct_emission_own RC 0 REQUIRES cli_emission

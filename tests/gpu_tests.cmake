@@ -4,6 +4,7 @@ add_executable(bnr_gpu_tests
   ${CMAKE_CURRENT_LIST_DIR}/test_kernel.cpp
   ${CMAKE_CURRENT_LIST_DIR}/test_bad_input.cpp
   ${CMAKE_CURRENT_LIST_DIR}/test_emission.cpp
+  ${CMAKE_CURRENT_LIST_DIR}/test_emission_balance.cpp
   ${CMAKE_CURRENT_LIST_DIR}/test_marginal.cpp
   ${CMAKE_CURRENT_LIST_DIR}/test_fireflies.cpp
   ${CMAKE_CURRENT_LIST_DIR}/test_host_mean.cpp

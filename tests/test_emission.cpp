@@ -115,11 +115,13 @@ class Emission : public GpuTest {};
 
 // Without separation the emitter floods its neighbourhood; with it (and the converged emission
 // added back) the neighbourhood's error is that of the wall alone, and the emitter's outline is
-// exact.
+// exact; with the emission balance (the default) nearly so: the frame's emission energy is kept,
+// spread smoothly over the emitter (tests/test_emission_balance.cpp).
 TEST_F(Emission, SeparationKeepsTheEmitterOutOfItsNeighbourhood) {
     const EmitterScene s = render_emitter_scene(21);
     Reconstructor rec(ctx, kSize, kSize);
-    const Settings settings;  // sigma = 10 / 4^0.7 = 3.8 px
+    Settings settings;  // sigma = 10 / 4^0.7 = 3.8 px
+    settings.emission_balance_levels = 0;  // the converged emission added back as it is
 
     const HostResult plain = rec.run(frame_of(s), settings);
     HostFrame own = frame_of(s);
@@ -129,6 +131,7 @@ TEST_F(Emission, SeparationKeepsTheEmitterOutOfItsNeighbourhood) {
     HostFrame converged = own;
     converged.converged_emission = &s.converged_emission;
     const HostResult with_converged = rec.run(converged, settings);
+    const HostResult balanced = rec.run(converged, Settings{});
 
     const double ring_mc = ring_mse(s.mean, s.reference, 1.0, 16.0);
     const double ring_plain = ring_mse(plain.color, s.reference, 1.0, 16.0);
@@ -138,15 +141,22 @@ TEST_F(Emission, SeparationKeepsTheEmitterOutOfItsNeighbourhood) {
     const double outline_plain = ring_mse(plain.color, s.reference, 0.0, 1.0);
     const double outline_own = ring_mse(with_own.color, s.reference, 0.0, 1.0);
     const double outline_converged = ring_mse(with_converged.color, s.reference, 0.0, 1.0);
-    std::printf("neighbourhood (1-16 px) MSE: MC %.4g, no separation %.4g, own emission %.4g, converged %.4g\n"
-                "emitter and outline (< 1 px) MSE: MC %.4g, no separation %.4g, own emission %.4g, converged %.4g\n",
-                ring_mc, ring_plain, ring_own, ring_converged, outline_mc, outline_plain, outline_own, outline_converged);
+    const double ring_balanced = ring_mse(balanced.color, s.reference, 1.0, 16.0);
+    const double outline_balanced = ring_mse(balanced.color, s.reference, 0.0, 1.0);
+    std::printf("neighbourhood (1-16 px) MSE: MC %.4g, no separation %.4g, own emission %.4g, converged %.4g, balanced %.4g\n"
+                "emitter and outline (< 1 px) MSE: MC %.4g, no separation %.4g, own emission %.4g, converged %.4g, balanced %.4g\n",
+                ring_mc, ring_plain, ring_own, ring_converged, ring_balanced, outline_mc, outline_plain, outline_own,
+                outline_converged, outline_balanced);
     // The leak: the emitter's radiance (and variance) spread over the wall around it.
     EXPECT_GT(ring_plain, 5.0 * ring_mc);
     EXPECT_LT(ring_converged, 0.02 * ring_plain);
     EXPECT_LT(ring_converged, 1.2 * ring_mc);  // what MC has on the wall alone, moved not added
     EXPECT_LT(outline_converged, 0.01 * outline_mc);
     EXPECT_LT(outline_converged, 0.01 * outline_own);  // the frame's own emission keeps its coverage noise
+    // Balanced: the frame's emission total is off the converged one's by its outline noise; spread
+    // over the emitter it is a small smooth error (measured 0.016 x MC's).
+    EXPECT_LT(ring_balanced, 1.2 * ring_mc);
+    EXPECT_LT(outline_balanced, 0.04 * outline_mc);
 
     // Output = converged emission + the reconstruction of the non-emitted samples alone, pixel for
     // pixel (the emitter's own pixels included).

@@ -304,10 +304,13 @@ std::string read_text(const std::string& path) {
 
 // The fast quality subset (CI): bnr with its defaults and the emission inputs on the Cornell box
 // and the fog at 128x128, N = 4, against a 512 spp reference of the same tracer. Measured on
-// lavapipe: pMSE ratio 0.18 (cornell) and 0.21 (fog), MSE ratio 0.25 and 0.56, LF(0.25) ratio 0.54
-// and 0.42, energy +0.4% and +1.7% (the fog's: the converged emission replaces the frame's noisy
-// view of the light). The thresholds are the quality issue's bar at N = 4 (pMSE <= 0.35, MSE <= 1.05,
-// no negative pixels), with room for other drivers' rounding.
+// lavapipe: pMSE ratio 0.217 (cornell) and 0.357 (fog), MSE ratio 0.24 and 0.64, LF(0.25) ratio 0.66
+// and 0.58, energy -0.03% and +0.55%. The fog's pMSE was 0.267 with the converged emission added back
+// as it is (Settings::emission_balance_levels = 0), at +2.0% energy: the light seen through the fog
+// is noisy in every pixel at N = 4, and keeping the frame's emission energy keeps the light's overall
+// brightness error. The thresholds are the quality issue's bars at N = 4 (pMSE <= 0.35 on average,
+// <= 0.6 per scene, MSE <= 1.05, no negative pixels, mean luminance within 0.5% of the input) with
+// room for other drivers' rounding: pMSE 0.35 (cornell) and 0.45 (fog), energy 1%.
 void expect_quality(const std::string& scene, double max_pmse_ratio) {
     const std::string dir = std::string(BNR_PATHTRACER_OUT_DIR) + "/quality_" + scene;
     std::filesystem::remove_all(dir);
@@ -323,10 +326,10 @@ void expect_quality(const std::string& scene, double max_pmse_ratio) {
     EXPECT_LT(mse, 1.05) << json;
     EXPECT_LT(lf, 0.8) << json;
     EXPECT_EQ(metric(json, 4, "ours", "negative_fraction"), 0.0) << json;
-    EXPECT_LT(std::abs(metric(json, 4, "ours", "energy")), 0.03) << json;
+    EXPECT_LT(std::abs(metric(json, 4, "ours", "energy")), 0.01) << json;
 }
 TEST(PathtracerQuality, CornellAtFourSamples) { expect_quality("cornell", 0.35); }
-TEST(PathtracerQuality, FogAtFourSamples) { expect_quality("fog", 0.35); }
+TEST(PathtracerQuality, FogAtFourSamples) { expect_quality("fog", 0.45); }
 
 // `bnr reconstruct` on the written EXRs (which carry the emission channels when the embedded run
 // used them) reproduces the embedded reconstruction.

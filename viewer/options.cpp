@@ -33,6 +33,7 @@ settings:
   --variance-estimate pooled|within  --poster
   --no-variance-correction  --mask-size N  --mask-seed S  --mask-offset X,Y  --mask-offset-per-frame
   --marginal uniform|power|lognormal (power)  --firefly-ratio R (0: off; 32 suggested)
+  --emission-balance-levels L (5; 0: the converged emission added back as it is)
   --no-emission           do not separate the directly visible emission (live: the emission pass;
                           EXR: emission.R/G/B + m2.emission.R/G/B, G-buffer emission.R/G/B)
   --view V | split:A,B    V in mc, ours, ref, err-mc, err-ours, mean, var  (split:mc,ours)
@@ -126,6 +127,7 @@ Options parse_options(int argc, char** argv) {
             if (!bnr::parse_name(v, o.settings.marginal))
                 throw std::runtime_error("--marginal: uniform, power or lognormal, got '" + v + "'");
         } else if (a == "--firefly-ratio") o.settings.firefly_ratio = number(0, 1e6);
+        else if (a == "--emission-balance-levels") o.settings.emission_balance_levels = static_cast<int>(integer(0, 12));
         else if (a == "--no-emission") o.emission_inputs = false;
         else if (a == "--mask-size") o.mask_size = static_cast<int>(integer(4, 1024));
         else if (a == "--mask-seed") o.mask_seed = static_cast<std::uint64_t>(integer(0, 1L << 40));

@@ -11,7 +11,8 @@ bool same_settings(const bnr::Settings& a, const bnr::Settings& b) {
            a.edges.albedo_sigma == b.edges.albedo_sigma && a.edges.color_sigma == b.edges.color_sigma &&
            a.channel_mode == b.channel_mode && a.residual_variance_correction == b.residual_variance_correction &&
            a.mask_offset_x == b.mask_offset_x && a.mask_offset_y == b.mask_offset_y && a.marginal == b.marginal &&
-           a.firefly_ratio == b.firefly_ratio && a.variance_estimate == b.variance_estimate;
+           a.firefly_ratio == b.firefly_ratio && a.variance_estimate == b.variance_estimate &&
+           a.emission_balance_levels == b.emission_balance_levels;
 }
 
 Reconstruction::Reconstruction(std::shared_ptr<bnr::Context> context, const UploadContext& upload, std::uint32_t width,

@@ -142,6 +142,11 @@ void draw_control_panel(UiState& ui, FrameSource* source, const std::string& dev
         if (ImGui::IsItemHovered())
             ImGui::SetTooltip("separate the directly visible emission (if the source has it): bnr filters the rest and adds\n"
                               "the converged emission back");
+        ImGui::SetNextItemWidth(120);
+        ImGui::SliderInt("emission balance levels", &s.emission_balance_levels, 0, 12);
+        if (ImGui::IsItemHovered())
+            ImGui::SetTooltip("with a converged emission: it keeps the frame's own emission energy, each pixel's\n"
+                              "difference shared among the converged emission within about 2^(L+1) px (0: as it is)");
         if (ImGui::Button("defaults")) s = bnr::Settings{};
         ImGui::SameLine();
         if (ImGui::Button("poster (sigma0 64)")) s = bnr::Settings::poster();

@@ -104,7 +104,8 @@ struct EmissionUse {
 
 // `switched_off`: --channels emission=none, which switches the separation off (the second moment
 // and the converged emission are then unused, not an error).
-EmissionUse emission_use(const io::Layout& layout, const std::vector<io::LayoutFile>& files, bool switched_off) {
+EmissionUse emission_use(const io::Layout& layout, const std::vector<io::LayoutFile>& files, bool switched_off,
+                         int balance_levels) {
     using io::Role;
     auto where = [&](Role r) {
         const io::ChannelRef& c = layout.binding(r).channels.front();
@@ -138,7 +139,10 @@ EmissionUse emission_use(const io::Layout& layout, const std::vector<io::LayoutF
     else
         u.summary = "the frame's (" + where(Role::Emission) + ", " + where(Role::EmissionSecondMoment) +
                     ") taken out before filtering; added back: " +
-                    (u.converged ? "the converged emission (" + where(Role::ConvergedEmission) + ")"
+                    (u.converged ? "the converged emission (" + where(Role::ConvergedEmission) + ")" +
+                                       (balance_levels > 0 ? " with the frame's emission energy (balanced over " +
+                                                                 std::to_string(balance_levels) + " levels)"
+                                                           : std::string(" as it is"))
                                  : std::string("the frame's own (no converged emission in a --gbuffer file)"));
     return u;
 }
@@ -184,7 +188,7 @@ void run(const Options& o) {
              layout.binding(io::Role::Spp).channels[0].name + "' is ignored");
     bool emission_off = false;
     for (const io::ChannelOverride& c : overrides) emission_off = c.role == io::Role::Emission ? c.names.empty() : emission_off;
-    const EmissionUse emission = emission_use(layout, files, emission_off);
+    const EmissionUse emission = emission_use(layout, files, emission_off, settings.emission_balance_levels);
     for (const std::string& n : emission.notes) warn(n);
     if (!o.quiet) std::cout << "channels:\n" << layout.describe(files);
     info(o.quiet, "emission: " + emission.summary);

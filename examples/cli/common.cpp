@@ -85,6 +85,14 @@ void add_settings_options(CLI::App& app, SettingsOptions& o) {
                                        "A pixel brighter than this many times at least 4 of its 8 neighbours is a firefly: "
                                        "it keeps its Monte Carlo value and is not spread, 0: off" +
                                            dflt(d.firefly_ratio, p.firefly_ratio));
+    o.o_emission_balance_levels =
+        app.add_option("--emission-balance-levels", o.emission_balance_levels,
+                       "With the frame's and a converged emission: the converged one added back keeps the frame's "
+                       "emission energy, each pixel's difference shared among the converged emission within about "
+                       "2^(L+1) px; 0: added back as it is (default " +
+                           std::to_string(d.emission_balance_levels) + ", poster " +
+                           std::to_string(p.emission_balance_levels) + ")")
+            ->check(CLI::Range(0, 12));
     app.add_option("--channel-mode", o.channel_mode,
                    std::string("shared (one mask value for R, G, B), decorrelated (mask channels 0, 1, 2) or matched "
                                "(correlated as much as the frame's noise, estimated per pixel)") +
@@ -116,6 +124,8 @@ Settings make_settings(const SettingsOptions& o) {
     if (o.o_albedo_sigma && o.o_albedo_sigma->count()) s.edges.albedo_sigma = o.albedo_sigma;
     if (o.o_color_sigma && o.o_color_sigma->count()) s.edges.color_sigma = o.color_sigma;
     if (o.o_firefly_ratio && o.o_firefly_ratio->count()) s.firefly_ratio = o.firefly_ratio;
+    if (o.o_emission_balance_levels && o.o_emission_balance_levels->count())
+        s.emission_balance_levels = o.emission_balance_levels;
     // The names were checked by CLI::IsMember; an empty one keeps the preset's.
     parse_name(o.channel_mode, s.channel_mode);
     parse_name(o.variance_estimate, s.variance_estimate);

@@ -54,6 +54,7 @@ struct BnrOptions {
     float color_sigma = -1;    // EdgeSettings::color_sigma; < 0 keeps the preset's
     float firefly_ratio = -1;  // Settings::firefly_ratio; < 0 keeps the preset's
     float sigma_exponent = -1; // Settings::sigma_exponent; < 0 keeps the preset's
+    int emission_balance_levels = -1;  // Settings::emission_balance_levels; < 0 keeps the preset's
     std::optional<bnr::ChannelMode> channel_mode;           // unset keeps the preset's
     std::optional<bnr::VarianceEstimate> variance_estimate;  // unset keeps the preset's
 
@@ -63,6 +64,7 @@ struct BnrOptions {
         if (color_sigma >= 0) s.edges.color_sigma = color_sigma;
         if (firefly_ratio >= 0) s.firefly_ratio = firefly_ratio;
         if (sigma_exponent >= 0) s.sigma_exponent = sigma_exponent;
+        if (emission_balance_levels >= 0) s.emission_balance_levels = emission_balance_levels;
         if (channel_mode) s.channel_mode = *channel_mode;
         if (variance_estimate) s.variance_estimate = *variance_estimate;
         s.validate();
@@ -136,6 +138,7 @@ bool parse_bnr_option(const std::string& a, Value&& value, BnrOptions& o) {
     else if (a == "--color-sigma") o.color_sigma = parse_float(a, value(), 0, 1000);
     else if (a == "--firefly-ratio") o.firefly_ratio = parse_float(a, value(), 0, 1e6);
     else if (a == "--sigma-exponent") o.sigma_exponent = parse_float(a, value(), 0, 4);
+    else if (a == "--emission-balance-levels") o.emission_balance_levels = parse_int(a, value(), 0, 12);
     else if (a == "--channel-mode") {
         const std::string v = value();
         bnr::ChannelMode mode{};
@@ -187,7 +190,7 @@ Options parse(int argc, char** argv) {
                 "                      [--frames-per-submit F]\n"
                 "                      [--nee on|off] [--emission on|off] [--emission-spp K] [--emission-only]\n"
                 "                      [--settings default|poster] [--sigma0 S] [--color-sigma C]\n"
-                "                      [--firefly-ratio R] [--sigma-exponent E]\n"
+                "                      [--firefly-ratio R] [--sigma-exponent E] [--emission-balance-levels L]\n"
                 "                      [--channel-mode shared|decorrelated|matched] [--variance-estimate pooled|within]\n"
                 "                      [--validation] [--quiet]\n"
                 "       bnr_pathtracer compare --help\n");
@@ -547,6 +550,7 @@ CompareOptions parse_compare(int argc, char** argv) {
                 "                              [--ref-spp 1024] [--out bnr-compare] [--cache DIR] [--seed S] [--max-depth D]\n"
                 "                              [--emission on|off] [--emission-spp 64] [--settings default|poster]\n"
                 "                              [--sigma0 S] [--color-sigma C] [--firefly-ratio R] [--sigma-exponent E]\n"
+                "                              [--emission-balance-levels L]\n"
                 "                              [--channel-mode shared|decorrelated|matched] [--variance-estimate pooled|within]\n"
                 "                              [--validation] [--quiet]\n");
             std::exit(0);

@@ -1,5 +1,5 @@
 #pragma once
-// The three compute pipelines (prepare, a-trous level, remap) with their embedded SPIR-V, one
+// The compute pipelines (prepare, a-trous level, remap, emission balance) with their embedded SPIR-V, one
 // descriptor set layout shared by all of them, and the push constants of shaders/bnr_bindings.glsl.
 #include <cstdint>
 
@@ -34,7 +34,8 @@ enum Binding : std::uint32_t {
     kHostMeanIn = 20,
     kLevelCIn = 21,
     kLevelCOut = 22,
-    kBindingCount = 23,
+    kBalancedEmission = 23,
+    kBindingCount = 24,
 };
 
 // Must match `Params` in shaders/bnr_bindings.glsl, member for member.
@@ -52,8 +53,11 @@ struct PushParams {
     float firefly_ratio;           // Settings::firefly_ratio
     std::int32_t variance_within;  // Settings::variance_estimate == WithinPixel
     std::int32_t use_squared_means;  // the levels filter the third image (matched or within)
+    std::int32_t emission_balance;   // the remap adds back the balanced emission
+    std::int32_t balance_stage;      // BNR_BALANCE_* of shaders/bnr_math.h (emission_balance.comp)
 };
-static_assert(sizeof(PushParams) == 120, "PushParams must match the GLSL push constant block");
+// 128 bytes: the most push constant space Vulkan guarantees.
+static_assert(sizeof(PushParams) == 128, "PushParams must match the GLSL push constant block");
 
 struct Pipelines {
     VkDescriptorSetLayout set_layout = VK_NULL_HANDLE;
@@ -61,6 +65,7 @@ struct Pipelines {
     VkPipeline prepare = VK_NULL_HANDLE;
     VkPipeline atrous = VK_NULL_HANDLE;
     VkPipeline remap = VK_NULL_HANDLE;
+    VkPipeline emission_balance = VK_NULL_HANDLE;
 };
 
 Pipelines create_pipelines(const Context& ctx);

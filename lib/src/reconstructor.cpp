@@ -52,6 +52,7 @@ struct Reconstructor::State {
     std::uint32_t height = 0;
     Pipelines pipes;
     GpuImage guide, aux, position_guide, level_a[2], level_b[2], level_c[2];
+    GpuImage balanced_emission;  // what the remap adds back with Settings::emission_balance_levels > 0
     GpuImage dummy_rgba, dummy_r32;  // bound where the host gives no optional image
     GpuBuffer mask;
     int mask_w = 0, mask_h = 0, mask_c = 0;
@@ -90,8 +91,8 @@ void Reconstructor::State::destroy() {
     destroy_buffer(c, conv.readback);
     for (VkDescriptorPool p : pools) fn().vkDestroyDescriptorPool(dev, p, nullptr);
     pools.clear();
-    for (GpuImage* img : {&guide, &aux, &position_guide, &level_a[0], &level_a[1], &level_b[0], &level_b[1], &level_c[0], &level_c[1], &dummy_rgba,
-                          &dummy_r32})
+    for (GpuImage* img : {&guide, &aux, &position_guide, &level_a[0], &level_a[1], &level_b[0], &level_b[1], &level_c[0], &level_c[1],
+                          &balanced_emission, &dummy_rgba, &dummy_r32})
         destroy_image(c, *img);
     destroy_buffer(c, mask);
     destroy_pipelines(c, pipes);
@@ -119,6 +120,7 @@ Reconstructor::Reconstructor(std::shared_ptr<Context> context, std::uint32_t wid
             s.level_b[i] = create_storage_image(*s.ctx, width, height, kRgba32f);
             s.level_c[i] = create_storage_image(*s.ctx, width, height, kRgba32f);
         }
+        s.balanced_emission = create_storage_image(*s.ctx, width, height, kRgba32f);
         s.dummy_rgba = create_storage_image(*s.ctx, 1, 1, kRgba32f);
         s.dummy_r32 = create_storage_image(*s.ctx, 1, 1, kR32f);
         const auto& values = mask.values();
@@ -198,6 +200,7 @@ DescriptorPair& Reconstructor::State::descriptor_pair(const Inputs& in, const Ou
         views[kEmissionSecondMomentIn] = view_or(in.emission_second_moment, dummy_rgba);
         views[kConvergedEmissionIn] = view_or(in.converged_emission, dummy_rgba);
         views[kHostMeanIn] = view_or(in.host_mean, dummy_rgba);
+        views[kBalancedEmission] = balanced_emission.view;
 
         VkDescriptorImageInfo image_infos[kBindingCount] = {};
         VkWriteDescriptorSet writes[kBindingCount] = {};
@@ -282,7 +285,7 @@ void Reconstructor::record(VkCommandBuffer cmd, const Inputs& in, const Outputs&
     // bnr's own images: their contents are rewritten every frame, so they start from UNDEFINED.
     barriers.clear();
     for (GpuImage* img : {&s.guide, &s.aux, &s.position_guide, &s.level_a[0], &s.level_a[1], &s.level_b[0], &s.level_b[1], &s.level_c[0], &s.level_c[1],
-                          &s.dummy_rgba, &s.dummy_r32})
+                          &s.balanced_emission, &s.dummy_rgba, &s.dummy_r32})
         transition(img->image, VK_IMAGE_LAYOUT_UNDEFINED, VK_ACCESS_SHADER_WRITE_BIT,
                    VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT);  // after a previous record()'s writes
     fn.vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, 0, 0, nullptr, 0,
@@ -322,6 +325,9 @@ void Reconstructor::record(VkCommandBuffer cmd, const Inputs& in, const Outputs&
                  : settings.marginal == Marginal::Power ? BNR_MARGINAL_POWER
                                                         : BNR_MARGINAL_LOGNORMAL;
     p.use_host_mean = in.host_mean.present() ? 1 : 0;
+    const int balance_levels =
+        emission == (kEmissionOfFrame | kEmissionConverged) ? settings.emission_balance_levels : 0;
+    p.emission_balance = balance_levels > 0 ? 1 : 0;
 
     const std::uint32_t gx = (s.width + kGroup - 1) / kGroup;
     const std::uint32_t gy = (s.height + kGroup - 1) / kGroup;
@@ -337,6 +343,24 @@ void Reconstructor::record(VkCommandBuffer cmd, const Inputs& in, const Outputs&
                                 0, nullptr, 0, nullptr);
     };
 
+    // The emission balance ping-pongs level image A before the prepare pass rewrites it
+    // (shaders/emission_balance.comp): K^T at steps 2^(L-1) ... 1, the ratio, K at steps 1 ... 2^(L-1).
+    if (balance_levels > 0) {
+        int pass = 0;
+        auto balance = [&](int stage, int level, int step) {
+            p.balance_stage = stage;
+            p.level = level;
+            p.step_px = step;
+            dispatch(s.pipes.emission_balance, sets.sets[pass++ % 2]);
+        };
+        for (int i = 0; i < balance_levels; ++i) balance(BNR_BALANCE_SPREAD_CONVERGED, i, 1 << (balance_levels - 1 - i));
+        balance(BNR_BALANCE_RATIO, 0, 0);
+        for (int i = 0; i < balance_levels; ++i) balance(BNR_BALANCE_SPREAD_RATIO, i, 1 << i);
+        balance(BNR_BALANCE_FINISH, 0, 0);
+        p.balance_stage = 0;
+    }
+    p.level = 0;
+    p.step_px = 0;
     dispatch(s.pipes.prepare, sets.sets[1]);  // variant 1 writes ping 0
     for (int level = 0; level < plan.dispatched_levels; ++level) {
         p.level = level;

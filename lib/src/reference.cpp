@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "bnr/error.hpp"
@@ -214,6 +215,77 @@ void atrous_level(const Params& p, const HostFrame& f, int level, const Level& s
         }
 }
 
+// One symmetric, doubly stochastic B3 level without edge weights at `step` (the centre keeps the
+// weight of taps outside the image), on rgb; alpha is kept. Mirrors shaders/emission_balance.comp.
+void balance_spread(const Params& p, int step, const Plane& src, Plane& dst) {
+    const double h[3] = {0.375, 0.25, 0.0625};
+    for (int y = 0; y < p.height; ++y)
+        for (int x = 0; x < p.width; ++x) {
+            real3 sum(0.0);
+            double sum_w = 0.0;
+            for (int dy = -2; dy <= 2; ++dy)
+                for (int dx = -2; dx <= 2; ++dx) {
+                    if (dx == 0 && dy == 0) continue;
+                    int px = x + dx * step, py = y + dy * step;
+                    if (!inside(p, px, py)) continue;
+                    double fw = h[std::abs(dx)] * h[std::abs(dy)];
+                    sum += fw * real3(src.at(px, py));
+                    sum_w += fw;
+                }
+            dst.at(x, y) = real4((1.0 - sum_w) * real3(src.at(x, y)) + sum, src.at(x, y).w);
+        }
+}
+
+// The emission the remap adds back with Settings::emission_balance_levels > 0 (bnr_math.h,
+// balanced_emission). Mirrors the four stages of shaders/emission_balance.comp.
+Plane balanced_emission_image(const Params& p, const HostFrame& f) {
+    const int levels = p.s.emission_balance_levels;
+    Plane a(p.width, p.height), b(p.width, p.height), out(p.width, p.height);
+    for (int y = 0; y < p.height; ++y)
+        for (int x = 0; x < p.width; ++x) {
+            real3 conv(load(*f.converged_emission, x, y));
+            a.at(x, y) = real4(finite3(conv) ? conv : real3(0.0), 0.0);
+        }
+    for (int i = 0; i < levels; ++i) {  // D = K^T e_conv
+        balance_spread(p, 1 << (levels - 1 - i), a, b);
+        std::swap(a, b);
+    }
+    // The difference d: 0 where the frame's emission is not finite; a non-finite converged emission
+    // stays in place (the remap makes its pixel a hole).
+    auto difference = [&](int x, int y) {
+        real3 frame(load(*f.emission, x, y)), conv(load(*f.converged_emission, x, y));
+        return finite3(frame) ? frame - conv : real3(0.0);
+    };
+    for (int y = 0; y < p.height; ++y)
+        for (int x = 0; x < p.width; ++x) {
+            const bool known = finite3(real3(load(*f.converged_emission, x, y)));
+            real3 d = difference(x, y), spread(a.at(x, y)), ratio(0.0);
+            int in_place = 0;
+            for (int c = 0; c < 3; ++c) {
+                if (!known || balance_keeps_in_place(d[c], spread[c]))
+                    in_place |= 1 << c;
+                else
+                    ratio[c] = d[c] / spread[c];
+            }
+            b.at(x, y) = real4(ratio, in_place);
+        }
+    std::swap(a, b);
+    for (int i = 0; i < levels; ++i) {  // K (d / D)
+        balance_spread(p, 1 << i, a, b);
+        std::swap(a, b);
+    }
+    for (int y = 0; y < p.height; ++y)
+        for (int x = 0; x < p.width; ++x) {
+            real3 conv(load(*f.converged_emission, x, y)), d = difference(x, y), e = conv;
+            real4 s = a.at(x, y);
+            const int in_place = static_cast<int>(s.w);
+            if (finite3(conv))
+                for (int c = 0; c < 3; ++c) e[c] = balanced_emission(conv[c], d[c], s[c], (in_place & (1 << c)) != 0);
+            out.at(x, y) = real4(e, 1.0);
+        }
+    return out;
+}
+
 double mask_at(const Mask& m, const Settings& s, int x, int y, int c) {
     int mx = ((x + s.mask_offset_x) % m.width() + m.width()) % m.width();
     int my = ((y + s.mask_offset_y) % m.height() + m.height()) % m.height();
@@ -238,6 +310,8 @@ double mask_for_channel(const Mask& m, const Settings& s, int x, int y, int c, d
 // Mirrors shaders/remap.comp.
 void remap(const Params& p, const HostFrame& f, const Mask& m, const Level& src, const Plane& aux, HostResult& out) {
     const float nan = std::numeric_limits<float>::quiet_NaN();
+    const bool balance = p.emission_inputs == (kEmissionOfFrame | kEmissionConverged) && p.s.emission_balance_levels > 0;
+    const Plane balanced = balance ? balanced_emission_image(p, f) : Plane(1, 1);
     for (int y = 0; y < p.height; ++y)
         for (int x = 0; x < p.width; ++x) {
             real4 a = src.a.at(x, y), b = src.b.at(x, y), sq = src.c.at(x, y);
@@ -255,7 +329,9 @@ void remap(const Params& p, const HostFrame& f, const Mask& m, const Level& src,
                                  : 1.0;
             if (b.w == kStateIsolated) variance = real3(0.0);  // a firefly is left as Monte Carlo rendered it
             real3 e(0.0);  // the emission to add back
-            if (p.emission_inputs & kEmissionOfFrame)
+            if (balance)
+                e = real3(balanced.at(x, y));
+            else if (p.emission_inputs & kEmissionOfFrame)
                 e = real3(load((p.emission_inputs & kEmissionConverged) ? *f.converged_emission : *f.emission, x, y));
             real3 mean = real3(a) + e;
             if (f.host_mean) {  // of the whole radiance: the remap works on its non-emitted part

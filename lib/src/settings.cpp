@@ -31,6 +31,7 @@ Settings Settings::poster() {
     s.variance_estimate = VarianceEstimate::Pooled;
     s.marginal = Marginal::Uniform;
     s.firefly_ratio = 0.0f;
+    s.emission_balance_levels = 0;
     return s;
 }
 
@@ -53,6 +54,8 @@ void Settings::validate() const {
             "marginal is not a Marginal");
     require(std::isfinite(firefly_ratio) && (firefly_ratio == 0.0f || (firefly_ratio >= 1.0f && firefly_ratio <= 1e6f)),
             "firefly_ratio must be 0 (off) or in [1, 1e6], got " + std::to_string(firefly_ratio));
+    require(emission_balance_levels >= 0 && emission_balance_levels <= 12,
+            "emission_balance_levels must be in [0, 12] (0: off), got " + std::to_string(emission_balance_levels));
 }
 
 const char* name_of(ChannelMode mode) {

@@ -19,14 +19,28 @@ def ref_energy(r):
     return f"{100 * r['energy_ref_mc']:+.2f}% / {100 * r['energy_ref_ours']:+.2f}%"
 
 
+def worst_frame(r):
+    return f"{100 * r['energy_worst_frame_ours']:+.2f}%" if "energy_worst_frame_ours" in r else "–"
+
+
+def add_worst_frames(d):
+    """energy_worst_frame_ours from the per-frame results, for JSONs written before evaluate.py kept it."""
+    for sd in d["scenes"].values():
+        for n, r in sd["per_n"].items():
+            frames = [f["ours"]["energy"] for f in sd.get("per_frame", {}).values() if str(f["n"]) == n]
+            if "energy_worst_frame_ours" not in r and frames:
+                r["energy_worst_frame_ours"] = max(frames, key=abs)
+
+
 def bars(name, d):
+    add_worst_frames(d)
     scenes = list(d["scenes"].keys())
     ns = sorted(d["mean_over_scenes"].keys(), key=int)
     print()
     print(f"Bars, {name}:")
     print()
-    print("| scene | N | frames | pMSE ratio | MSE ratio | MSE ratio outside emitters | wLF ours | energy ours | "
-          "mean Y vs reference: MC / ours | neg. px ours |")
+    print("| scene | N | frames | pMSE ratio | MSE ratio | MSE ratio outside emitters | wLF ours | energy ours "
+          "(mean / worst frame) | mean Y vs reference: MC / ours | neg. px ours |")
     print("|---|---|---|---|---|---|---|---|---|---|")
     for n in ns:
         for s in scenes:
@@ -34,7 +48,8 @@ def bars(name, d):
             if r is None:
                 continue
             print(f"| {s} | {n} | {r['frames']} | {r['pmse_ratio']:.3f} | {r['mse_ratio']:.3f} | {r['mse_out_ratio']:.3f} | "
-                  f"{r['wlf_ours']:.3f} | {100 * r['energy_ours']:+.2f}% | {ref_energy(r)} | {100 * r['neg_ours']:.2f}% |")
+                  f"{r['wlf_ours']:.3f} | {100 * r['energy_ours']:+.2f}% / {worst_frame(r)} | {ref_energy(r)} | "
+                  f"{100 * r['neg_ours']:.2f}% |")
     rows = [(s, n, d["scenes"][s]["per_n"][n]) for n in ns for s in scenes if n in d["scenes"][s]["per_n"]]
     mean = d["mean_over_scenes"]
 
@@ -59,7 +74,12 @@ def bars(name, d):
     hi = max(r["mse_out_ratio"] for _, _, r in rows)
     check("MSE ratio outside the emitters in [0.85, 1.10] everywhere", lo >= 0.85 and hi <= 1.10, f"{lo:.3f} to {hi:.3f}")
     e = max(abs(r["energy_ours"]) for _, _, r in rows)
-    check("mean luminance within 0.5% of the MC input", e <= 0.005, f"worst {100 * e:.2f}%")
+    if all("energy_worst_frame_ours" in r for _, _, r in rows):  # per frame, the stricter reading
+        f = max(abs(r["energy_worst_frame_ours"]) for _, _, r in rows)
+        check("mean luminance within 0.5% of the MC input", max(e, f) <= 0.005,
+              f"worst mean over the seeds {100 * e:.2f}%, worst single frame {100 * f:.2f}%")
+    else:
+        check("mean luminance within 0.5% of the MC input", e <= 0.005, f"worst {100 * e:.2f}%")
     ng = max(r["neg_ours"] for _, _, r in rows)
     check("at most 0.1% negative pixels", ng <= 0.001, f"worst {100 * ng:.3f}%")
 
@@ -68,6 +88,11 @@ def main():
     configs = []
     show_bars = "--bars" in sys.argv[1:]
     for arg in [a for a in sys.argv[1:] if a != "--bars"]:
+        if arg in ("-h", "--help"):
+            print(__doc__)
+            return
+        if "=" not in arg:
+            sys.exit(f"config_table.py: expected NAME=eval.json, got '{arg}'\n\n{__doc__}")
         name, path = arg.split("=", 1)
         with open(path) as f:
             configs.append((name, json.load(f)))
