@@ -3,6 +3,9 @@
 // Reports the median wall time of Reconstructor::run (upload + all passes + download) and of the
 // upload/download alone (a run with sigma0 = 0: one identity level), so the passes' share shows,
 // and the run without the third level image (Shared channels + Pooled variance, which read none).
+// Then, at the first N, the cost of the emission balance: the same frame with emission inputs (a
+// visible light), emission_balance_levels 5 (the default) against 0. Its passes do not depend on N
+// or on the content.
 #include <algorithm>
 #include <cmath>
 #include <chrono>
@@ -65,6 +68,40 @@ int main(int argc, char** argv) {
             std::printf("| %d | %.2f | %d | %.1f | %.1f | %.1f | %.1f | %.1f |\n", spp, std::sqrt(plan.max_kernel_variance),
                         plan.levels, full, base, full - base, lean, lean - base);
         }
+        // The emission balance: a light covering a tenth of the frame, seen with coverage noise.
+        bnr::synthetic::SceneSpec spec;
+        spec.width = w;
+        spec.height = h;
+        spec.spp = spps.front();
+        bnr::synthetic::Scene sc = bnr::synthetic::render(spec);
+        bnr::ImageF emission(w, h, 4), emission_m2(w, h, 4), converged(w, h, 4), mean = sc.mean, m2 = sc.second_moment;
+        for (int y = 0; y < h; ++y)
+            for (int x = 0; x < w; ++x) {
+                const bool light = x > w / 3 && x < 2 * w / 3 && y < h / 3;
+                const float e = light ? ((x * 7 + y * 13) % 5 == 0 ? 0.0f : 10.0f) : 0.0f;
+                for (int c = 0; c < 3; ++c) {
+                    emission.at(x, y, c) = e;
+                    emission_m2.at(x, y, c) = e * e;
+                    converged.at(x, y, c) = light ? 8.0f : 0.0f;
+                    mean.at(x, y, c) += e;
+                    m2.at(x, y, c) += e * e;
+                }
+            }
+        bnr::HostFrame f;
+        f.mean = &mean;
+        f.second_moment = &m2;
+        f.normal_depth = &sc.normal_depth;
+        f.emission = &emission;
+        f.emission_second_moment = &emission_m2;
+        f.converged_emission = &converged;
+        f.spp = static_cast<float>(spps.front());
+        bnr::Settings balanced, unbalanced;
+        unbalanced.emission_balance_levels = 0;
+        const double on = median_ms(rec, f, balanced, 5);
+        const double off = median_ms(rec, f, unbalanced, 5);
+        std::printf("\nemission inputs, N = %d: run %.1f ms with the emission balance (%d levels), %.1f ms without: "
+                    "the balance costs %.1f ms (%.2fx the run)\n",
+                    spps.front(), on, balanced.emission_balance_levels, off, on - off, on / off);
     } catch (const bnr::Error& e) {
         std::fprintf(stderr, "bnr: error: %s\n", e.what());
         return 1;
