@@ -191,27 +191,30 @@ BNR_FN real3 non_emitted_second_moment(real3 m2, real3 emission_m2) {
 
 // ---- Emission balance: the converged emission added back carries the frame's own emission
 // energy (shaders/emission_balance.comp, Settings::emission_balance_levels). ----
-// With d = e_frame - e_conv per channel and K a cascade of symmetric, doubly stochastic B3 levels
-// (no edge weights), the emission added back is
-//   e(p) = e_conv(p) (1 + sum_q K(p,q) d(q) / D(q)),   D = K^T e_conv,
-// so each pixel's difference d(q) is shared among the converged emission within K's footprint in
-// proportion to K(p,q) e_conv(p), and sum_p e(p) = sum_q e_frame(q) exactly. With e_frame = e_conv
-// it is e_conv. Where no converged emission is near q (D(q) = 0), d(q) stays at q.
-// The stages of shaders/emission_balance.comp, in the order they run.
-#define BNR_BALANCE_SPREAD_CONVERGED 0  // D = K^T e_conv
-#define BNR_BALANCE_RATIO 1             // d / D
-#define BNR_BALANCE_SPREAD_RATIO 2      // K (d / D)
-#define BNR_BALANCE_FINISH 3            // e
-BNR_FN bool balance_keeps_in_place(real d, real spread_converged) {
-    // Also where d / D would not stay far from overflow in the sums of the second cascade.
-    return !(spread_converged > real(0.0)) || !(abs(d) <= real(1e20) * spread_converged);
+// With d = e_frame - e_conv per channel, P the sum over blocks of BNR_BALANCE_BLOCK^2 pixels and K a
+// cascade of symmetric B3 levels (no edge weights) on that block grid, the emission added back is
+//   e(p) = e_conv(p) (1 + (K Q)(b(p))),   Q = P d / D,   D = K^T P e_conv,
+// b(p) being p's block: each block's difference is shared among the converged emission within K's
+// footprint in proportion to K(b,b') (P e_conv)(b'), and sum_p e(p) = sum_p e_frame(p) exactly
+// (sum_b (P e_conv)(b) (K Q)(b) = D . Q = sum_b (P d)(b)). With e_frame = e_conv it is e_conv. Where
+// no converged emission is near a block (D = 0), its pixels keep their own d. The block grid makes
+// the cascade 1/16 of the work of a full-resolution one; the gain (K Q) is constant per block.
+#define BNR_BALANCE_BLOCK 4
+// The stages of shaders/emission_balance.comp, in the order they run (all on the block grid).
+#define BNR_BALANCE_DOWNSAMPLE 0        // P e_conv
+#define BNR_BALANCE_SPREAD_CONVERGED 1  // D = K^T P e_conv
+#define BNR_BALANCE_RATIO 2             // Q = P d / D
+#define BNR_BALANCE_SPREAD_RATIO 3      // K Q, read by the remap
+BNR_FN bool balance_keeps_in_place(real block_d, real spread_converged) {
+    // Also where Q would not stay far from overflow in the sums of the second cascade.
+    return !(spread_converged > real(0.0)) || !(abs(block_d) <= real(1e20) * spread_converged);
 }
 
-// The emission added back at a pixel, from its converged emission, its own difference d, the spread
-// ratio (K applied to d / D) and whether its d stays in place. Never negative: it is clamped at 0,
+// The emission added back at a pixel, from its converged emission, its own difference d, its
+// block's gain (K Q) and whether the block keeps its d in place. Never negative: it is clamped at 0,
 // which only happens where the frame saw far less of an emitter's neighbourhood than converged.
-BNR_FN real balanced_emission(real converged, real d, real spread_ratio, bool in_place) {
-    real e = in_place ? converged + d : converged + converged * spread_ratio;
+BNR_FN real balanced_emission(real converged, real d, real gain, bool in_place) {
+    real e = in_place ? converged + d : converged + converged * gain;
     return maxr(e, real(0.0));
 }
 

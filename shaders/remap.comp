@@ -24,7 +24,7 @@ layout(set = 0, binding = 17, rgba32f) uniform readonly image2D emission_in;
 layout(set = 0, binding = 19, rgba32f) uniform readonly image2D converged_emission_in;
 layout(set = 0, binding = 20, rgba32f) uniform readonly image2D host_mean_in;
 layout(set = 0, binding = 21, rgba32f) uniform readonly image2D level_c_in;
-layout(set = 0, binding = 23, rgba32f) uniform readonly image2D balanced_emission_in;
+layout(set = 0, binding = 23, rgba32f) uniform readonly image2D balance_in;  // block gains (emission_balance.comp)
 
 float mask_at(ivec2 p, int channel) {
     ivec2 m = ivec2(params.mask_width, params.mask_height);
@@ -69,10 +69,19 @@ void main() {
     // The emission to add back (none without the emission inputs).
     vec3 e = vec3(0.0);
     if ((params.emission_inputs & EMISSION_OF_FRAME) != 0) {
-        e = params.emission_balance != 0                         ? imageLoad(balanced_emission_in, q).rgb
-            : (params.emission_inputs & EMISSION_CONVERGED) != 0 ? imageLoad(converged_emission_in, q).rgb
-                                                                 : imageLoad(emission_in, q).rgb;
-        if (any(isnan(e)) || any(isinf(e))) b.a = STATE_HOLE;
+        e = (params.emission_inputs & EMISSION_CONVERGED) != 0 ? imageLoad(converged_emission_in, q).rgb
+                                                               : imageLoad(emission_in, q).rgb;
+        bool finite = !any(isnan(e)) && !any(isinf(e));
+        if (params.emission_balance != 0 && finite) {
+            // The converged emission with the frame's energy: the block's gain, or the pixel's own
+            // difference where its block keeps it in place.
+            vec3 frame = imageLoad(emission_in, q).rgb;
+            vec3 d = !any(isnan(frame)) && !any(isinf(frame)) ? frame - e : vec3(0.0);
+            vec4 gain = imageLoad(balance_in, q / BNR_BALANCE_BLOCK);
+            int in_place = int(gain.a);
+            for (int c = 0; c < 3; ++c) e[c] = balanced_emission(e[c], d[c], gain[c], (in_place & (1 << c)) != 0);
+        }
+        if (!finite) b.a = STATE_HOLE;
     }
     vec3 mean = a.rgb + e;
     if (params.use_host_mean != 0) {

@@ -242,7 +242,7 @@ set_tests_properties(cli.make_emission PROPERTIES
 bnr_cli_test(reconstruct_emission RC 0 REQUIRES cli_emission
   ARGS reconstruct --input ${BNR_CLI_DIR}/frame_emission.exr --gbuffer ${BNR_CLI_DIR}/gbuffer_emission.exr --spp 4
        -o ${BNR_CLI_DIR}/out_emission.exr
-  REGEX "emission +[^\n]*frame_emission.exr: emission.R, emission.G, emission.B \\(generic layout\\)\nm2_emission +[^\n]*frame_emission.exr: m2.emission.R, m2.emission.G, m2.emission.B \\(generic layout\\)\nconverged_emission [^\n]*gbuffer_emission.exr: emission.R, emission.G, emission.B \\(generic layout\\)\nemission: the frame's \\([^\n]*frame_emission.exr: emission.\\*, [^\n]*frame_emission.exr: m2.emission.\\*\\) taken out before filtering; added back: the converged emission \\([^\n]*gbuffer_emission.exr: emission.\\*\\) with the frame's emission energy \\(balanced over 5 levels\\).*wrote ")
+  REGEX "emission +[^\n]*frame_emission.exr: emission.R, emission.G, emission.B \\(generic layout\\)\nm2_emission +[^\n]*frame_emission.exr: m2.emission.R, m2.emission.G, m2.emission.B \\(generic layout\\)\nconverged_emission [^\n]*gbuffer_emission.exr: emission.R, emission.G, emission.B \\(generic layout\\)\nemission: the frame's \\([^\n]*frame_emission.exr: emission.\\*, [^\n]*frame_emission.exr: m2.emission.\\*\\) taken out before filtering; added back: the converged emission \\([^\n]*gbuffer_emission.exr: emission.\\*\\) with the frame's emission energy \\(balanced over 3 levels\\).*wrote ")
 
 # --emission-balance-levels 0: the converged emission added back as it is, and the output says so.
 bnr_cli_test(reconstruct_emission_unbalanced RC 0 REQUIRES cli_emission

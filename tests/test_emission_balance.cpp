@@ -154,16 +154,17 @@ TEST_F(EmissionBalance, IsTheConvergedEmissionWhenTheFrameAgrees) {
     EXPECT_LT(worst, 1e-5);
 }
 
-// A difference moves only within the cascade's footprint (2 (2^L - 1) px per axis), only onto
-// converged emission, and stays where it is when no converged emission is near.
+// A difference moves only within the cascade's footprint (2 (2^L - 1) blocks of 4 px per axis, and
+// within its block), only onto converged emission, and stays where it is when no converged emission
+// is near.
 TEST_F(EmissionBalance, MovesTheDifferenceOnlyNearby) {
-    const int levels = 3;  // footprint 14 px
+    const int levels = 1;  // 2 blocks: a difference reaches at most 11 px
     EmissionFrame f = render(kTwoLights, 4, 9);
     // The far light's pixels are exact, so whatever changes there came from elsewhere.
     for (int y = 0; y < kHeight; ++y)
         for (int x = 100; x < kWidth; ++x)
             for (int c = 0; c < 3; ++c) f.emission.at(x, y, c) = f.mean.at(x, y, c) = f.converged.at(x, y, c);
-    // A stray emission sample on the bare wall, 20 px from any converged emission.
+    // A stray emission sample on the bare wall, 28 px (7 blocks) from any converged emission.
     f.emission.at(90, 5, 0) = f.mean.at(90, 5, 0) = 3.0f;
     Reconstructor rec(ctx, kWidth, kHeight);
     const HostResult on = rec.run(frame_of(f, 4.0f), with_levels(levels));
@@ -190,10 +191,10 @@ TEST_F(EmissionBalance, NeverNegative) {
         for (int x = 56; x < 66; ++x)
             for (int c = 0; c < 3; ++c) f.emission.at(x, y, c) = f.mean.at(x, y, c) = f.emission_m2.at(x, y, c) = f.m2.at(x, y, c) = 0.0f;
     Reconstructor rec(ctx, kWidth, kHeight);
-    for (int levels : {1, 5}) {
+    for (int levels : {1, 3}) {
         const HostResult on = rec.run(frame_of(f, 1.0f), with_levels(levels));
         const HostResult cpu = reference::reconstruct(frame_of(f, 1.0f), with_levels(levels));
-        // With one level (a 2 px footprint) the clamp is what keeps the small light's pixels at 0,
+        // With one level (a footprint of 2 blocks) the clamp is what keeps the small light's pixels at 0,
         // and the total is then above the frame's, by what was clamped.
         const double excess = channel_sum(on.color, 1) / channel_sum(f.emission, 1) - 1.0;
         std::printf("levels %d: total over the frame's %+.4f%%\n", levels, 100.0 * excess);
@@ -238,7 +239,7 @@ TEST(EmissionBalanceSettings, OutOfRangeLevelsAreNamed) {
             EXPECT_NE(std::string(e.what()).find("emission_balance_levels"), std::string::npos) << e.what();
         }
     }
-    EXPECT_EQ(Settings{}.emission_balance_levels, 5);
+    EXPECT_EQ(Settings{}.emission_balance_levels, 3);
     EXPECT_EQ(Settings::poster().emission_balance_levels, 0);
 }
 

@@ -33,7 +33,7 @@ settings:
   --variance-estimate pooled|within  --poster
   --no-variance-correction  --mask-size N  --mask-seed S  --mask-offset X,Y  --mask-offset-per-frame
   --marginal uniform|power|lognormal (power)  --firefly-ratio R (0: off; 32 suggested)
-  --emission-balance-levels L (5; 0: the converged emission added back as it is)
+  --emission-balance-levels L (3; 0: the converged emission added back as it is)
   --no-emission           do not separate the directly visible emission (live: the emission pass;
                           EXR: emission.R/G/B + m2.emission.R/G/B, G-buffer emission.R/G/B)
   --view V | split:A,B    V in mc, ours, ref, err-mc, err-ours, mean, var  (split:mc,ours)

@@ -146,7 +146,8 @@ void draw_control_panel(UiState& ui, FrameSource* source, const std::string& dev
         ImGui::SliderInt("emission balance levels", &s.emission_balance_levels, 0, 12);
         if (ImGui::IsItemHovered())
             ImGui::SetTooltip("with a converged emission: it keeps the frame's own emission energy, each pixel's\n"
-                              "difference shared among the converged emission within about 2^(L+1) px (0: as it is)");
+                              "4x4 block's difference shared among the converged emission within 8 (2^L - 1) px\n"
+                              "(0: added back as it is)");
         if (ImGui::Button("defaults")) s = bnr::Settings{};
         ImGui::SameLine();
         if (ImGui::Button("poster (sigma0 64)")) s = bnr::Settings::poster();

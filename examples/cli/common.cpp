@@ -88,8 +88,8 @@ void add_settings_options(CLI::App& app, SettingsOptions& o) {
     o.o_emission_balance_levels =
         app.add_option("--emission-balance-levels", o.emission_balance_levels,
                        "With the frame's and a converged emission: the converged one added back keeps the frame's "
-                       "emission energy, each pixel's difference shared among the converged emission within about "
-                       "2^(L+1) px; 0: added back as it is (default " +
+                       "emission energy, each 4x4 block's difference shared among the converged emission within "
+                       "8 (2^L - 1) px; 0: added back as it is (default " +
                            std::to_string(d.emission_balance_levels) + ", poster " +
                            std::to_string(p.emission_balance_levels) + ")")
             ->check(CLI::Range(0, 12));

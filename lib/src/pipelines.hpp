@@ -34,8 +34,9 @@ enum Binding : std::uint32_t {
     kHostMeanIn = 20,
     kLevelCIn = 21,
     kLevelCOut = 22,
-    kBalancedEmission = 23,
-    kBindingCount = 24,
+    kBalanceIn = 23,
+    kBalanceOut = 24,
+    kBindingCount = 25,
 };
 
 // Must match `Params` in shaders/bnr_bindings.glsl, member for member.

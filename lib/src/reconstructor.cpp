@@ -52,7 +52,7 @@ struct Reconstructor::State {
     std::uint32_t height = 0;
     Pipelines pipes;
     GpuImage guide, aux, position_guide, level_a[2], level_b[2], level_c[2];
-    GpuImage balanced_emission;  // what the remap adds back with Settings::emission_balance_levels > 0
+    GpuImage balance[2];  // the emission balance's block grid (ping-pong), read by the remap
     GpuImage dummy_rgba, dummy_r32;  // bound where the host gives no optional image
     GpuBuffer mask;
     int mask_w = 0, mask_h = 0, mask_c = 0;
@@ -92,7 +92,7 @@ void Reconstructor::State::destroy() {
     for (VkDescriptorPool p : pools) fn().vkDestroyDescriptorPool(dev, p, nullptr);
     pools.clear();
     for (GpuImage* img : {&guide, &aux, &position_guide, &level_a[0], &level_a[1], &level_b[0], &level_b[1], &level_c[0], &level_c[1],
-                          &balanced_emission, &dummy_rgba, &dummy_r32})
+                          &balance[0], &balance[1], &dummy_rgba, &dummy_r32})
         destroy_image(c, *img);
     destroy_buffer(c, mask);
     destroy_pipelines(c, pipes);
@@ -120,7 +120,9 @@ Reconstructor::Reconstructor(std::shared_ptr<Context> context, std::uint32_t wid
             s.level_b[i] = create_storage_image(*s.ctx, width, height, kRgba32f);
             s.level_c[i] = create_storage_image(*s.ctx, width, height, kRgba32f);
         }
-        s.balanced_emission = create_storage_image(*s.ctx, width, height, kRgba32f);
+        for (GpuImage& img : s.balance)
+            img = create_storage_image(*s.ctx, (width + BNR_BALANCE_BLOCK - 1) / BNR_BALANCE_BLOCK,
+                                       (height + BNR_BALANCE_BLOCK - 1) / BNR_BALANCE_BLOCK, kRgba32f);
         s.dummy_rgba = create_storage_image(*s.ctx, 1, 1, kRgba32f);
         s.dummy_r32 = create_storage_image(*s.ctx, 1, 1, kR32f);
         const auto& values = mask.values();
@@ -200,7 +202,8 @@ DescriptorPair& Reconstructor::State::descriptor_pair(const Inputs& in, const Ou
         views[kEmissionSecondMomentIn] = view_or(in.emission_second_moment, dummy_rgba);
         views[kConvergedEmissionIn] = view_or(in.converged_emission, dummy_rgba);
         views[kHostMeanIn] = view_or(in.host_mean, dummy_rgba);
-        views[kBalancedEmission] = balanced_emission.view;
+        views[kBalanceIn] = balance[src].view;
+        views[kBalanceOut] = balance[dst].view;
 
         VkDescriptorImageInfo image_infos[kBindingCount] = {};
         VkWriteDescriptorSet writes[kBindingCount] = {};
@@ -285,7 +288,7 @@ void Reconstructor::record(VkCommandBuffer cmd, const Inputs& in, const Outputs&
     // bnr's own images: their contents are rewritten every frame, so they start from UNDEFINED.
     barriers.clear();
     for (GpuImage* img : {&s.guide, &s.aux, &s.position_guide, &s.level_a[0], &s.level_a[1], &s.level_b[0], &s.level_b[1], &s.level_c[0], &s.level_c[1],
-                          &s.balanced_emission, &s.dummy_rgba, &s.dummy_r32})
+                          &s.balance[0], &s.balance[1], &s.dummy_rgba, &s.dummy_r32})
         transition(img->image, VK_IMAGE_LAYOUT_UNDEFINED, VK_ACCESS_SHADER_WRITE_BIT,
                    VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT);  // after a previous record()'s writes
     fn.vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, 0, 0, nullptr, 0,
@@ -334,29 +337,33 @@ void Reconstructor::record(VkCommandBuffer cmd, const Inputs& in, const Outputs&
     VkMemoryBarrier between{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
     between.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT;
     between.dstAccessMask = VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT;
-    auto dispatch = [&](VkPipeline pipeline, VkDescriptorSet set) {
+    auto dispatch_grid = [&](VkPipeline pipeline, VkDescriptorSet set, std::uint32_t x, std::uint32_t y) {
         fn.vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline);
         fn.vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, s.pipes.layout, 0, 1, &set, 0, nullptr);
         fn.vkCmdPushConstants(cmd, s.pipes.layout, VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof(PushParams), &p);
-        fn.vkCmdDispatch(cmd, gx, gy, 1);
+        fn.vkCmdDispatch(cmd, x, y, 1);
         fn.vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, 0, 1, &between,
                                 0, nullptr, 0, nullptr);
     };
+    auto dispatch = [&](VkPipeline pipeline, VkDescriptorSet set) { dispatch_grid(pipeline, set, gx, gy); };
 
-    // The emission balance ping-pongs level image A before the prepare pass rewrites it
-    // (shaders/emission_balance.comp): K^T at steps 2^(L-1) ... 1, the ratio, K at steps 1 ... 2^(L-1).
+    // The emission balance runs on the block grid (shaders/emission_balance.comp): P e_conv, K^T at
+    // steps 2^(L-1) ... 1, the ratio, K at steps 1 ... 2^(L-1). 2L + 2 dispatches, starting on the
+    // descriptor variant that leaves the result in the block image the remap's variant reads.
     if (balance_levels > 0) {
-        int pass = 0;
-        auto balance = [&](int stage, int level, int step) {
+        int variant = plan.dispatched_levels % 2;
+        const std::uint32_t bx = (s.balance[0].width + kGroup - 1) / kGroup;
+        const std::uint32_t by = (s.balance[0].height + kGroup - 1) / kGroup;
+        auto balance = [&](int stage, int step) {
             p.balance_stage = stage;
-            p.level = level;
             p.step_px = step;
-            dispatch(s.pipes.emission_balance, sets.sets[pass++ % 2]);
+            dispatch_grid(s.pipes.emission_balance, sets.sets[variant], bx, by);
+            variant = 1 - variant;
         };
-        for (int i = 0; i < balance_levels; ++i) balance(BNR_BALANCE_SPREAD_CONVERGED, i, 1 << (balance_levels - 1 - i));
-        balance(BNR_BALANCE_RATIO, 0, 0);
-        for (int i = 0; i < balance_levels; ++i) balance(BNR_BALANCE_SPREAD_RATIO, i, 1 << i);
-        balance(BNR_BALANCE_FINISH, 0, 0);
+        balance(BNR_BALANCE_DOWNSAMPLE, 0);
+        for (int i = 0; i < balance_levels; ++i) balance(BNR_BALANCE_SPREAD_CONVERGED, 1 << (balance_levels - 1 - i));
+        balance(BNR_BALANCE_RATIO, 0);
+        for (int i = 0; i < balance_levels; ++i) balance(BNR_BALANCE_SPREAD_RATIO, 1 << i);
         p.balance_stage = 0;
     }
     p.level = 0;

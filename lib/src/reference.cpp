@@ -215,19 +215,19 @@ void atrous_level(const Params& p, const HostFrame& f, int level, const Level& s
         }
 }
 
-// One symmetric, doubly stochastic B3 level without edge weights at `step` (the centre keeps the
-// weight of taps outside the image), on rgb; alpha is kept. Mirrors shaders/emission_balance.comp.
-void balance_spread(const Params& p, int step, const Plane& src, Plane& dst) {
+// One symmetric B3 level without edge weights at `step` on the block grid (the centre keeps the
+// weight of taps outside the grid), on rgb; alpha is kept. Mirrors shaders/emission_balance.comp.
+void balance_spread(int step, const Plane& src, Plane& dst) {
     const double h[3] = {0.375, 0.25, 0.0625};
-    for (int y = 0; y < p.height; ++y)
-        for (int x = 0; x < p.width; ++x) {
+    for (int y = 0; y < src.h; ++y)
+        for (int x = 0; x < src.w; ++x) {
             real3 sum(0.0);
             double sum_w = 0.0;
             for (int dy = -2; dy <= 2; ++dy)
                 for (int dx = -2; dx <= 2; ++dx) {
                     if (dx == 0 && dy == 0) continue;
                     int px = x + dx * step, py = y + dy * step;
-                    if (!inside(p, px, py)) continue;
+                    if (px < 0 || py < 0 || px >= src.w || py >= src.h) continue;
                     double fw = h[std::abs(dx)] * h[std::abs(dy)];
                     sum += fw * real3(src.at(px, py));
                     sum_w += fw;
@@ -236,33 +236,31 @@ void balance_spread(const Params& p, int step, const Plane& src, Plane& dst) {
         }
 }
 
-// The emission the remap adds back with Settings::emission_balance_levels > 0 (bnr_math.h,
-// balanced_emission). Mirrors the four stages of shaders/emission_balance.comp.
-Plane balanced_emission_image(const Params& p, const HostFrame& f) {
+// The per-block gains (K Q, in-place bits) that the remap reads with Settings::emission_balance_levels
+// > 0 (bnr_math.h, balanced_emission). Mirrors the stages of shaders/emission_balance.comp.
+Plane balance_gains(const Params& p, const HostFrame& f) {
     const int levels = p.s.emission_balance_levels;
-    Plane a(p.width, p.height), b(p.width, p.height), out(p.width, p.height);
+    const int block = BNR_BALANCE_BLOCK;
+    const int gw = (p.width + block - 1) / block, gh = (p.height + block - 1) / block;
+    Plane converged_sum(gw, gh), d_sum(gw, gh), a(gw, gh), b(gw, gh);
     for (int y = 0; y < p.height; ++y)
         for (int x = 0; x < p.width; ++x) {
-            real3 conv(load(*f.converged_emission, x, y));
-            a.at(x, y) = real4(finite3(conv) ? conv : real3(0.0), 0.0);
+            real3 conv(load(*f.converged_emission, x, y)), frame(load(*f.emission, x, y));
+            if (!finite3(conv)) continue;  // adds nothing; the remap makes the pixel a hole
+            converged_sum.at(x / block, y / block) += real4(conv, 0.0);
+            if (finite3(frame)) d_sum.at(x / block, y / block) += real4(frame - conv, 0.0);
         }
-    for (int i = 0; i < levels; ++i) {  // D = K^T e_conv
-        balance_spread(p, 1 << (levels - 1 - i), a, b);
+    a = converged_sum;
+    for (int i = 0; i < levels; ++i) {  // D = K^T P e_conv
+        balance_spread(1 << (levels - 1 - i), a, b);
         std::swap(a, b);
     }
-    // The difference d: 0 where the frame's emission is not finite; a non-finite converged emission
-    // stays in place (the remap makes its pixel a hole).
-    auto difference = [&](int x, int y) {
-        real3 frame(load(*f.emission, x, y)), conv(load(*f.converged_emission, x, y));
-        return finite3(frame) ? frame - conv : real3(0.0);
-    };
-    for (int y = 0; y < p.height; ++y)
-        for (int x = 0; x < p.width; ++x) {
-            const bool known = finite3(real3(load(*f.converged_emission, x, y)));
-            real3 d = difference(x, y), spread(a.at(x, y)), ratio(0.0);
+    for (int y = 0; y < gh; ++y)
+        for (int x = 0; x < gw; ++x) {
+            real3 d(d_sum.at(x, y)), spread(a.at(x, y)), ratio(0.0);
             int in_place = 0;
             for (int c = 0; c < 3; ++c) {
-                if (!known || balance_keeps_in_place(d[c], spread[c]))
+                if (balance_keeps_in_place(d[c], spread[c]))
                     in_place |= 1 << c;
                 else
                     ratio[c] = d[c] / spread[c];
@@ -270,20 +268,11 @@ Plane balanced_emission_image(const Params& p, const HostFrame& f) {
             b.at(x, y) = real4(ratio, in_place);
         }
     std::swap(a, b);
-    for (int i = 0; i < levels; ++i) {  // K (d / D)
-        balance_spread(p, 1 << i, a, b);
+    for (int i = 0; i < levels; ++i) {  // K Q
+        balance_spread(1 << i, a, b);
         std::swap(a, b);
     }
-    for (int y = 0; y < p.height; ++y)
-        for (int x = 0; x < p.width; ++x) {
-            real3 conv(load(*f.converged_emission, x, y)), d = difference(x, y), e = conv;
-            real4 s = a.at(x, y);
-            const int in_place = static_cast<int>(s.w);
-            if (finite3(conv))
-                for (int c = 0; c < 3; ++c) e[c] = balanced_emission(conv[c], d[c], s[c], (in_place & (1 << c)) != 0);
-            out.at(x, y) = real4(e, 1.0);
-        }
-    return out;
+    return a;
 }
 
 double mask_at(const Mask& m, const Settings& s, int x, int y, int c) {
@@ -311,7 +300,7 @@ double mask_for_channel(const Mask& m, const Settings& s, int x, int y, int c, d
 void remap(const Params& p, const HostFrame& f, const Mask& m, const Level& src, const Plane& aux, HostResult& out) {
     const float nan = std::numeric_limits<float>::quiet_NaN();
     const bool balance = p.emission_inputs == (kEmissionOfFrame | kEmissionConverged) && p.s.emission_balance_levels > 0;
-    const Plane balanced = balance ? balanced_emission_image(p, f) : Plane(1, 1);
+    const Plane gains = balance ? balance_gains(p, f) : Plane(1, 1);
     for (int y = 0; y < p.height; ++y)
         for (int x = 0; x < p.width; ++x) {
             real4 a = src.a.at(x, y), b = src.b.at(x, y), sq = src.c.at(x, y);
@@ -329,10 +318,15 @@ void remap(const Params& p, const HostFrame& f, const Mask& m, const Level& src,
                                  : 1.0;
             if (b.w == kStateIsolated) variance = real3(0.0);  // a firefly is left as Monte Carlo rendered it
             real3 e(0.0);  // the emission to add back
-            if (balance)
-                e = real3(balanced.at(x, y));
-            else if (p.emission_inputs & kEmissionOfFrame)
+            if (p.emission_inputs & kEmissionOfFrame)
                 e = real3(load((p.emission_inputs & kEmissionConverged) ? *f.converged_emission : *f.emission, x, y));
+            if (balance && finite3(e)) {  // the converged emission with the frame's energy
+                const real3 frame(load(*f.emission, x, y));
+                const real3 d = finite3(frame) ? frame - e : real3(0.0);
+                const real4 gain = gains.at(x / BNR_BALANCE_BLOCK, y / BNR_BALANCE_BLOCK);
+                const int in_place = static_cast<int>(gain.w);
+                for (int c = 0; c < 3; ++c) e[c] = balanced_emission(e[c], d[c], gain[c], (in_place & (1 << c)) != 0);
+            }
             real3 mean = real3(a) + e;
             if (f.host_mean) {  // of the whole radiance: the remap works on its non-emitted part
                 mean = real3(load(*f.host_mean, x, y));

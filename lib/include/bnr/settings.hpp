@@ -72,14 +72,15 @@ struct Settings {
     // measured better on most renders (docs/method.md "Fireflies"); 32 is the suggested value.
     float firefly_ratio = 0.0f;
     // With both emission inputs (the frame's emission and a converged one): the converged emission
-    // added back keeps the frame's own emission energy. The difference e_frame - e_conv of each pixel
-    // is shared among the converged emission within about 2^(levels+1) px (a cascade of that many
-    // B3 levels), in proportion to it (bnr_math.h, balanced_emission), so the image's total is the
-    // Monte Carlo input's, as the filter keeps it for the rest. 0: the converged emission is added
-    // back as it is, and the total carries the difference between the two. Measured on Mitsuba
-    // renders (docs/results.md, "Energy"): 5 keeps the mean luminance within 0.25% of the input at
-    // N = 1 where 0 was 2% off; in [0, 12].
-    std::int32_t emission_balance_levels = 5;
+    // added back keeps the frame's own emission energy. The difference e_frame - e_conv, summed per
+    // block of 4x4 pixels, is shared among the converged emission within 8 (2^levels - 1) px (a
+    // cascade of that many B3 levels on the block grid: 56 px at 3), in proportion to it (bnr_math.h,
+    // balanced_emission), so the image's total is the Monte Carlo input's, as the filter keeps it for
+    // the rest. 0: the converged emission is added back as it is, and the total carries the
+    // difference between the two. Measured on Mitsuba renders (docs/results.md, "Keeping the frame's
+    // emission energy"): within 0.24% of the input in every frame where 0 was up to 2% off at N = 1;
+    // in [0, 12].
+    std::int32_t emission_balance_levels = 3;
 
     // The poster's method as stated: sigma0 = 64, G-buffer terms only, pooled variance without the
     // residual correction, one shared mask value, the uniform marginal, no firefly isolation, and
