@@ -5,13 +5,15 @@
 #   2. the Mitsuba 3 renders (skipped when Python cannot import mitsuba): rendered where missing
 #      (scripts/mitsuba/render_scenes.py skips what exists), then scored by evaluate.py (which
 #      runs `bnr reconstruct` and `bnr analyze` on every frame) for four configurations: the
-#      defaults and the poster's method as stated, each with and without the emission inputs.
+#      defaults and the poster's method as stated, each with and without the emission inputs;
+#      then, on the first set, the bias over 16 seeds at N = 4 (scripts/mitsuba/bias.py, which
+#      renders seeds 4..15 into <scene>/bias/ the first time).
 # Usage: bash scripts/quality_suite.sh [OUT]        (default OUT=quality-results)
 # Environment:
 #   RENDERS_ROOT  where the Mitsuba render folders are or go (default OUT/mitsuba)
 #   MITSUBA_SETS  "folder:size:scenes:reference spp ..." (default below: 256² for four scenes,
 #                 512² for two, 1024² for one; renders take hours on 2 cores the first time)
-#   SKIP_PATHTRACER=1 / SKIP_MITSUBA=1 to run one half only.
+#   SKIP_PATHTRACER=1 / SKIP_MITSUBA=1 to run one half only; SKIP_BIAS=1 skips the bias.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 out="${1:-quality-results}"
@@ -57,6 +59,12 @@ if [[ "${SKIP_MITSUBA:-0}" != 1 ]]; then
       "ours, no emission inputs=$eval_dir/default_noemission.json" "poster=$eval_dir/poster.json" \
       "poster, no emission inputs=$eval_dir/poster_noemission.json" > "$eval_dir/table.md"
     tables+=("$eval_dir/table.md")
+    if [[ "${SKIP_BIAS:-0}" != 1 && -z "${bias_done:-}" ]]; then
+      python3 "$root/scripts/mitsuba/bias.py" --renders "$dir" --scenes "$scenes" --n 4 --seeds 16 \
+        --json "$eval_dir/bias_n4.json" > "$eval_dir/bias_n4.md"
+      tables+=("$eval_dir/bias_n4.md")
+      bias_done=1
+    fi
   done
   for t in "${tables[@]}"; do echo; echo "### $t"; cat "$t"; done | tee "$out/mitsuba.md"
 fi
