@@ -304,9 +304,10 @@ std::string read_text(const std::string& path) {
 
 // The fast quality subset (CI): bnr with its defaults and the emission inputs on the Cornell box
 // and the fog at 128x128, N = 4, against a 512 spp reference of the same tracer. Measured on
-// lavapipe: pMSE ratio 0.216 (cornell) and 0.358 (fog), MSE ratio 0.24 and 0.64, LF(0.25) ratio 0.65
-// and 0.58, energy -0.03% and +0.55%. The fog's pMSE was 0.267 with the converged emission added back
-// as it is (Settings::emission_balance_levels = 0), at +2.0% energy: the light seen through the fog
+// lavapipe (1024 spp emission-only pass): pMSE ratio 0.158 (cornell) and 0.355 (fog), MSE ratio 0.17
+// and 0.64, LF(0.25) ratio 0.55 and 0.58, energy -0.03% and +0.55%. The fog's pMSE was 0.267 with the
+// converged emission added back as it is (Settings::emission_balance_levels = 0; 64 spp emission
+// pass), at +2.0% energy: the light seen through the fog
 // is noisy in every pixel at N = 4, and keeping the frame's emission energy keeps the light's overall
 // brightness error. The thresholds are the quality issue's bars at N = 4 (pMSE <= 0.35 on average,
 // <= 0.6 per scene, MSE <= 1.05, no negative pixels, mean luminance within 0.5% of the input) with

@@ -19,7 +19,7 @@ namespace {
 constexpr const char* kReferenceVersion = "pt1";  // the tracer version key of bnr_pathtracer compare's cache
 constexpr std::uint32_t kReferenceSeedOffset = 7919;  // compare's: independent of the compared renders
 constexpr std::uint32_t kEmissionSeedOffset = 104729;  // bnr_pathtracer's emission-only pass
-constexpr int kEmissionSpp = 64;                       // bnr_pathtracer's --emission-spp default
+constexpr int kEmissionSpp = 64;  // bnr_pathtracer's --emission-spp is 1024; the viewer traces this in its first batch, kept short
 
 }  // namespace
 

@@ -48,7 +48,9 @@ struct BnrOptions {
     // Emission separation: bnr gets the frame's visible emission and a converged emission image
     // rendered first by an emission-only pass of `emission_spp` samples.
     bool emission_inputs = true;
-    int emission_spp = 64;
+    // 1024: at 64 the "converged" image was no better than an N = 64 frame's own emission (the
+    // Cornell box's pMSE ratio at N = 64: 1.04 with 64, 0.34 with 1024; docs/results.md).
+    int emission_spp = 1024;
     bool poster = false;       // bnr::Settings::poster() (the poster's method as stated) instead of the defaults
     float sigma0 = 0;          // Settings::sigma0; 0 keeps the preset's
     float color_sigma = -1;    // EdgeSettings::color_sigma; < 0 keeps the preset's
@@ -548,7 +550,7 @@ CompareOptions parse_compare(int argc, char** argv) {
             std::printf(
                 "usage: bnr_pathtracer compare [--scene cornell|fog|caustics|textures] [--size 128] [--spp 4,16]\n"
                 "                              [--ref-spp 1024] [--out bnr-compare] [--cache DIR] [--seed S] [--max-depth D]\n"
-                "                              [--emission on|off] [--emission-spp 64] [--settings default|poster]\n"
+                "                              [--emission on|off] [--emission-spp 1024] [--settings default|poster]\n"
                 "                              [--sigma0 S] [--color-sigma C] [--firefly-ratio R] [--sigma-exponent E]\n"
                 "                              [--emission-balance-levels L]\n"
                 "                              [--channel-mode shared|decorrelated|matched] [--variance-estimate pooled|within]\n"
