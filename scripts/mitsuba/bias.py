@@ -31,20 +31,11 @@ REPO = os.path.abspath(os.path.join(HERE, "..", ".."))
 sys.path.insert(0, HERE)
 import render_scenes as rs  # noqa: E402  (sets up Mitsuba's LLVM)
 
-LUM = np.array([0.2126, 0.7152, 0.0722])
+from evaluate import LUM, gaussian_blur  # noqa: E402  (the suite's g; evaluate.py loads Mitsuba lazily)
 
 
-def blur(x, sigma=1.0):
-    """The suite's g: separable Gaussian, taps to ceil(4 sigma), normalised, clamp-to-edge
-    (evaluate.py's gaussian_blur)."""
-    r = int(np.ceil(4.0 * sigma))
-    t = np.arange(-r, r + 1, dtype=np.float64)
-    w = np.exp(-0.5 * (t / sigma) ** 2)
-    w /= w.sum()
-    p = np.pad(x, r, mode="edge")
-    h, wd = x.shape
-    y = sum(wi * p[:, i:i + wd] for i, wi in enumerate(w))
-    return sum(wi * y[i:i + h, :] for i, wi in enumerate(w))
+def blur(x):
+    return gaussian_blur(x, 1.0)
 
 
 def luminance_of(path):

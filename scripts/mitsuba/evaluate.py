@@ -340,7 +340,6 @@ def evaluate_scene(args, scene):
             s[key + "_ours"] = avg("ours", key)
         # The energy bar holds per frame, not only on the mean over the seeds.
         s["energy_worst_frame_ours"] = max((r["ours"]["energy"] for r in rs), key=abs)
-        s["energy_worst_frame_mc_ref"] = max((r["mc"]["energy_ref"] for r in rs), key=abs)
         s["nonfinite_ours"] = int(sum(r["ours"]["nonfinite"] for r in rs))
         s["time_s"] = float(np.mean([r["time_s"] for r in rs]))
         summary[n] = s
