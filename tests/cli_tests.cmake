@@ -81,7 +81,7 @@ bnr_cli_test(reconstruct_matches_demo RC 0 REQUIRES cli_demo cli_out
 bnr_cli_test(analyze RC 0 REQUIRES cli_demo cli_out
   ARGS analyze --image ${BNR_CLI_DIR}/out.exr --reference ${BNR_CLI_DEMO}/reference.exr
        --input ${BNR_CLI_DEMO}/input_4.exr --gbuffer ${BNR_CLI_DEMO}/gbuffer.exr --json ${BNR_CLI_DIR}/metrics.json
-  REGEX "\"all\": {.*\"ratio\": {\"mse\": [0-9.e-]+, \"pmse_s1\": .*\"edge\": .*\"flat\": ")
+  REGEX "\"all\": {.*\"ratio\": {\"mse\": [0-9.e-]+, \"pmse_s1\": .*\"edge\": .*\"gbuffer_edges\": .*\"radiance_edges\": .*\"flat\": ")
 
 # Several --image (seeds of the same N): averaged metrics and the bias in every region.
 bnr_cli_test(analyze_seeds RC 0 REQUIRES cli_demo cli_out
@@ -162,13 +162,32 @@ bnr_cli_test(analyze_outside_emitters_seeds RC 0 REQUIRES cli_analyze_emitters
 bnr_cli_test(analyze_emission_without_normal_depth RC 0 REQUIRES cli_analyze_emitters
   ARGS analyze --image ${BNR_CLI_EMIT}/image.exr --reference ${BNR_CLI_EMIT}/reference.exr
        --gbuffer ${BNR_CLI_EMIT}/gbuffer_emission_only.exr
-  REGEX "\"outside_emitters\": {\n    \"image\": {\"mse\": 0.2468259.*warning: [^\n]*no normal and depth channels: no regions 'edge' and 'flat'"
-  NOT_REGEX "\"edge\"")
+  REGEX "\"outside_emitters\": {\n    \"image\": {\"mse\": 0.2468259.*warning: [^\n]*no normal and depth channels: no regions 'edge' and 'flat' \\(nor 'gbuffer_edges', 'radiance_edges'\\)"
+  NOT_REGEX "\"edge\"|_edges\"")
 bnr_cli_test(analyze_gbuffer_without_emission RC 0 REQUIRES cli_analyze_emitters
   ARGS analyze --image ${BNR_CLI_EMIT}/image.exr --reference ${BNR_CLI_EMIT}/reference.exr
        --gbuffer ${BNR_CLI_EMIT}/gbuffer_no_emission.exr
   REGEX "\"flat\": {"
   NOT_REGEX "outside_emitters|warning")
+# The three edge regions on a reference with a radiance step (columns 7 | 8) and a G-buffer without an
+# edge: gbuffer_edges empty, radiance_edges = columns 4..11 (128 px), flat the other 128; with the
+# G-buffer's emission, the 25 px around the emitter are also left out of outside_emitters. --table
+# prints the regions as a markdown table instead of the JSON, which --json still writes.
+bnr_cli_test(analyze_radiance_edges RC 0 REQUIRES cli_analyze_emitters
+  ARGS analyze --image ${BNR_CLI_EMIT}/image.exr --reference ${BNR_CLI_EMIT}/reference_step.exr
+       --input ${BNR_CLI_EMIT}/input.exr --gbuffer ${BNR_CLI_EMIT}/gbuffer.exr
+  REGEX "\"edge\": {\n    \"image\": {[^}]*\"pixels\": 0,.*\"gbuffer_edges\": {\n    \"image\": {[^}]*\"pixels\": 0,.*\"radiance_edges\": {\n    \"image\": {[^}]*\"pixels\": 128,.*\"input\": {[^}]*\"pixels\": 128,.*\"ratio\": {\"mse\": [0-9.e-]+, \"pmse_s1\": [0-9.e-]+.*\"flat\": {\n    \"image\": {[^}]*\"pixels\": 128,.*\"outside_emitters\": {\n    \"image\": {[^}]*\"pixels\": 231,")
+bnr_cli_test(analyze_table RC 0 REQUIRES cli_analyze_emitters
+  ARGS analyze --image ${BNR_CLI_EMIT}/image.exr --reference ${BNR_CLI_EMIT}/reference_step.exr
+       --input ${BNR_CLI_EMIT}/input.exr --gbuffer ${BNR_CLI_EMIT}/gbuffer_no_emission.exr --table
+       --json ${BNR_CLI_EMIT}/table.json
+  REGEX "^\\| region \\| pixels \\| mse \\| pmse_s1 \\| mse ratio \\| pmse_s1 ratio \\|\n\\|---\\|---\\|---\\|---\\|---\\|---\\|\n\\| all \\| 256 \\| [^\n]*\n\\| edge \\| 0 \\| null \\| null \\| null \\| null \\|\n\\| gbuffer_edges \\| 0 \\| [^\n]*\n\\| radiance_edges \\| 128 \\| [0-9.e-]+ \\| [0-9.e-]+ \\| [0-9.e-]+ \\| [0-9.e-]+ \\|\n\\| flat \\| 128 \\| [^\n]*\n$"
+  NOT_REGEX "\"all\"")
+add_test(NAME cli.analyze_table_json
+  COMMAND sh -c "grep -c '\"radiance_edges\"' '${BNR_CLI_EMIT}/table.json'")
+set_tests_properties(cli.analyze_table_json PROPERTIES LABELS "cli" DEPENDS cli.analyze_table
+  FIXTURES_REQUIRED cli_analyze_emitters PASS_REGULAR_EXPRESSION "^1\n$")
+
 bnr_cli_test(analyze_emission_incomplete RC 1 REQUIRES cli_analyze_emitters
   ARGS analyze --image ${BNR_CLI_EMIT}/image.exr --reference ${BNR_CLI_EMIT}/reference.exr
        --gbuffer ${BNR_CLI_EMIT}/gbuffer_emission_r.exr

@@ -504,6 +504,203 @@ TEST(AnalysisEdges, RejectsBadInput) {
     expect_throws_invalid_input([&] { ba::edge_mask(g); });
 }
 
+// ---- Radiance-only edges and the three regions -------------------------------------------------------
+
+namespace {
+// A w x h luminance image whose columns x < split[0] have value v[0], split[0] <= x < split[1] v[1], ...
+ImageF column_bands(int w, int h, const std::vector<int>& split, const std::vector<float>& v) {
+    ImageF img(w, h, 1, 0.0f);
+    for (int y = 0; y < h; ++y) {
+        for (int x = 0; x < w; ++x) {
+            std::size_t band = 0;
+            while (band < split.size() && x >= split[band]) ++band;
+            img.at(x, y, 0) = v[band];
+        }
+    }
+    return img;
+}
+
+std::size_t count_marked(const ImageF& m) {
+    std::size_t n = 0;
+    for (float v : m.data) n += v > 0.5f ? 1 : 0;
+    return n;
+}
+
+// Every pixel of m is 1 exactly in the columns x0..x1 (all rows), else 0.
+void expect_columns(const ImageF& m, int x0, int x1, const char* what) {
+    for (int y = 0; y < m.height; ++y)
+        for (int x = 0; x < m.width; ++x)
+            ASSERT_EQ(m.at(x, y, 0), (x >= x0 && x <= x1) ? 1.0f : 0.0f) << what << ": pixel " << x << ", " << y;
+}
+}  // namespace
+
+TEST(AnalysisRadianceEdges, LuminanceStepWithoutGbufferEdge) {
+    // Y = 1 left of column 32, 2 from it on: |1 - 2| / (1 + 2 + 0.05 * 1.5) = 0.325 > 0.2, a step
+    // between columns 31 and 32; both are step pixels, and the disc of radius 3 covers columns 28..35.
+    const int w = 64, h = 64;
+    const ImageF ref = column_bands(w, h, {32}, {1.0f, 2.0f});
+    const ImageF steps = ba::radiance_edge_mask(ref);
+    expect_columns(steps, 28, 35, "radius 3");
+    EXPECT_EQ(count_marked(steps), 8u * 64u);
+    expect_columns(ba::radiance_edge_mask(ref, 0), 31, 32, "radius 0");
+
+    // The same luminance from RGB (grey) gives the same mask.
+    ImageF rgb(w, h, 3);
+    for (std::size_t p = 0; p < ref.pixel_count(); ++p)
+        for (std::size_t c = 0; c < 3; ++c) rgb.data[p * 3 + c] = ref.data[p];
+    expect_columns(ba::radiance_edge_mask(rgb), 28, 35, "RGB");
+
+    // No G-buffer edge (one plane): the radiance region is the step's disc, flat the rest.
+    const ba::EdgeRegions r = ba::edge_regions(ba::edge_mask(plane_gbuffer(w, h, 10.0f), 3), steps);
+    EXPECT_EQ(count_marked(r.gbuffer_edges), 0u);
+    EXPECT_EQ(count_marked(r.radiance_edges), 512u);
+    EXPECT_EQ(count_marked(r.flat), 64u * 64u - 512u);
+    expect_columns(r.radiance_edges, 28, 35, "radiance_edges");
+
+    // A horizontal step (rows 9 | 10) and the Euclidean disc: an isolated bright pixel makes itself
+    // and its 4 neighbours step pixels, as edge_mask does for an isolated depth.
+    ImageF dot(32, 32, 1, 1.0f);
+    dot.at(16, 16, 0) = 5.0f;
+    const ImageF md = ba::radiance_edge_mask(dot, 3);
+    EXPECT_EQ(md.at(16, 12, 0), 1.0f);
+    EXPECT_EQ(md.at(16, 11, 0), 0.0f);
+    EXPECT_EQ(md.at(18, 18, 0), 1.0f);
+    EXPECT_EQ(md.at(19, 19, 0), 0.0f);  // (2, 3) from (17, 16): outside the disc
+    ImageF rows(16, 20, 1, 1.0f);
+    for (int y = 10; y < 20; ++y)
+        for (int x = 0; x < 16; ++x) rows.at(x, y, 0) = 0.5f;  // |0.5| / (1.5 + 0.05 * 0.75) = 0.325
+    const ImageF mr = ba::radiance_edge_mask(rows, 1);
+    for (int y = 0; y < 20; ++y) EXPECT_EQ(mr.at(7, y, 0), (y >= 8 && y <= 11) ? 1.0f : 0.0f) << y;
+    EXPECT_EQ(count_marked(mr), 4u * 16u);
+}
+
+TEST(AnalysisRadianceEdges, GbufferEdgeSuppressesIt) {
+    const int w = 64, h = 64;
+    const ImageF steps = ba::radiance_edge_mask(column_bands(w, h, {32}, {1.0f, 2.0f}));  // columns 28..35
+    // A depth step at the same place: all of it is a G-buffer edge, none of it radiance-only.
+    ImageF g = plane_gbuffer(w, h, 10.0f);
+    for (int y = 0; y < h; ++y)
+        for (int x = 32; x < w; ++x) g.at(x, y, 3) = 10.5f;
+    const ba::EdgeRegions same = ba::edge_regions(ba::edge_mask(g, 3), steps);
+    expect_columns(same.gbuffer_edges, 28, 35, "gbuffer_edges");
+    EXPECT_EQ(count_marked(same.radiance_edges), 0u);
+    EXPECT_EQ(count_marked(same.flat), 64u * 64u - 512u);
+
+    // A depth step 4 columns to the right (35 | 36: G-buffer edge region 32..39): only columns 28..31
+    // of the radiance step's disc are radiance-only.
+    ImageF g2 = plane_gbuffer(w, h, 10.0f);
+    for (int y = 0; y < h; ++y)
+        for (int x = 36; x < w; ++x) g2.at(x, y, 3) = 10.5f;
+    const ba::EdgeRegions off = ba::edge_regions(ba::edge_mask(g2, 3), steps);
+    expect_columns(off.gbuffer_edges, 32, 39, "gbuffer_edges (shifted)");
+    expect_columns(off.radiance_edges, 28, 31, "radiance_edges (shifted)");
+    EXPECT_EQ(count_marked(off.radiance_edges), 4u * 64u);
+    EXPECT_EQ(count_marked(off.flat), 64u * 64u - 12u * 64u);
+}
+
+TEST(AnalysisRadianceEdges, ThresholdNineteenAgainstTwentyOnePercent) {
+    // Halves a = 1 and b: mean m = (1 + b) / 2, so |a - b| / (a + b + 0.05 m) = (b - 1) / (1.025 (1 + b))
+    // = r for b = (1 + 1.025 r) / (1 - 1.025 r).
+    const int w = 64, h = 64;
+    for (const double r : {0.19, 0.21}) {
+        const double b = (1.0 + 1.025 * r) / (1.0 - 1.025 * r);
+        const ImageF ref = column_bands(w, h, {32}, {1.0f, static_cast<float>(b)});
+        const double m = (1.0 + static_cast<double>(static_cast<float>(b))) / 2.0;
+        const double got = (static_cast<float>(b) - 1.0) / (1.0 + static_cast<float>(b) + 0.05 * m);
+        ASSERT_NEAR(got, r, 1e-6);
+        const ImageF mask = ba::radiance_edge_mask(ref);
+        if (r < 0.2) {
+            EXPECT_EQ(count_marked(mask), 0u) << "a 19 % step is not an edge";
+        } else {
+            expect_columns(mask, 28, 35, "a 21 % step");
+        }
+        // The threshold is a parameter: 1 point below the pair's ratio it is a step, 1 point above it is not.
+        EXPECT_EQ(count_marked(ba::radiance_edge_mask(ref, 3, r - 0.01)), 512u);
+        EXPECT_EQ(count_marked(ba::radiance_edge_mask(ref, 3, r + 0.01)), 0u);
+    }
+}
+
+TEST(AnalysisRadianceEdges, MeanLuminanceTermHidesStepsInTheDark) {
+    // Columns 0..19: Y = 0.10, 20..39: 0.16, 40..63: B. The pair 0.10 | 0.16 has |dY| / (Ya + Yb) =
+    // 0.23; with the 0.05 m term it is a step in a dark image (B = 0.16: m = 0.141, ratio 0.2247) but
+    // not in a bright one (B = 10: m = 3.83, ratio 0.06 / 0.4516 = 0.133); 0.16 | 10 is a step (0.95).
+    const int w = 64, h = 64;
+    const ImageF dark = column_bands(w, h, {20, 40}, {0.10f, 0.16f, 0.16f});
+    const ImageF bright = column_bands(w, h, {20, 40}, {0.10f, 0.16f, 10.0f});
+    expect_columns(ba::radiance_edge_mask(dark), 16, 23, "dark image");
+    expect_columns(ba::radiance_edge_mask(bright), 36, 43, "bright image");
+    EXPECT_EQ(count_marked(ba::radiance_edge_mask(bright)), 512u);
+    // Without the term (mean_fraction 0) the dark step shows in the bright image too.
+    const ImageF no_term = ba::radiance_edge_mask(bright, 3, 0.2, 0.0);
+    EXPECT_EQ(count_marked(no_term), 2u * 512u);
+    EXPECT_EQ(no_term.at(16, 5, 0), 1.0f);
+    EXPECT_EQ(no_term.at(30, 5, 0), 0.0f);
+    // Black next to black is no step (D = 0 in an all-black image), and neither is a constant image.
+    EXPECT_EQ(count_marked(ba::radiance_edge_mask(ImageF(16, 16, 1, 0.0f))), 0u);
+    EXPECT_EQ(count_marked(ba::radiance_edge_mask(ImageF(16, 16, 3, 7.0f))), 0u);
+}
+
+TEST(AnalysisRadianceEdges, ThreeRegionsPartitionTheImage) {
+    // Blocky luminance (8 x 8 blocks of random levels) and a G-buffer with random depth blocks.
+    const int w = 96, h = 80;
+    SplitMix64 rng(77);
+    ImageF ref(w, h, 3), g = plane_gbuffer(w, h, 4.0f);
+    std::vector<double> level(12 * 10), depth(12 * 10);
+    for (double& v : level) v = rng.uniform() < 0.5 ? 1.0 : 1.0 + 2.0 * rng.uniform();
+    for (double& v : depth) v = rng.uniform() < 0.7 ? 4.0 : 4.0 + rng.uniform();
+    for (int y = 0; y < h; ++y) {
+        for (int x = 0; x < w; ++x) {
+            const std::size_t b = static_cast<std::size_t>(y / 8) * 12 + static_cast<std::size_t>(x / 8);
+            for (int c = 0; c < 3; ++c) ref.at(x, y, c) = static_cast<float>(level[b] * (0.8 + 0.2 * c));
+            g.at(x, y, 3) = static_cast<float>(depth[b]);
+        }
+    }
+    const ImageF ge = ba::edge_mask(g, 3), re = ba::radiance_edge_mask(ref, 3);
+    const ba::EdgeRegions r = ba::edge_regions(ge, re);
+    std::size_t n[3] = {0, 0, 0};
+    for (std::size_t p = 0; p < ge.pixel_count(); ++p) {
+        const float a = r.gbuffer_edges.data[p], b = r.radiance_edges.data[p], c = r.flat.data[p];
+        ASSERT_TRUE((a == 0.0f || a == 1.0f) && (b == 0.0f || b == 1.0f) && (c == 0.0f || c == 1.0f));
+        ASSERT_EQ(a + b + c, 1.0f) << "pixel " << p;
+        ASSERT_EQ(a, ge.data[p]);
+        ASSERT_EQ(b, (re.data[p] > 0.5f && ge.data[p] < 0.5f) ? 1.0f : 0.0f);
+        n[0] += a > 0.5f;
+        n[1] += b > 0.5f;
+        n[2] += c > 0.5f;
+    }
+    std::cout << "[ measured ] blocky scene " << w << "x" << h << ": gbuffer_edges " << n[0] << ", radiance_edges "
+              << n[1] << ", flat " << n[2] << "\n";
+    EXPECT_GT(n[0], 0u);
+    EXPECT_GT(n[1], 0u);
+    EXPECT_GT(n[2], 0u);
+    EXPECT_EQ(n[0] + n[1] + n[2], static_cast<std::size_t>(w) * h);
+    // The region MSEs weighted by their pixel counts add up to the whole image's.
+    const ImageF err = white_noise(w, h, 78);
+    const ImageF zero(w, h, 1, 0.0f);
+    const double all = ba::error_metrics(err, zero).mse;
+    double sum = 0.0;
+    for (const ImageF* m : {&r.gbuffer_edges, &r.radiance_edges, &r.flat}) {
+        const ba::ErrorMetrics e = ba::error_metrics(err, zero, m);
+        sum += e.mse * static_cast<double>(e.pixels);
+    }
+    EXPECT_NEAR(sum / (static_cast<double>(w) * h), all, 1e-9 * all);
+}
+
+TEST(AnalysisRadianceEdges, RejectsBadInput) {
+    const ImageF ok(8, 8, 1, 1.0f);
+    expect_throws_invalid_argument([&] { ba::radiance_edge_mask(ok, -1); });
+    expect_throws_invalid_argument([&] { ba::radiance_edge_mask(ok, 3, -0.1); });
+    expect_throws_invalid_argument([&] { ba::radiance_edge_mask(ok, 3, std::numeric_limits<double>::quiet_NaN()); });
+    expect_throws_invalid_argument([&] { ba::radiance_edge_mask(ok, 3, 0.2, -0.05); });
+    expect_throws_invalid_input([] { ba::radiance_edge_mask(ImageF(8, 8, 2, 1.0f)); });
+    expect_throws_invalid_input([] { ba::radiance_edge_mask(ImageF()); });
+    ImageF nan = ok;
+    nan.at(2, 2, 0) = std::numeric_limits<float>::quiet_NaN();
+    expect_throws_invalid_input([&] { ba::radiance_edge_mask(nan); });
+    expect_throws_invalid_input([&] { ba::edge_regions(ok, ImageF(8, 9, 1, 0.0f)); });
+    expect_throws_invalid_input([&] { ba::edge_regions(ImageF(8, 8, 3, 0.0f), ok); });
+}
+
 // ---- error_metrics ------------------------------------------------------------------------------------
 
 TEST(AnalysisErrorMetrics, WhiteNoiseSummary) {
@@ -905,7 +1102,9 @@ TEST(AnalysisEmitters, OutsideMseAndStatisticsOfAKnownScene) {
 // and (10..12, 0) are (-0.5, 1.5, 1.5)), and the G-buffers gbuffer.exr (normal, depth, emission:
 // (1, 1, 1) at (4, 4), (-1, 0, 0) at (12, 12), which does not emit), gbuffer_emission_only.exr (the
 // emission alone), gbuffer_emission_r.exr (normal, depth, emission.R only) and
-// gbuffer_no_emission.exr (normal, depth). Skipped otherwise.
+// gbuffer_no_emission.exr (normal, depth), and reference_step.exr (grey 1 in columns 0..7, grey 2 in
+// 8..15: a radiance step of 1 / (3 + 0.05 * 1.5) = 0.325, whose 3 px disc covers columns 4..11, 128 px,
+// with no G-buffer edge in any of the G-buffers). Skipped otherwise.
 TEST(AnalysisCliFixture, WriteEmitterScene) {
     const char* out = std::getenv("BNR_ANALYZE_EMITTER_OUT");
     if (!out) GTEST_SKIP() << "only used by the CLI tests";
@@ -923,6 +1122,11 @@ TEST(AnalysisCliFixture, WriteEmitterScene) {
     };
     write("reference.exr", grey(1.0f), {"R", "G", "B"});
     write("input.exr", grey(1.25f), {"R", "G", "B"});
+    ImageF step = grey(1.0f);
+    for (int y = 0; y < h; ++y)
+        for (int x = 8; x < w; ++x)
+            for (int c = 0; c < 3; ++c) step.at(x, y, c) = 2.0f;
+    write("reference_step.exr", step, {"R", "G", "B"});
     ImageF img = grey(1.5f);
     for (int y = 2; y <= 6; ++y)
         for (int x = 2; x <= 6; ++x)

@@ -28,6 +28,7 @@ struct Options {
     int edge_radius = 3;
     int emitter_radius = 2;
     bool quiet = false;
+    bool table = false;
 };
 
 // The colour of an EXR: R,G,B (a 3-channel image), or Y alone (1 channel, taken as luminance).
@@ -187,11 +188,14 @@ void run(const Options& o) {
         }
     }
 
-    // Regions: the whole image; with --gbuffer normal and depth the edge pixels (G-buffer
-    // discontinuity within --edge-radius pixels) and the flat rest; with --gbuffer converged emission
-    // (emission.R/G/B) the pixels farther than --emitter-radius (Chebyshev) from any emitting pixel.
+    // Regions: the whole image; with --gbuffer normal and depth the G-buffer edges (a G-buffer
+    // discontinuity within --edge-radius pixels; "edge" is the same region under its old name), the
+    // radiance-only edges (a step of the reference's luminance within --edge-radius pixels, not a
+    // G-buffer edge) and the flat rest (neither); with --gbuffer converged emission (emission.R/G/B)
+    // the pixels farther than --emitter-radius (Chebyshev) from any emitting pixel.
     std::vector<std::pair<std::string, const ImageF*>> regions = {{"all", nullptr}};
-    ImageF edge, flat, outside;
+    ImageF edge, outside;
+    analysis::EdgeRegions split;
     if (!o.gbuffer.empty()) {
         const io::ExrImage gb = io::read_exr(o.gbuffer);
         if (gb.width != reference.width || gb.height != reference.height)
@@ -239,13 +243,14 @@ void run(const Options& o) {
             } catch (const Error& e) {
                 throw Error(e.code(), o.gbuffer + ": " + e.what());
             }
-            flat = edge;
-            for (float& v : flat.data) v = v > 0.5f ? 0.0f : 1.0f;
+            split = analysis::edge_regions(edge, analysis::radiance_edge_mask(reference, o.edge_radius));
             regions.push_back({"edge", &edge});
-            regions.push_back({"flat", &flat});
+            regions.push_back({"gbuffer_edges", &split.gbuffer_edges});
+            regions.push_back({"radiance_edges", &split.radiance_edges});
+            regions.push_back({"flat", &split.flat});
         } else {
             warn(o.gbuffer + ": no " + (layout.has(io::Role::Normal) ? "depth" : layout.has(io::Role::Depth) ? "normal" : "normal and depth") +
-                 " channels: no regions 'edge' and 'flat', only 'outside_emitters'");
+                 " channels: no regions 'edge' and 'flat' (nor 'gbuffer_edges', 'radiance_edges'), only 'outside_emitters'");
         }
         if (have_emission) {
             const ImageF em = io::gather(files, layout, io::Role::ConvergedEmission, 3);
@@ -263,6 +268,12 @@ void run(const Options& o) {
        << ",\n  \"images\": " << o.images.size() << ",\n  \"reference\": \"" << json_string(o.reference) << "\"";
     if (have_input) js << ",\n  \"input\": \"" << json_string(o.input) << "\"";
     if (have_wlf) js << ",\n  \"spp\": " << json_number(o.spp);
+    struct Row {
+        std::string name;
+        std::size_t pixels = 0;
+        double mse = 0.0, pmse = 0.0, mse_ratio = 0.0, pmse_ratio = 0.0;
+    };
+    std::vector<Row> rows;
     for (const auto& [name, region] : regions) {
         std::vector<analysis::ErrorMetrics> per;
         for (const ImageF& e : errors) per.push_back(analysis::error_metrics(e, ImageF(e.width, e.height, 1, 0.0f), region));
@@ -273,8 +284,11 @@ void run(const Options& o) {
         const analysis::ImageStats si = analysis::average_stats(per_stats);
         js << ",\n  \"" << name << "\": {\n    \"image\": " << metrics_with_wlf(mi, si, wlf_image, have_wlf);
         analysis::ErrorMetrics mc;
+        rows.push_back({name, mi.pixels, mi.mse, mi.pmse_s1, 0.0, 0.0});
         if (have_input) {
             mc = analysis::error_metrics(input_error, ImageF(input_error.width, input_error.height, 1, 0.0f), region);
+            rows.back().mse_ratio = ratio(mi.mse, mc.mse);
+            rows.back().pmse_ratio = ratio(mi.pmse_s1, mc.pmse_s1);
             const analysis::ImageStats sc = analysis::image_stats(input, region);
             js << ",\n    \"input\": " << metrics_with_wlf(mc, sc, wlf_input, have_wlf) << ",\n    \"ratio\": ";
             std::string r = ratio_json(mi, mc, si, sc);
@@ -341,7 +355,20 @@ void run(const Options& o) {
         info(o.quiet, "wrote " + o.error_exr);
     }
     if (!o.json.empty()) io::write_file_atomic(o.json, js.str());
-    if (!o.quiet) std::cout << js.str();
+    if (!o.quiet && o.table) {
+        // The regions' MSE and pMSE (sigma 1 px), and ours / MC with --input, as a markdown table.
+        std::ostringstream t;
+        t << "| region | pixels | mse | pmse_s1 |" << (have_input ? " mse ratio | pmse_s1 ratio |" : "") << "\n"
+          << "|---|---|---|---|" << (have_input ? "---|---|" : "") << "\n";
+        for (const Row& r : rows) {
+            t << "| " << r.name << " | " << r.pixels << " | " << json_number(r.mse) << " | " << json_number(r.pmse) << " |";
+            if (have_input) t << " " << json_number(r.mse_ratio) << " | " << json_number(r.pmse_ratio) << " |";
+            t << "\n";
+        }
+        std::cout << t.str();
+    } else if (!o.quiet) {
+        std::cout << js.str();
+    }
 }
 
 }  // namespace
@@ -357,9 +384,11 @@ void add_analyze(CLI::App& app) {
     sub->add_option("--reference", o->reference, "The converged reference (EXR, R,G,B or Y)")->required();
     sub->add_option("--input", o->input, "The plain MC input: its metrics and the ratios image / input are added");
     sub->add_option("--gbuffer", o->gbuffer,
-                    "G-buffer EXR: normal and depth add the regions 'edge' and 'flat', converged emission "
-                    "(emission.R/G/B) adds 'outside_emitters', beside 'all'");
-    sub->add_option("--edge-radius", o->edge_radius, "Edge region: pixels within this distance of a G-buffer edge")
+                    "G-buffer EXR: normal and depth add the regions 'gbuffer_edges' (also as 'edge'), "
+                    "'radiance_edges' (steps of the reference's luminance away from G-buffer edges) and 'flat' "
+                    "(neither), converged emission (emission.R/G/B) adds 'outside_emitters', beside 'all'");
+    sub->add_option("--edge-radius", o->edge_radius,
+                    "Edge regions: pixels within this Euclidean distance of a G-buffer edge or of a radiance step")
         ->capture_default_str();
     sub->add_option("--emitter-radius", o->emitter_radius,
                     "Region outside_emitters: the pixels farther than this (Chebyshev distance, pixels) from "
@@ -372,7 +401,10 @@ void add_analyze(CLI::App& app) {
     sub->add_option("--spectrum-csv", o->spectrum_csv, "Write the radially averaged power spectra as CSV");
     sub->add_option("--spectrum-png", o->spectrum_png, "Write a plot of the radially averaged power spectra (PNG)");
     sub->add_option("--error-exr", o->error_exr, "Write the signed luminance error as EXR (Y, mean.Y, input.Y)");
-    sub->add_flag("--quiet,-q", o->quiet, "Do not print the JSON");
+    sub->add_flag("--table", o->table,
+                  "Print a markdown table of every region's MSE and pMSE (and ratios with --input) instead of the "
+                  "JSON (--json still writes the JSON)");
+    sub->add_flag("--quiet,-q", o->quiet, "Do not print the JSON (nor the table)");
     sub->callback([o, spp] {
         o->spp_given = spp->count() > 0;
         run(*o);

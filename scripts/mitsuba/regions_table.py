@@ -1,6 +1,10 @@
 #!/usr/bin/env python3
-"""Flat and edge regions (METHOD.md: a G-buffer discontinuity within 3 px makes a pixel an edge
-pixel), from the `bnr analyze` JSONs that evaluate.py keeps in its --work folder.
+"""Edge and flat regions (docs/analysis.md "Regions"), from the `bnr analyze` JSONs that evaluate.py
+keeps in its --work folder: gbuffer_edges (a G-buffer discontinuity within 3 px, METHOD.md's edge
+region), radiance_edges (a step of the reference's luminance within 3 px, not a G-buffer edge) and
+flat (neither); the three partition the image. JSONs of a bnr analyze without the radiance edges
+have only "edge" and "flat", where flat was every pixel that is not a G-buffer edge: they are shown
+as gbuffer_edges and "not gbuffer_edges".
 
     python3 scripts/mitsuba/regions_table.py WORK [--scenes cornell,fog,...]
 
@@ -43,21 +47,29 @@ def main():
             sys.exit(f"{os.path.join(args.work, scene)}: no analyze_n*_s*.json (run evaluate.py with --work)")
         for n in sorted(by_n):
             runs = by_n[n]
-            if any("edge" not in r or "flat" not in r for r in runs):
+            if all(all(k in r for k in ("gbuffer_edges", "radiance_edges", "flat")) for r in runs):
+                regions = [("flat", "flat"), ("radiance_edges", "radiance_edges"), ("gbuffer_edges", "gbuffer_edges")]
+            elif all("edge" in r and "flat" in r for r in runs):  # before the radiance edges
+                regions = [("flat", "not gbuffer_edges (old JSON)"), ("edge", "gbuffer_edges")]
+            else:
                 sys.exit(f"{scene} N={n}: the analyze JSONs have no edge/flat regions (bnr analyze --gbuffer)")
             total_px = runs[0]["all"]["image"]["pixels"]
             mc_all = sum(r["all"]["input"]["mse"] for r in runs)
-            for region in ("flat", "edge"):
+            for region, label in regions:
                 px = runs[0][region]["image"]["pixels"]
 
                 def mean(side, key):
-                    return sum(r[region][side][key] for r in runs) / len(runs)
+                    v = [r[region][side][key] for r in runs]
+                    return None if any(x is None for x in v) else sum(v) / len(v)
 
-                share_err = sum(r[region]["input"]["mse"] * r[region]["input"]["pixels"] for r in runs) / (
+                def ratio(key):
+                    a, b = mean("image", key), mean("input", key)
+                    return "–" if a is None or b is None or b == 0 else f"{a / b:.3f}"
+
+                share_err = sum((r[region]["input"]["mse"] or 0.0) * r[region]["input"]["pixels"] for r in runs) / (
                     mc_all * total_px)
-                print(f"| {scene} | {n} | {region} | {100 * px / total_px:.1f}% | {100 * share_err:.1f}% | "
-                      f"{mean('image', 'mse') / mean('input', 'mse'):.3f} | "
-                      f"{mean('image', 'pmse_s1') / mean('input', 'pmse_s1'):.3f} |")
+                print(f"| {scene} | {n} | {label} | {100 * px / total_px:.1f}% | {100 * share_err:.1f}% | "
+                      f"{ratio('mse')} | {ratio('pmse_s1')} |")
 
 
 if __name__ == "__main__":

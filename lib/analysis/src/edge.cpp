@@ -1,5 +1,6 @@
 // G-buffer edge mask: discontinuities between 4-neighbours (normal angle, relative depth jump,
-// geometry/background), dilated by a Euclidean disc.
+// geometry/background), dilated by a Euclidean disc; the radiance-only edges (steps of the
+// reference's luminance, same disc) and the three regions G-buffer edges / radiance edges / flat.
 #include <cmath>
 #include <cstddef>
 #include <string>
@@ -30,6 +31,34 @@ bool discontinuous(const Texel& p, const Texel& q) {
         if (dot < kNormalDot) return true;
     }
     return false;
+}
+
+// 1 at every pixel within Euclidean distance `radius` (dx^2 + dy^2 <= radius^2) of a marked pixel of
+// `marks` (w x h, row-major), else 0: the dilation shared by the G-buffer and the radiance edges.
+ImageF dilate_disc(const std::vector<char>& marks, int w, int h, int radius) {
+    // Disc offsets: half-width per row offset dy, so dx^2 + dy^2 <= radius^2.
+    std::vector<int> half(static_cast<std::size_t>(radius) + 1);
+    for (int dy = 0; dy <= radius; ++dy) {
+        int hw = 0;
+        while ((hw + 1) * (hw + 1) + dy * dy <= radius * radius) ++hw;
+        half[static_cast<std::size_t>(dy)] = hw;
+    }
+    ImageF out(w, h, 1, 0.0f);
+    for (int y = 0; y < h; ++y) {
+        for (int x = 0; x < w; ++x) {
+            if (!marks[static_cast<std::size_t>(y) * w + x]) continue;
+            for (int dy = -radius; dy <= radius; ++dy) {
+                const int yy = y + dy;
+                if (yy < 0 || yy >= h) continue;
+                const int hw = half[static_cast<std::size_t>(dy < 0 ? -dy : dy)];
+                const int x0 = x - hw < 0 ? 0 : x - hw;
+                const int x1 = x + hw >= w ? w - 1 : x + hw;
+                float* row = out.data.data() + static_cast<std::size_t>(yy) * w;
+                for (int xx = x0; xx <= x1; ++xx) row[xx] = 1.0f;
+            }
+        }
+    }
+    return out;
 }
 
 }  // namespace
@@ -78,29 +107,72 @@ ImageF edge_mask(const ImageF& normal_depth, int radius) {
         }
     }
 
-    // Disc offsets: half-width per row offset dy, so dx^2 + dy^2 <= radius^2.
-    std::vector<int> half(static_cast<std::size_t>(radius) + 1);
-    for (int dy = 0; dy <= radius; ++dy) {
-        int hw = 0;
-        while ((hw + 1) * (hw + 1) + dy * dy <= radius * radius) ++hw;
-        half[static_cast<std::size_t>(dy)] = hw;
+    return dilate_disc(edge, w, h, radius);
+}
+
+ImageF radiance_edge_mask(const ImageF& reference, int radius, double threshold, double mean_fraction) {
+    detail::check_image(reference, "radiance_edge_mask reference", 0);
+    if (reference.channels == 2) {
+        throw Error(ErrorCode::InvalidInput,
+                    "radiance_edge_mask reference: needs 1 (luminance) or >= 3 (RGB...) channels, got 2");
     }
-    ImageF out(w, h, 1, 0.0f);
+    detail::check_finite(reference, "radiance_edge_mask reference");
+    if (radius < 0) {
+        throw Error(ErrorCode::InvalidArgument,
+                    "radiance_edge_mask: radius must be >= 0, got " + std::to_string(radius));
+    }
+    if (!std::isfinite(threshold) || threshold < 0.0) {
+        throw Error(ErrorCode::InvalidArgument,
+                    "radiance_edge_mask: threshold must be finite and >= 0, got " + std::to_string(threshold));
+    }
+    if (!std::isfinite(mean_fraction) || mean_fraction < 0.0) {
+        throw Error(ErrorCode::InvalidArgument, "radiance_edge_mask: mean_fraction must be finite and >= 0, got " +
+                                                    std::to_string(mean_fraction));
+    }
+    const int w = reference.width, h = reference.height;
+    const std::size_t c = static_cast<std::size_t>(reference.channels);
+    std::vector<double> lum(reference.pixel_count());
+    double sum = 0.0;
+    for (std::size_t p = 0; p < lum.size(); ++p) {
+        const float* v = reference.data.data() + p * c;
+        lum[p] = c == 1 ? static_cast<double>(v[0])
+                        : kLumaR * static_cast<double>(v[0]) + kLumaG * static_cast<double>(v[1]) +
+                              kLumaB * static_cast<double>(v[2]);
+        sum += lum[p];
+    }
+    const double offset = mean_fraction * (sum / static_cast<double>(lum.size()));
+    const auto step = [&](std::size_t a, std::size_t b) {
+        const double den = lum[a] + lum[b] + offset;
+        return den > 0.0 && std::fabs(lum[a] - lum[b]) / den > threshold;
+    };
+    std::vector<char> marks(lum.size(), 0);
     for (int y = 0; y < h; ++y) {
         for (int x = 0; x < w; ++x) {
-            if (!edge[static_cast<std::size_t>(y) * w + x]) continue;
-            for (int dy = -radius; dy <= radius; ++dy) {
-                const int yy = y + dy;
-                if (yy < 0 || yy >= h) continue;
-                const int hw = half[static_cast<std::size_t>(dy < 0 ? -dy : dy)];
-                const int x0 = x - hw < 0 ? 0 : x - hw;
-                const int x1 = x + hw >= w ? w - 1 : x + hw;
-                float* row = out.data.data() + static_cast<std::size_t>(yy) * w;
-                for (int xx = x0; xx <= x1; ++xx) row[xx] = 1.0f;
-            }
+            const std::size_t i = static_cast<std::size_t>(y) * w + x;
+            if (x + 1 < w && step(i, i + 1)) marks[i] = marks[i + 1] = 1;
+            if (y + 1 < h && step(i, i + static_cast<std::size_t>(w))) marks[i] = marks[i + static_cast<std::size_t>(w)] = 1;
         }
     }
-    return out;
+    return dilate_disc(marks, w, h, radius);
+}
+
+EdgeRegions edge_regions(const ImageF& gbuffer_edges, const ImageF& radiance_edges) {
+    detail::check_image(gbuffer_edges, "edge_regions G-buffer edges", 1);
+    detail::check_image(radiance_edges, "edge_regions radiance edges", 1);
+    detail::check_same_size(gbuffer_edges, "G-buffer edges", radiance_edges, "radiance edges");
+    detail::check_finite(gbuffer_edges, "edge_regions G-buffer edges");
+    detail::check_finite(radiance_edges, "edge_regions radiance edges");
+    const int w = gbuffer_edges.width, h = gbuffer_edges.height;
+    EdgeRegions r{ImageF(w, h, 1, 0.0f), ImageF(w, h, 1, 0.0f), ImageF(w, h, 1, 0.0f)};
+    for (std::size_t p = 0; p < gbuffer_edges.pixel_count(); ++p) {
+        if (gbuffer_edges.data[p] > 0.5f)
+            r.gbuffer_edges.data[p] = 1.0f;
+        else if (radiance_edges.data[p] > 0.5f)
+            r.radiance_edges.data[p] = 1.0f;
+        else
+            r.flat.data[p] = 1.0f;
+    }
+    return r;
 }
 
 }  // namespace bnr::analysis

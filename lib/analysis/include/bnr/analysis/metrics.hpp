@@ -91,6 +91,35 @@ ImageF mc_sigma_luminance(const ImageF& ref_mean, const ImageF& ref_m2, double n
 // (0: only the edge pixels themselves); negative throws InvalidArgument.
 ImageF edge_mask(const ImageF& normal_depth, int radius = 3);
 
+// ---- Radiance-only edges and the three edge regions (edge.cpp) -----------------------------------------
+
+// Steps of a reference's luminance, dilated like edge_mask. Y per pixel: 0.2126 R + 0.7152 G + 0.0722 B
+// (computed in double) of channels 0..2 of an image with >= 3 channels, or the value of a 1-channel
+// image; m = the mean of Y over the whole image. A 4-neighbour pair (a, b) (horizontal or vertical) is
+// a step when D = Y_a + Y_b + mean_fraction * m is > 0 and |Y_a - Y_b| / D > threshold (strictly); a
+// pair with D <= 0 (only possible with negative luminance, or an all-black image) is never a step.
+// Both pixels of a step are step pixels. The result (1 channel) is 1 at every pixel within Euclidean
+// distance `radius` of a step pixel (dx^2 + dy^2 <= radius^2, the disc of edge_mask), else 0.
+// radius >= 0; threshold and mean_fraction finite and >= 0 (else InvalidArgument); a 2-channel or
+// non-finite reference throws InvalidInput.
+ImageF radiance_edge_mask(const ImageF& reference, int radius = 3, double threshold = 0.2,
+                          double mean_fraction = 0.05);
+
+// The partition of the image into three regions (each 1 channel, 1 inside, else 0), from
+// edge_mask() and radiance_edge_mask() of the same size (1 channel each; a pixel is marked when its
+// value > 0.5):
+//   gbuffer_edges   marked in gbuffer_edges (within the radius of a G-buffer discontinuity);
+//   radiance_edges  marked in radiance_edges and not in gbuffer_edges (radiance-only edges);
+//   flat            marked in neither.
+// Every pixel is in exactly one of them. Mismatched sizes, wrong channel counts or non-finite values
+// throw InvalidInput.
+struct EdgeRegions {
+    ImageF gbuffer_edges;
+    ImageF radiance_edges;
+    ImageF flat;
+};
+EdgeRegions edge_regions(const ImageF& gbuffer_edges, const ImageF& radiance_edges);
+
 // ---- Spectra (spectrum.cpp) ---------------------------------------------------------------------------
 
 // The tile a spectral function will use for this image size (see the conventions above). tile must be
