@@ -5,6 +5,13 @@
 // Off-centre weight f(q,p) = h(p-q) w(p,q) with w symmetric; the centre keeps 1 - sum f. With one N
 // for the frame the level matrix is symmetric and doubly stochastic, so the image's total M1 and
 // M2 are preserved exactly. kappa tracks the sum of squared weights (the residual noise of E).
+// With scale selection by risk (FLAG_RISK) each off-centre weight is scaled by
+// min(allowance(q), allowance(p)), which keeps the level symmetric, so a pixel that stopped widening
+// neither gives nor takes; and every level runs twice: a trial run (FLAG_TRIAL) writes each pixel's
+// risk entry: ((f - y)^2, its variance v or -1 where it does not count, c = 1 + kappa - 2 w_self,
+// w_self of the levels so far) (bnr_math.h, "Stein's unbiased estimate"), risk.comp turns the
+// entries into new allowances, and the second run, with those, is the level's result (it updates
+// the self weight).
 #include "bnr_bindings.glsl"
 #include "bnr_math.h"
 
@@ -18,9 +25,28 @@ layout(set = 0, binding = 10, rgba32f) uniform writeonly image2D level_b_out;
 layout(set = 0, binding = 16, rgba32f) uniform readonly image2D position_guide_in;
 layout(set = 0, binding = 21, rgba32f) uniform readonly image2D level_c_in;
 layout(set = 0, binding = 22, rgba32f) uniform writeonly image2D level_c_out;
+layout(set = 0, binding = 25, rgba32f) uniform readonly image2D origin_in;
+layout(set = 0, binding = 26, rgba32f) uniform image2D risk_pixel;  // each invocation reads and writes its own texel
+layout(set = 0, binding = 27, rgba32f) uniform readonly image2D allowance_in;
 
 float luminance_variance(vec4 a, vec4 b, float n) {
     return luminance(max(b.rgb - a.rgb * a.rgb, vec3(0.0))) / max(n, 1.0);
+}
+
+// Writes the level's result for q, and with FLAG_RISK its risk entry; fc is the weight q kept.
+void store(ivec2 q, vec4 a, vec4 b, vec4 c, float fc, float n) {
+    imageStore(level_a_out, q, a);
+    imageStore(level_b_out, q, b);
+    if (has(FLAG_SQUARED_MEANS)) imageStore(level_c_out, q, c);
+    if (!has(FLAG_RISK)) return;
+    vec4 origin = imageLoad(origin_in, q);
+    float w_before = params.level == 0 ? 1.0 : imageLoad(risk_pixel, q).w;  // the levels before this one
+    float w_self = fc * w_before;
+    float v = origin.y >= 0.0 ? origin.y : luminance_variance_correlated(max(b.rgb - a.rgb * a.rgb, vec3(0.0))) / max(n, 1.0);
+    v = risk_pixel_variance(v, origin.x);
+    bool counted = b.a == STATE_VALID;
+    float d = luminance(a.rgb) - origin.x;
+    imageStore(risk_pixel, q, vec4(d * d, counted ? v : -1.0, risk_variance_factor(a.a, w_self), has(FLAG_TRIAL) ? w_before : w_self));
 }
 
 void main() {
@@ -29,12 +55,13 @@ void main() {
 
     vec4 aq = imageLoad(level_a_in, q);
     vec4 bq = imageLoad(level_b_in, q);
+    vec4 cq = has(FLAG_SQUARED_MEANS) ? imageLoad(level_c_in, q) : vec4(0.0);
     vec4 auxq = imageLoad(aux_in, q);
     bool hole = bq.a < 0.5;
-    if (bq.a == STATE_ISOLATED) {  // a firefly keeps its own value (and takes nothing)
-        imageStore(level_a_out, q, aq);
-        imageStore(level_b_out, q, bq);
-        if (params.use_squared_means != 0) imageStore(level_c_out, q, imageLoad(level_c_in, q));
+    // A hole is filled whatever the gates say (it gives nothing to anyone).
+    float allow_q = has(FLAG_RISK) && !hole ? imageLoad(allowance_in, q).x : 1.0;
+    if (bq.a == STATE_ISOLATED || allow_q <= 0.0) {  // a firefly, or a pixel that stopped: keeps its value
+        store(q, aq, bq, cq, 1.0, auxq.w);
         return;
     }
 
@@ -42,9 +69,7 @@ void main() {
     if (taps.w == 0.0) {
         // Identity at this level; a hole is still filled from its nearest ring (B3 at this step).
         if (!hole || bq.a > 0.0) {
-            imageStore(level_a_out, q, aq);
-            imageStore(level_b_out, q, bq);
-            if (params.use_squared_means != 0) imageStore(level_c_out, q, imageLoad(level_c_in, q));
+            store(q, aq, bq, cq, 1.0, auxq.w);
             return;
         }
         taps = vec4(0.375, 0.25, 0.0625, 1.0);
@@ -52,8 +77,8 @@ void main() {
     float h[3] = float[3](taps.x, taps.y, taps.z);
 
     vec4 gq = imageLoad(guide_in, q);
-    vec3 xq = params.use_position != 0 ? imageLoad(position_guide_in, q).xyz : vec3(0.0);
-    vec3 albq = params.use_albedo != 0 ? imageLoad(albedo_in, q).rgb : vec3(0.0);
+    vec3 xq = has(FLAG_POSITION) ? imageLoad(position_guide_in, q).xyz : vec3(0.0);
+    vec3 albq = has(FLAG_ALBEDO) ? imageLoad(albedo_in, q).rgb : vec3(0.0);
     float yq = luminance(aq.rgb);
     float vq = params.color_sigma > 0.0 ? luminance_variance(aq, bq, auxq.w) : 0.0;
 
@@ -70,25 +95,27 @@ void main() {
             if (!inside(p)) continue;  // the weight of a tap outside the image stays with the centre
             vec4 bp = imageLoad(level_b_in, p);
             if (bp.a != STATE_VALID) continue;  // holes, filled holes and fireflies contribute nothing
+            float gate = has(FLAG_RISK) && !hole ? min(allow_q, imageLoad(allowance_in, p).x) : 1.0;
+            if (gate <= 0.0) continue;
             vec4 ap = imageLoad(level_a_in, p);
             vec4 gp = imageLoad(guide_in, p);
             // Load only what the enabled terms read: image loads dominate the cost on CPUs.
             float w;
-            if (params.use_position != 0) {
+            if (has(FLAG_POSITION)) {
                 w = geometry_weight_position(gq.xyz, gq.w, xq, gp.xyz, gp.w, imageLoad(position_guide_in, p).xyz,
                                              params.normal_power, params.plane_sigma);
             } else {
                 w = geometry_weight(gq.xyz, gq.w, auxq.xy, gp.xyz, gp.w, imageLoad(aux_in, p).xy, vec2(d),
                                     params.normal_power, params.depth_sigma);
             }
-            if (params.use_albedo != 0) w *= albedo_weight(albq, imageLoad(albedo_in, p).rgb, params.albedo_sigma);
+            if (has(FLAG_ALBEDO)) w *= albedo_weight(albq, imageLoad(albedo_in, p).rgb, params.albedo_sigma);
             if (params.color_sigma > 0.0)
                 w *= color_weight(yq, luminance(ap.rgb), vq, luminance_variance(ap, bp, imageLoad(aux_in, p).w),
                                   params.color_sigma);
-            float f = h[abs(dx)] * h[abs(dy)] * w;
+            float f = h[abs(dx)] * h[abs(dy)] * w * gate;
             sum_mean += f * ap.rgb;
             sum_m2 += f * bp.rgb;
-            if (params.use_squared_means != 0) sum_c += f * imageLoad(level_c_in, p);
+            if (has(FLAG_SQUARED_MEANS)) sum_c += f * imageLoad(level_c_in, p);
             sum_w += f;
             sum_kappa += f * f * ap.a;
         }
@@ -96,16 +123,12 @@ void main() {
 
     if (!hole) {
         float fc = 1.0 - sum_w;
-        imageStore(level_a_out, q, vec4(fc * aq.rgb + sum_mean, fc * fc * aq.a + sum_kappa));
-        imageStore(level_b_out, q, vec4(fc * bq.rgb + sum_m2, STATE_VALID));
-        if (params.use_squared_means != 0) imageStore(level_c_out, q, fc * imageLoad(level_c_in, q) + sum_c);
+        store(q, vec4(fc * aq.rgb + sum_mean, fc * fc * aq.a + sum_kappa), vec4(fc * bq.rgb + sum_m2, STATE_VALID),
+              fc * cq + sum_c, fc, auxq.w);
     } else if (sum_w > 0.0) {
-        imageStore(level_a_out, q, vec4(sum_mean / sum_w, sum_kappa / (sum_w * sum_w)));
-        imageStore(level_b_out, q, vec4(sum_m2 / sum_w, STATE_FILLED));
-        if (params.use_squared_means != 0) imageStore(level_c_out, q, sum_c / sum_w);
+        store(q, vec4(sum_mean / sum_w, sum_kappa / (sum_w * sum_w)), vec4(sum_m2 / sum_w, STATE_FILLED), sum_c / sum_w, 1.0,
+              auxq.w);
     } else {
-        imageStore(level_a_out, q, aq);
-        imageStore(level_b_out, q, bq);
-        if (params.use_squared_means != 0) imageStore(level_c_out, q, imageLoad(level_c_in, q));
+        store(q, aq, bq, cq, 1.0, auxq.w);
     }
 }

@@ -18,27 +18,42 @@ layout(push_constant) uniform Params {
     float depth_sigma;
     float albedo_sigma;
     float color_sigma;
-    int use_spp_image;
-    int use_albedo;
+    int flags;              // FLAG_* below
     int channel_mode;       // 0 shared, 1 decorrelated, 2 matched (correlation from the filter)
-    int variance_correction;
     int mask_width;
     int mask_height;
     int mask_channels;
     int mask_offset_x;
     int mask_offset_y;
-    int write_debug;        // remap: bit 0 writes the mean image, bit 1 the variance image
-    int use_position;       // a world-space position image is given: plane term instead of depth fit
+    int write_debug;        // remap: bit 0 writes the mean image, bit 1 the variance image, bit 2 the debug layers
     float plane_sigma;
     int emission_inputs;    // bit 0: the frame's emission and its second moment, bit 1: converged emission
     int marginal;           // BNR_MARGINAL_* of bnr_math.h
-    int use_host_mean;      // the host's mean replaces the filtered one in the remap
     float firefly_ratio;    // > 0: isolate fireflies (see bnr_math.h, is_firefly)
-    int variance_within;    // 1: within-pixel variance where N >= 2, 0: pooled (bnr_math.h)
-    int use_squared_means;  // the levels filter image C (needed by matched channels or within variance)
-    int emission_balance;   // 1: the remap adds back the balanced emission (emission_balance.comp)
     int balance_stage;      // emission_balance.comp: BNR_BALANCE_* of bnr_math.h
+    int emission_semantics; // BNR_EMISSION_* of bnr_math.h
+    float risk_tolerance;   // Settings::risk_tolerance
+    int reserved4;
+    int reserved0;
+    int reserved1;
+    int reserved2;
+    int reserved3;
 } params;
+
+const int FLAG_SPP_IMAGE = 1;            // a per-pixel N image is given
+const int FLAG_ALBEDO = 2;               // an albedo image is given
+const int FLAG_VARIANCE_CORRECTION = 4;  // Settings::residual_variance_correction
+const int FLAG_POSITION = 8;             // a world-space position image: plane term instead of depth fit
+const int FLAG_HOST_MEAN = 16;           // the host's mean replaces the filtered one in the remap
+const int FLAG_VARIANCE_WITHIN = 32;     // within-pixel variance where N >= 2, else pooled (bnr_math.h)
+const int FLAG_SQUARED_MEANS = 64;       // the levels filter image C (matched channels or within variance)
+const int FLAG_EMISSION_BALANCE = 128;   // the remap adds back the balanced emission (emission_balance.comp)
+const int FLAG_RISK = 256;               // scale selection by risk: levels are gated and write risk entries
+const int FLAG_TRIAL = 512;              // this level pass is the trial run of its level (risk.comp)
+
+bool has(int flag) {
+    return (params.flags & flag) != 0;
+}
 
 const int EMISSION_OF_FRAME = 1;
 const int EMISSION_CONVERGED = 2;

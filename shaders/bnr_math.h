@@ -189,6 +189,82 @@ BNR_FN real3 non_emitted_second_moment(real3 m2, real3 emission_m2) {
     return m2 - emission_m2;
 }
 
+// What the emission inputs mean (Settings::emission_semantics).
+#define BNR_EMISSION_EXACT 0        // e of the samples themselves, m2_e = mean of L^2 - (L - e)^2
+#define BNR_EMISSION_SQUARED 1      // e of the samples themselves, m2_e = mean of e^2 (no cross term)
+#define BNR_EMISSION_INDEPENDENT 2  // e an independent estimate on the same rays, m2_e = mean of e^2
+
+// What is taken out of M1 before filtering: the frame's emission, except for independent estimates
+// with a converged emission given, where the converged one is (a control variate: L - e_conv keeps
+// exactly the frame's own noise, where L - e would add e's).
+BNR_FN real3 subtracted_emission(real3 frame_e, real3 converged_e, int semantics, bool has_converged) {
+    if (semantics == BNR_EMISSION_INDEPENDENT && has_converged) return converged_e;
+    return frame_e;
+}
+
+// The second moment of the rest, per sample L - s (s what subtracted_emission took out), from the
+// frame's moments m1, m2 and its emission inputs e, e2:
+//   exact        m2 - e2                                  (e2 = mean of e^2 + 2 e (L - e))
+//   squared      m2 - e2 - 2 e (m1 - e)                   (the cross term for independent e and L - e)
+//   independent  m2 - 2 m1 s + (s = e ? e2 : s^2)         (mean of (L - s)^2 for independent L and s)
+BNR_FN real3 rest_second_moment(real3 m1, real3 m2, real3 e, real3 e2, real3 s, int semantics, bool converged_subtracted) {
+    if (semantics == BNR_EMISSION_SQUARED) return m2 - e2 - real(2.0) * e * (m1 - e);
+    if (semantics == BNR_EMISSION_INDEPENDENT) return m2 - real(2.0) * m1 * s + (converged_subtracted ? s * s : e2);
+    return non_emitted_second_moment(m2, e2);
+}
+
+// ---- Scale selection by risk (Settings::scale_selection == Risk). ----
+// The variance of a pixel's luminance estimate from its channels' variances, the channels taken as
+// fully correlated (as the quality metric's whitening does): (sum_c w_c sqrt(v_c))^2.
+BNR_FN real luminance_variance_correlated(real3 v) {
+    real s = real(0.2126) * sqrt(maxr(v.x, real(0.0))) + real(0.7152) * sqrt(maxr(v.y, real(0.0))) +
+             real(0.0722) * sqrt(maxr(v.z, real(0.0)));
+    return s * s;
+}
+
+// The variance of the pixel's own N-sample estimate, (M2 - M1^2) / (N - 1) per channel (the unbiased
+// sample variance over N), as luminance; -1 where N < 2 (a pixel then has no variance of its own).
+BNR_FN real own_estimate_variance(real3 m1, real3 m2, real spp) {
+    if (spp < real(2.0)) return real(-1.0);
+    return luminance_variance_correlated((m2 - m1 * m1) / (spp - real(1.0)));
+}
+
+// Stein's unbiased estimate of the squared bias of a linear filter's output at a pixel: with y the
+// pixel's own estimate (variance v), f its filtered value, kappa the sum of the squared weights and
+// w_self the weight the filter gives y itself, E[(f - y)^2] = bias^2 + Var(f) + v - 2 w_self v,
+// Var(f) ~ kappa v: bias^2 ~ (f - y)^2 - c v with c = 1 + kappa - 2 w_self. A relative floor on v
+// (0.1% of |y| as a deviation) keeps float rounding in flat, noiseless regions from counting as bias.
+BNR_FN real risk_pixel_variance(real v, real y) {
+    real floor_v = real(1e-6) * y * y;
+    return maxr(v, floor_v);
+}
+BNR_FN real risk_variance_factor(real kappa, real w_self) {
+    return real(1.0) + kappa - real(2.0) * w_self;
+}
+
+// The window the squared bias is summed over: (2 BNR_RISK_RADIUS + 1)^2 pixels; the window's
+// typical variance is their mean without the BNR_RISK_TRIMMED largest.
+#define BNR_RISK_RADIUS 2
+#define BNR_RISK_TRIMMED 2
+
+// The variance a window pixel's bias is measured against: its own, but at least the window's
+// typical one. A pixel's own sample variance mostly underestimates a heavy-tailed variance (most
+// pixels draw no firefly; their mean is below the expectation that the filtered mean finds); the
+// typical variance counts the fireflies of the window, except the two largest, so that one firefly
+// alone (which spread makes a blotch) still shows as a bias around it.
+BNR_FN real risk_variance(real own, real typical) {
+    return maxr(own, typical);
+}
+
+// How much a pixel takes part in a level, from its window's weighted sums of squared bias and of
+// variance: 1 while the bias^2 stays below `tolerance` times the variance, 0 from twice that.
+BNR_FN real risk_gate(real bias2_sum, real variance_sum, real tolerance) {
+    if (!(bias2_sum > real(0.0))) return real(1.0);
+    if (!(variance_sum > real(0.0))) return real(0.0);
+    real rho = bias2_sum / (variance_sum * tolerance);
+    return minr(real(1.0), maxr(real(0.0), real(2.0) - rho));
+}
+
 // ---- Emission balance: the converged emission added back carries the frame's own emission
 // energy (shaders/emission_balance.comp, Settings::emission_balance_levels). ----
 // With d = e_frame - e_conv per channel, P the sum over blocks of BNR_BALANCE_BLOCK^2 pixels and K a

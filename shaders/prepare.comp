@@ -5,8 +5,11 @@
 //   guide = (unit normal, inverse depth u)     (all 0 for background)
 //   aux   = (du/dx, du/dy, sigma^2, N)
 //   position guide = (world position, 0) when a position image is given
-// With the frame's emission given, the levels filter the non-emitted radiance only (M1 - e,
-// M2 - m2_e); the remap adds the emission back.
+// With the frame's emission given, the levels filter the non-emitted radiance only (M1 - s and the
+// rest's second moment, bnr_math.h rest_second_moment, with s the emission as the semantics say);
+// the remap adds the emission back.
+// With scale selection by risk: origin = (Y of the pixel's own rest mean, the variance of its own
+// estimate or -1 at N < 2), and every pixel's allowance starts at 1.
 // Non-finite M1/M2 (or emission) or a per-pixel N <= 0 make the pixel a hole: it contributes to
 // nobody and is filled from its neighbours by the levels. A firefly (Settings::firefly_ratio) is
 // marked isolated: the levels leave it alone and the remap adds no noise to it.
@@ -25,16 +28,26 @@ layout(set = 0, binding = 15, rgba32f) uniform readonly image2D position_in;
 layout(set = 0, binding = 16, rgba32f) uniform writeonly image2D position_guide_out;
 layout(set = 0, binding = 17, rgba32f) uniform readonly image2D emission_in;
 layout(set = 0, binding = 18, rgba32f) uniform readonly image2D emission_m2_in;
+layout(set = 0, binding = 19, rgba32f) uniform readonly image2D converged_emission_in;
 layout(set = 0, binding = 22, rgba32f) uniform writeonly image2D level_c_out;
+layout(set = 0, binding = 25, rgba32f) uniform writeonly image2D origin_out;
+layout(set = 0, binding = 27, rgba32f) uniform writeonly image2D allowance_out;
 
 bool finite3(vec3 v) {
     return !any(isnan(v)) && !any(isinf(v));
 }
 
+// What is taken out of M1 at p before filtering (bnr_math.h, subtracted_emission).
+vec3 subtracted_at(ivec2 p) {
+    bool converged = (params.emission_inputs & EMISSION_CONVERGED) != 0;
+    return subtracted_emission(imageLoad(emission_in, p).rgb, converged ? imageLoad(converged_emission_in, p).rgb : vec3(0.0),
+                               params.emission_semantics, converged);
+}
+
 // Luminance of the non-emitted mean at p (0 where it is not finite), for the firefly test.
 float filtered_luminance(ivec2 p) {
     vec3 m1 = imageLoad(mean_in, p).rgb;
-    if ((params.emission_inputs & EMISSION_OF_FRAME) != 0) m1 = non_emitted_mean(m1, imageLoad(emission_in, p).rgb);
+    if ((params.emission_inputs & EMISSION_OF_FRAME) != 0) m1 = non_emitted_mean(m1, subtracted_at(p));
     return finite3(m1) ? luminance(m1) : 0.0;
 }
 
@@ -82,21 +95,24 @@ void main() {
 
     vec3 m1 = imageLoad(mean_in, q).rgb;
     vec3 m2 = imageLoad(m2_in, q).rgb;
-    float n = params.use_spp_image != 0 ? imageLoad(spp_in, q).r : params.spp;
+    float n = has(FLAG_SPP_IMAGE) ? imageLoad(spp_in, q).r : params.spp;
     bool valid = finite3(m1) && finite3(m2) && !isnan(n) && !isinf(n) && n > 0.0;
     if ((params.emission_inputs & EMISSION_OF_FRAME) != 0) {
         vec3 e = imageLoad(emission_in, q).rgb;
         vec3 e2 = imageLoad(emission_m2_in, q).rgb;
-        valid = valid && finite3(e) && finite3(e2);
-        m1 = non_emitted_mean(m1, e);
-        m2 = non_emitted_second_moment(m2, e2);
+        vec3 sub = subtracted_at(q);
+        bool converged_subtracted = params.emission_semantics == BNR_EMISSION_INDEPENDENT &&
+                                    (params.emission_inputs & EMISSION_CONVERGED) != 0;
+        valid = valid && finite3(e) && finite3(e2) && finite3(sub);
+        m2 = rest_second_moment(m1, m2, e, e2, sub, params.emission_semantics, converged_subtracted);
+        m1 = non_emitted_mean(m1, sub);
     }
     if (!valid) {
         m1 = vec3(0.0);
         m2 = vec3(0.0);
-        n = max(params.spp_lower_bound, params.use_spp_image != 0 ? 1.0 : params.spp);
+        n = max(params.spp_lower_bound, has(FLAG_SPP_IMAGE) ? 1.0 : params.spp);
     }
-    float n_kernel = params.use_spp_image != 0 ? max(n, params.spp_lower_bound) : n;
+    float n_kernel = has(FLAG_SPP_IMAGE) ? max(n, params.spp_lower_bound) : n;
 
     vec4 nd = imageLoad(normal_depth_in, q);
     float u = inverse_depth(q);
@@ -108,10 +124,14 @@ void main() {
     float state = valid ? STATE_VALID : STATE_HOLE;
     if (valid && params.firefly_ratio > 0.0 && is_firefly(q, luminance(m1))) state = STATE_ISOLATED;
     imageStore(level_b_out, q, vec4(m2, state));
-    if (params.use_squared_means != 0) imageStore(level_c_out, q, squared_means_entry(m1));
+    if (has(FLAG_SQUARED_MEANS)) imageStore(level_c_out, q, squared_means_entry(m1));
     imageStore(guide_out, q, vec4(normal, u));
     imageStore(aux_out, q, vec4(grad, kernel_variance(n_kernel, params.sigma0, params.sigma_exponent), n));
-    if (params.use_position != 0) {
+    if (has(FLAG_RISK)) {
+        imageStore(origin_out, q, vec4(luminance(m1), valid ? own_estimate_variance(m1, m2, n) : 0.0, 0.0, 0.0));
+        imageStore(allowance_out, q, vec4(1.0, 0.0, 0.0, 0.0));
+    }
+    if (has(FLAG_POSITION)) {
         vec3 x = imageLoad(position_in, q).xyz;
         if (!finite3(x)) {  // no usable position: background for the filter
             x = vec3(0.0);

@@ -8,6 +8,12 @@
 // else the frame's own emission mean).
 // With the host's own mean (of the whole radiance), that mean replaces the filtered one plus the
 // emission; the variance is still the filter's.
+// With independent emission estimates the rest can be negative by construction, so the marginal
+// applies to the whole radiance (rest plus what is added back).
+// The debug layers (Outputs::debug): R = the allowance of the last level (1: the full kernel, 0:
+// stopped), G = how many levels the pixel took part in (0: left as Monte Carlo rendered it),
+// B = the last risk ratio (squared bias over variance in its window), A = the variance estimate the
+// remap used (1 within-pixel, 0 pooled).
 // A hole that no level could fill is written as NaN: bnr never invents a value silently; so is a
 // pixel whose emission to add back, or whose host mean, is not finite.
 #include "bnr_bindings.glsl"
@@ -25,6 +31,8 @@ layout(set = 0, binding = 19, rgba32f) uniform readonly image2D converged_emissi
 layout(set = 0, binding = 20, rgba32f) uniform readonly image2D host_mean_in;
 layout(set = 0, binding = 21, rgba32f) uniform readonly image2D level_c_in;
 layout(set = 0, binding = 23, rgba32f) uniform readonly image2D balance_in;  // block gains (emission_balance.comp)
+layout(set = 0, binding = 27, rgba32f) uniform readonly image2D allowance_in;
+layout(set = 0, binding = 28, rgba32f) uniform writeonly image2D debug_out;
 
 float mask_at(ivec2 p, int channel) {
     ivec2 m = ivec2(params.mask_width, params.mask_height);
@@ -54,10 +62,10 @@ void main() {
 
     vec4 a = imageLoad(level_a_in, q);
     vec4 b = imageLoad(level_b_in, q);
-    vec4 sq = params.use_squared_means != 0 ? imageLoad(level_c_in, q) : vec4(0.0);
+    vec4 sq = has(FLAG_SQUARED_MEANS) ? imageLoad(level_c_in, q) : vec4(0.0);
     float n = imageLoad(aux_in, q).w;
-    bool correct = params.variance_correction != 0;
-    bool within = params.variance_within != 0;
+    bool correct = has(FLAG_VARIANCE_CORRECTION);
+    bool within = has(FLAG_VARIANCE_WITHIN);
 
     vec3 variance = vec3(remap_variance(integrand_variance(b.r, sq.r, a.r, n, within), n, a.a, correct),
                          remap_variance(integrand_variance(b.g, sq.g, a.g, n, within), n, a.a, correct),
@@ -72,7 +80,7 @@ void main() {
         e = (params.emission_inputs & EMISSION_CONVERGED) != 0 ? imageLoad(converged_emission_in, q).rgb
                                                                : imageLoad(emission_in, q).rgb;
         bool finite = !any(isnan(e)) && !any(isinf(e));
-        if (params.emission_balance != 0 && finite) {
+        if (has(FLAG_EMISSION_BALANCE) && finite) {
             // The converged emission with the frame's energy: the block's gain, or the pixel's own
             // difference where its block keeps it in place.
             vec3 frame = imageLoad(emission_in, q).rgb;
@@ -84,16 +92,18 @@ void main() {
         if (!finite) b.a = STATE_HOLE;
     }
     vec3 mean = a.rgb + e;
-    if (params.use_host_mean != 0) {
+    if (has(FLAG_HOST_MEAN)) {
         // The host's mean is of the whole radiance; the remap works on its non-emitted part.
         mean = imageLoad(host_mean_in, q).rgb;
         if (any(isnan(mean)) || any(isinf(mean))) b.a = STATE_HOLE;
         a.rgb = mean - e;
     }
-    vec3 color = vec3(remap_value_marginal(a.r, variance.r, mask_for_channel(q, 0, r), params.marginal),
-                      remap_value_marginal(a.g, variance.g, mask_for_channel(q, 1, r), params.marginal),
-                      remap_value_marginal(a.b, variance.b, mask_for_channel(q, 2, r), params.marginal));
-    color += e;
+    bool total = params.emission_semantics == BNR_EMISSION_INDEPENDENT && (params.emission_inputs & EMISSION_OF_FRAME) != 0;
+    vec3 shift = total ? e : vec3(0.0);
+    vec3 color = vec3(remap_value_marginal(a.r + shift.r, variance.r, mask_for_channel(q, 0, r), params.marginal),
+                      remap_value_marginal(a.g + shift.g, variance.g, mask_for_channel(q, 1, r), params.marginal),
+                      remap_value_marginal(a.b + shift.b, variance.b, mask_for_channel(q, 2, r), params.marginal));
+    color += e - shift;
     if (b.a == STATE_HOLE) {
         float nan_value = uintBitsToFloat(0x7fc00000u);
         color = vec3(nan_value);
@@ -103,4 +113,16 @@ void main() {
     imageStore(color_out, q, vec4(color, 1.0));
     if ((params.write_debug & 1) != 0) imageStore(mean_out, q, vec4(mean, 1.0));
     if ((params.write_debug & 2) != 0) imageStore(variance_out, q, vec4(variance, a.a));
+    if ((params.write_debug & 4) != 0) {
+        vec4 layers;
+        float within_used = within && n >= 2.0 ? 1.0 : 0.0;
+        if (has(FLAG_RISK)) {
+            vec4 allow = imageLoad(allowance_in, q);
+            layers = vec4(allow.x, allow.y, allow.z, within_used);
+        } else {
+            layers = vec4(1.0, float(levels_for_variance(imageLoad(aux_in, q).z)), 0.0, within_used);
+        }
+        if (b.a == STATE_ISOLATED) layers.xy = vec2(0.0);
+        imageStore(debug_out, q, layers);
+    }
 }

@@ -261,13 +261,37 @@ set_tests_properties(cli.make_emission PROPERTIES
 bnr_cli_test(reconstruct_emission RC 0 REQUIRES cli_emission
   ARGS reconstruct --input ${BNR_CLI_DIR}/frame_emission.exr --gbuffer ${BNR_CLI_DIR}/gbuffer_emission.exr --spp 4
        -o ${BNR_CLI_DIR}/out_emission.exr
-  REGEX "emission +[^\n]*frame_emission.exr: emission.R, emission.G, emission.B \\(generic layout\\)\nm2_emission +[^\n]*frame_emission.exr: m2.emission.R, m2.emission.G, m2.emission.B \\(generic layout\\)\nconverged_emission [^\n]*gbuffer_emission.exr: emission.R, emission.G, emission.B \\(generic layout\\)\nemission: the frame's \\([^\n]*frame_emission.exr: emission.\\*, [^\n]*frame_emission.exr: m2.emission.\\*\\) taken out before filtering; added back: the converged emission \\([^\n]*gbuffer_emission.exr: emission.\\*\\) with the frame's emission energy \\(balanced over 3 levels\\).*wrote ")
+  REGEX "emission +[^\n]*frame_emission.exr: emission.R, emission.G, emission.B \\(generic layout\\)\nm2_emission +[^\n]*frame_emission.exr: m2.emission.R, m2.emission.G, m2.emission.B \\(generic layout\\)\nconverged_emission [^\n]*gbuffer_emission.exr: emission.R, emission.G, emission.B \\(generic layout\\)\nemission: the frame's \\([^\n]*frame_emission.exr: emission.\\*, [^\n]*frame_emission.exr: m2.emission.\\*\\) taken out before filtering; added back: the converged emission \\([^\n]*gbuffer_emission.exr: emission.\\*\\) as it is\nemission semantics: exact \\(generic layout: m2.emission is the mean of L\\^2 - \\(L - e\\)\\^2.*wrote ")
 
-# --emission-balance-levels 0: the converged emission added back as it is, and the output says so.
-bnr_cli_test(reconstruct_emission_unbalanced RC 0 REQUIRES cli_emission
+# --emission-balance-levels 3: the converged emission keeps the frame's energy, and the output says so.
+bnr_cli_test(reconstruct_emission_balanced RC 0 REQUIRES cli_emission
   ARGS reconstruct --input ${BNR_CLI_DIR}/frame_emission.exr --gbuffer ${BNR_CLI_DIR}/gbuffer_emission.exr --spp 4
-       --emission-balance-levels 0 -o ${BNR_CLI_DIR}/out_emission_unbalanced.exr
-  REGEX "added back: the converged emission \\([^\n]*gbuffer_emission.exr: emission.\\*\\) as it is")
+       --emission-balance-levels 3 -o ${BNR_CLI_DIR}/out_emission_balanced.exr
+  REGEX "added back: the converged emission \\([^\n]*gbuffer_emission.exr: emission.\\*\\) with the frame's emission energy \\(balanced over 3 levels\\)")
+
+# What the emission channels mean: as asked, and a contradiction named.
+bnr_cli_test(reconstruct_emission_semantics_squared RC 0 REQUIRES cli_emission
+  ARGS reconstruct --input ${BNR_CLI_DIR}/frame_emission.exr --gbuffer ${BNR_CLI_DIR}/gbuffer_emission.exr --spp 4
+       --emission-semantics squared -o ${BNR_CLI_DIR}/out_emission_squared.exr
+  REGEX "emission semantics: squared \\(as requested\\)"
+  NOT_REGEX "warning")
+bnr_cli_test(bad_emission_semantics RC 2 REQUIRES cli_emission
+  ARGS reconstruct --input ${BNR_CLI_DIR}/frame_emission.exr --gbuffer ${BNR_CLI_DIR}/gbuffer_emission.exr --spp 4
+       --emission-semantics guess -o ${BNR_CLI_DIR}/x.exr
+  REGEX "bnr: error: [^\n]*--emission-semantics[^\n]*guess")
+bnr_cli_test(bad_scale_selection RC 2 REQUIRES cli_demo
+  ARGS reconstruct --input ${BNR_CLI_DEMO}/input_4.exr --gbuffer ${BNR_CLI_DEMO}/gbuffer.exr --spp 4
+       --scale-selection wide -o ${BNR_CLI_DIR}/x.exr
+  REGEX "bnr: error: [^\n]*--scale-selection[^\n]*wide")
+bnr_cli_test(bad_risk_tolerance RC 2 REQUIRES cli_demo
+  ARGS reconstruct --input ${BNR_CLI_DEMO}/input_4.exr --gbuffer ${BNR_CLI_DEMO}/gbuffer.exr --spp 4
+       --risk-tolerance 0 -o ${BNR_CLI_DIR}/x.exr
+  REGEX "bnr: error: [^\n]*risk_tolerance must be in \\(0, 100\\], got 0")
+# --debug-layers: the filtered mean, the remap variance and what the method chose, by name.
+add_test(NAME cli.debug_layers_named COMMAND bnr_io_tests --gtest_filter=CliFixture.DebugLayersAreNamed)
+set_tests_properties(cli.debug_layers_named PROPERTIES
+  LABELS "cli" FIXTURES_REQUIRED cli_out ENVIRONMENT "BNR_DEBUG_LAYERS_EXR=${BNR_CLI_DIR}/out.exr"
+  FAIL_REGULAR_EXPRESSION "SKIPPED|FAILED")
 
 bnr_cli_test(bad_emission_balance_levels RC 2 REQUIRES cli_emission
   ARGS reconstruct --input ${BNR_CLI_DIR}/frame_emission.exr --gbuffer ${BNR_CLI_DIR}/gbuffer_emission.exr --spp 4

@@ -190,6 +190,7 @@ TEST_F(ChannelNoise, WithinPixelVarianceIgnoresAnEdgeNoGBufferShows) {
         Settings s;
         s.sigma0 = 16.0f;  // sigma 4 px at N = 16
         s.variance_estimate = e;
+        s.scale_selection = ScaleSelection::Fixed;  // risk selection stops at the step: no kernel crosses it
         HostResult r = rec.run(frame, s);
         const double near_edge = band(r, size / 2 - 3, size / 2), far = band(r, 8, size / 2 - 16);
         std::printf("%s: remap variance next to the edge / far from it: %.3f\n",

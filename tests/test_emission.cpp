@@ -122,6 +122,8 @@ TEST_F(Emission, SeparationKeepsTheEmitterOutOfItsNeighbourhood) {
     Reconstructor rec(ctx, kSize, kSize);
     Settings settings;  // sigma = 10 / 4^0.7 = 3.8 px
     settings.emission_balance_levels = 0;  // the converged emission added back as it is
+    // The leak is that of the fixed scale (risk selection stops at the emitter by itself: below).
+    settings.scale_selection = ScaleSelection::Fixed;
 
     const HostResult plain = rec.run(frame_of(s), settings);
     HostFrame own = frame_of(s);
@@ -131,7 +133,11 @@ TEST_F(Emission, SeparationKeepsTheEmitterOutOfItsNeighbourhood) {
     HostFrame converged = own;
     converged.converged_emission = &s.converged_emission;
     const HostResult with_converged = rec.run(converged, settings);
-    const HostResult balanced = rec.run(converged, Settings{});
+    Settings balance = settings;
+    balance.emission_balance_levels = 3;
+    const HostResult balanced = rec.run(converged, balance);
+    const HostResult risk_plain = rec.run(frame_of(s), Settings{});
+    const HostResult risk_converged = rec.run(converged, Settings{});
 
     const double ring_mc = ring_mse(s.mean, s.reference, 1.0, 16.0);
     const double ring_plain = ring_mse(plain.color, s.reference, 1.0, 16.0);
@@ -157,6 +163,16 @@ TEST_F(Emission, SeparationKeepsTheEmitterOutOfItsNeighbourhood) {
     // over the emitter it is a small smooth error (measured 0.016 x MC's).
     EXPECT_LT(ring_balanced, 1.2 * ring_mc);
     EXPECT_LT(outline_balanced, 0.04 * outline_mc);
+    // Risk selection without the emission inputs: the emitter's neighbours see its spread radiance
+    // as a bias and stop widening, which cuts the leak several times (measured 7.7x) but not to MC's
+    // error: the outline is a group of high-variance pixels, and the window's typical variance
+    // cannot tell it from a firefly-heavy region (docs/method.md). With them, as the fixed scale.
+    const double ring_risk_plain = ring_mse(risk_plain.color, s.reference, 1.0, 16.0);
+    const double ring_risk_converged = ring_mse(risk_converged.color, s.reference, 1.0, 16.0);
+    std::printf("risk selection: neighbourhood MSE without the emission inputs %.4g, with them %.4g\n", ring_risk_plain,
+                ring_risk_converged);
+    EXPECT_LT(ring_risk_plain, 0.25 * ring_plain);
+    EXPECT_LT(ring_risk_converged, 1.2 * ring_mc);
 
     // Output = converged emission + the reconstruction of the non-emitted samples alone, pixel for
     // pixel (the emitter's own pixels included).
@@ -276,6 +292,127 @@ TEST_F(Emission, NonFiniteEmissionIsAHole) {
     const HostResult cpu = reference::reconstruct(f, Settings{});
     EXPECT_TRUE(std::isnan(cpu.color.at(60, 20, 1)));
     EXPECT_NEAR(cpu.color.at(10, 10, 0), converged.color.at(10, 10, 0), 1e-3);
+}
+
+// What stock renderers write (Settings::emission_semantics). An emitter that also reflects light
+// (L = e + r per sample, as a ceiling light with the ceiling's BSDF), rendered three ways: the exact
+// second moment mean(L^2 - (L - e)^2); the mean of e^2 only (Mitsuba's moment(aov(...))); and an
+// emission estimated independently on the same rays (a volpath emission pass in a medium).
+struct StockScene {
+    ImageF mean, m2, normal_depth, e_own, m2_exact, m2_squared, e_independent, m2_independent, converged, reference;
+};
+
+StockScene render_stock_scene(std::uint64_t seed) {
+    const int n = kSize;
+    StockScene s;
+    for (ImageF* img : {&s.mean, &s.m2, &s.normal_depth, &s.e_own, &s.m2_exact, &s.m2_squared, &s.e_independent,
+                        &s.m2_independent, &s.converged, &s.reference})
+        *img = ImageF(n, n, 4, 1.0f);
+    synthetic::SplitMix64 rng{seed};
+    for (int y = 0; y < n; ++y)
+        for (int x = 0; x < n; ++x) {
+            const double c = coverage(x, y), wall = 0.4;
+            double m1 = 0, m2 = 0, e1 = 0, e2 = 0, cross = 0, i1 = 0, i2 = 0;
+            for (int k = 0; k < kSpp; ++k) {
+                const bool hit = rng.uniform() < c;
+                const double r = wall * -std::log(rng.uniform());  // reflected everywhere, the light too
+                const double e = hit ? kEmitterRadiance : 0.0, l = e + r;
+                const double ei = rng.uniform() < c ? kEmitterRadiance : 0.0;  // another ray's draw
+                m1 += l, m2 += l * l, e1 += e, e2 += e * e, cross += l * l - r * r, i1 += ei, i2 += ei * ei;
+            }
+            for (int ch = 0; ch < 3; ++ch) {
+                s.mean.at(x, y, ch) = static_cast<float>(m1 / kSpp);
+                s.m2.at(x, y, ch) = static_cast<float>(m2 / kSpp);
+                s.e_own.at(x, y, ch) = static_cast<float>(e1 / kSpp);
+                s.m2_exact.at(x, y, ch) = static_cast<float>(cross / kSpp);
+                s.m2_squared.at(x, y, ch) = static_cast<float>(e2 / kSpp);
+                s.e_independent.at(x, y, ch) = static_cast<float>(i1 / kSpp);
+                s.m2_independent.at(x, y, ch) = static_cast<float>(i2 / kSpp);
+                s.converged.at(x, y, ch) = static_cast<float>(c * kEmitterRadiance);
+                s.reference.at(x, y, ch) = static_cast<float>(c * kEmitterRadiance + wall);
+            }
+            const float nd[4] = {0.0f, 0.0f, 1.0f, 10.0f};
+            for (int ch = 0; ch < 4; ++ch) s.normal_depth.at(x, y, ch) = nd[ch];
+        }
+    return s;
+}
+
+double remap_variance_on_emitter(const HostResult& r) {
+    double sum = 0.0;
+    int count = 0;
+    for (int y = 0; y < kSize; ++y)
+        for (int x = 0; x < kSize; ++x)
+            if (distance_to_emitter(x, y) == 0.0) sum += r.variance.at(x, y, 1), ++count;
+    return sum / count;
+}
+
+// The mean of e^2 without the cross term, read as exact, overstates the rest's variance on the light
+// (2 E[e r] too much); SquaredOnly's approximation 2 e (M1 - e) puts it back.
+TEST_F(Emission, SquaredOnlyRestoresTheCrossTerm) {
+    const StockScene s = render_stock_scene(31);
+    Reconstructor rec(ctx, kSize, kSize);
+    HostFrame f;
+    f.mean = &s.mean;
+    f.second_moment = &s.m2;
+    f.normal_depth = &s.normal_depth;
+    f.spp = static_cast<float>(kSpp);
+    f.emission = &s.e_own;
+    f.converged_emission = &s.converged;
+    f.emission_second_moment = &s.m2_exact;
+    const HostResult exact = rec.run(f, Settings{});
+    f.emission_second_moment = &s.m2_squared;
+    const HostResult naive = rec.run(f, Settings{});
+    Settings squared;
+    squared.emission_semantics = EmissionSemantics::SquaredOnly;
+    const HostResult approximated = rec.run(f, squared);
+    const double v_exact = remap_variance_on_emitter(exact), v_naive = remap_variance_on_emitter(naive),
+                 v_squared = remap_variance_on_emitter(approximated);
+    std::printf("remap variance on the light: exact inputs %.4g, e^2 read as exact %.4g, e^2 as squared %.4g\n", v_exact,
+                v_naive, v_squared);
+    EXPECT_GT(std::abs(v_naive - v_exact), 10.0 * v_exact) << "the scene must show the missing cross term";
+    EXPECT_LT(std::abs(v_squared - v_exact), 0.5 * v_exact);
+    const HostResult cpu = reference::reconstruct(f, squared);
+    EXPECT_NEAR(remap_variance_on_emitter(cpu), v_squared, 1e-3 * v_squared);
+}
+
+// An independent emission estimate: the converged emission is what is taken out (a control variate),
+// so the rest keeps only the frame's own noise; nothing is negative and the energy is the input's.
+TEST_F(Emission, IndependentEstimateKeepsTheEnergy) {
+    const StockScene s = render_stock_scene(37);
+    Reconstructor rec(ctx, kSize, kSize);
+    HostFrame f;
+    f.mean = &s.mean;
+    f.second_moment = &s.m2;
+    f.normal_depth = &s.normal_depth;
+    f.spp = static_cast<float>(kSpp);
+    f.emission = &s.e_independent;
+    f.emission_second_moment = &s.m2_independent;
+    f.converged_emission = &s.converged;
+    auto total = [](const ImageF& img) {
+        double t = 0.0;
+        for (int y = 0; y < kSize; ++y)
+            for (int x = 0; x < kSize; ++x) t += luminance_at(img, x, y);
+        return t;
+    };
+    auto negatives = [](const ImageF& img) {
+        int count = 0;
+        for (float v : img.data) count += v < 0.0f ? 1 : 0;
+        return count;
+    };
+    Settings independent;
+    independent.emission_semantics = EmissionSemantics::Independent;
+    const HostResult got = rec.run(f, independent);
+    const HostResult as_exact = rec.run(f, Settings{});
+    const double mc = total(s.mean), truth = total(s.reference);
+    std::printf("independent emission: total luminance MC %+.3f%%, as independent %+.3f%% (mean %+.4f%%), read as exact "
+                "%+.3f%% (of the truth)\n",
+                100.0 * (mc / truth - 1.0), 100.0 * (total(got.color) / truth - 1.0), 100.0 * (total(got.mean) / truth - 1.0),
+                100.0 * (total(as_exact.color) / truth - 1.0));
+    EXPECT_NEAR(total(got.mean) / mc, 1.0, 1e-5) << "the filter keeps the rest's total, the converged emission is added";
+    EXPECT_NEAR(total(got.color) / mc, 1.0, 0.01);
+    EXPECT_EQ(negatives(got.color), 0);
+    const HostResult cpu = reference::reconstruct(f, independent);
+    EXPECT_NEAR(total(cpu.color) / total(got.color), 1.0, 1e-3);
 }
 
 }  // namespace

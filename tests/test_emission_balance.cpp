@@ -119,7 +119,7 @@ TEST_F(EmissionBalance, KeepsTheFramesEmissionEnergy) {
     for (int spp : {1, 4}) {
         const EmissionFrame f = render(kTwoLights, spp, 40 + spp);
         const HostResult off = rec.run(frame_of(f, static_cast<float>(spp)), with_levels(0));
-        const HostResult on = rec.run(frame_of(f, static_cast<float>(spp)), Settings{});
+        const HostResult on = rec.run(frame_of(f, static_cast<float>(spp)), with_levels(3));
         for (int c = 0; c < 3; ++c) {
             const double frame = channel_sum(f.emission, c), converged = channel_sum(f.converged, c);
             std::printf("N = %d, channel %d: frame %.6g, converged %.6g (%+.3f%%), balanced %.6g (%+.5f%%), off %.6g\n", spp,
@@ -147,7 +147,7 @@ TEST_F(EmissionBalance, IsTheConvergedEmissionWhenTheFrameAgrees) {
     f.emission = f.converged;
     f.mean = f.converged;
     Reconstructor rec(ctx, kWidth, kHeight);
-    const HostResult on = rec.run(frame_of(f, 4.0f), Settings{});
+    const HostResult on = rec.run(frame_of(f, 4.0f), with_levels(3));
     double worst = 0.0;
     for (std::size_t i = 0; i < on.color.data.size(); ++i)
         worst = std::fmax(worst, std::abs(on.color.data[i] - f.converged.data[i]) / (f.converged.data[i] + 1e-3));
@@ -215,8 +215,8 @@ TEST_F(EmissionBalance, NonFiniteInputsStayLocal) {
     f.emission.at(20, 20, 1) = std::numeric_limits<float>::quiet_NaN();
     f.converged.at(30, 40, 0) = std::numeric_limits<float>::infinity();
     Reconstructor rec(ctx, kWidth, kHeight);
-    const HostResult on = rec.run(frame_of(f, 4.0f), Settings{});
-    const HostResult cpu = reference::reconstruct(frame_of(f, 4.0f), Settings{});
+    const HostResult on = rec.run(frame_of(f, 4.0f), with_levels(3));
+    const HostResult cpu = reference::reconstruct(frame_of(f, 4.0f), with_levels(3));
     int nan_pixels = 0;
     for (int y = 0; y < kHeight; ++y)
         for (int x = 0; x < kWidth; ++x) nan_pixels += std::isnan(on.color.at(x, y, 1)) ? 1 : 0;
@@ -239,7 +239,8 @@ TEST(EmissionBalanceSettings, OutOfRangeLevelsAreNamed) {
             EXPECT_NE(std::string(e.what()).find("emission_balance_levels"), std::string::npos) << e.what();
         }
     }
-    EXPECT_EQ(Settings{}.emission_balance_levels, 3);
+    // Off by default: energy is judged against the converged image (docs/results.md).
+    EXPECT_EQ(Settings{}.emission_balance_levels, 0);
     EXPECT_EQ(Settings::poster().emission_balance_levels, 0);
 }
 

@@ -41,13 +41,14 @@ TEST_P(Fireflies, DamageStaysWithinTheKernelAndEnergyIsKept) {
     spec.seed = 31;
     const synthetic::Scene sc = synthetic::render(spec);
 
-    // 0.1% of the pixels, at random.
+    // 0.1% of the pixels, at random in the left 3/8 of the image, so that some pixels lie beyond
+    // every outlier's reach even with risk selection (below).
     synthetic::SplitMix64 rng{99};
     std::vector<Outlier> outliers;
     const int count = kSize * kSize / 1000;
     ImageF m1 = sc.mean, m2 = sc.second_moment;
     for (int i = 0; i < count; ++i) {
-        const Outlier o{static_cast<int>(rng.uniform() * kSize), static_cast<int>(rng.uniform() * kSize)};
+        const Outlier o{static_cast<int>(rng.uniform() * kSize * 3 / 8), static_cast<int>(rng.uniform() * kSize)};
         outliers.push_back(o);
         for (int c = 0; c < 3; ++c) {
             m1.at(o.x, o.y, c) = 100.0f * sc.mean.at(o.x, o.y, c);
@@ -75,9 +76,11 @@ TEST_P(Fireflies, DamageStaysWithinTheKernelAndEnergyIsKept) {
     const HostResult a = rec.run(clean, settings);
     const HostResult b = rec.run(dirty, settings);
 
-    // The kernel's support: level i has taps at up to 2 * 2^i pixels per axis.
+    // The kernel's support: level i has taps at up to 2 * 2^i pixels per axis. With risk selection
+    // (the default) each level also runs a trial whose risk entries within BNR_RISK_RADIUS (2) px of
+    // a tap decide its gate: what a pixel can be reached from doubles, plus 2 px per level.
     const PassPlan plan = plan_passes(settings, spp);
-    const int support = 2 * ((1 << plan.dispatched_levels) - 1);
+    const int support = 2 * 2 * ((1 << plan.dispatched_levels) - 1) + 2 * plan.dispatched_levels;
     const double sigma = std::sqrt(plan.max_kernel_variance);
 
     // Chebyshev distance to the nearest outlier (the support is a square).
@@ -121,10 +124,9 @@ TEST_P(Fireflies, DamageStaysWithinTheKernelAndEnergyIsKept) {
             max_change_outside = std::max(max_change_outside,
                                           static_cast<double>(std::abs(a.color.data[i * 4 + c] - b.color.data[i * 4 + c])));
     }
-    // The fireflies' error is spread over their neighbourhood, never multiplied: over the whole
-    // image the output's squared error stays below plain MC's with the outliers (measured 0.54 at
-    // N = 4, 0.19 at N = 16: an outlier's error, 99x its mean, is larger than the variance its
-    // samples show; the filter spreads the excess, the remap gives the neighbourhood that variance).
+    // The fireflies' error is never multiplied: over the whole image the output's squared error
+    // stays at plain MC's with the outliers (with the fixed scale it was 0.54 at N = 4, 0.19 at
+    // N = 16, spread into blotches around each outlier; risk selection keeps them in place).
     {
         const ImageF ymc_dirty = analysis::luminance(m1);
         double e_ours = 0.0, e_mc = 0.0;
@@ -156,7 +158,9 @@ TEST_P(Fireflies, DamageStaysWithinTheKernelAndEnergyIsKept) {
             std::printf("  %d of %d outliers isolated\n", isolated, count);
             EXPECT_GT(isolated, count * 3 / 4);
         } else {
-            EXPECT_LT(e_ours / e_mc, 1.0);
+            // Risk selection: the outliers' neighbours see the spread radiance as a bias and stop
+            // widening, so an outlier stays about where it is: its error is kept, nothing is added.
+            EXPECT_LT(e_ours / e_mc, 1.01);
         }
     }
     // From 4 sigma to the support: measured 1.007 (N = 4) and 1.021 (N = 16).

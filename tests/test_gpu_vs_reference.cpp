@@ -23,6 +23,8 @@ struct Case {
     Marginal marginal = Marginal::Power;
     bool host_mean = false;  // the host's mean (here: 3x the albedo) replaces the filtered one
     VarianceEstimate estimate = VarianceEstimate::WithinPixel;
+    ScaleSelection selection = ScaleSelection::Risk;
+    EmissionSemantics semantics = EmissionSemantics::Exact;
 };
 
 void expect_close(const ImageF& gpu, const ImageF& cpu, const char* what, double tol) {
@@ -54,6 +56,8 @@ TEST_P(GpuVsReference, MatchesCpuReference) {
     s.mask_offset_x = 5;
     s.mask_offset_y = -3;
     s.marginal = c.marginal;
+    s.scale_selection = c.selection;
+    s.emission_semantics = c.semantics;
     HostFrame frame;
     frame.mean = &f.mean;
     frame.second_moment = &f.m2;
@@ -79,6 +83,7 @@ TEST_P(GpuVsReference, MatchesCpuReference) {
     // double differ in its last digits, and the copula is steep in r (0.6% measured on these
     // random frames, whose kernels are often nearly the identity).
     expect_close(gpu.color, cpu.color, "color", c.channels == 2 ? 1e-2 : 2e-3);
+    expect_close(gpu.debug, cpu.debug, "debug layers", 2e-2);
 }
 
 INSTANTIATE_TEST_SUITE_P(
@@ -111,7 +116,18 @@ INSTANTIATE_TEST_SUITE_P(
                       Case{101, 67, 12.0f, 4.0f, true, false, false, 2, true, 0, Marginal::Power, false,
                            VarianceEstimate::Pooled},
                       Case{33, 17, 4.0f, 2.0f, false, true, false, 0, false, 1, Marginal::Lognormal, true,
-                           VarianceEstimate::Pooled}));
+                           VarianceEstimate::Pooled},
+                      // the fixed scale, and the emission semantics of stock renderers
+                      Case{64, 48, 8.0f, 4.0f, true, false, false, 2, true, 2, Marginal::Power, false,
+                           VarianceEstimate::WithinPixel, ScaleSelection::Fixed},
+                      Case{33, 17, 16.0f, 1.0f, false, true, false, 2, false, 0, Marginal::Power, false,
+                           VarianceEstimate::Pooled, ScaleSelection::Fixed},
+                      Case{64, 48, 8.0f, 4.0f, true, false, false, 2, true, 2, Marginal::Power, false,
+                           VarianceEstimate::WithinPixel, ScaleSelection::Risk, EmissionSemantics::SquaredOnly},
+                      Case{64, 48, 8.0f, 2.0f, true, false, false, 2, true, 2, Marginal::Power, false,
+                           VarianceEstimate::WithinPixel, ScaleSelection::Risk, EmissionSemantics::Independent},
+                      Case{33, 17, 8.0f, 4.0f, false, false, false, 2, true, 1, Marginal::Power, false,
+                           VarianceEstimate::WithinPixel, ScaleSelection::Risk, EmissionSemantics::Independent}));
 
 }  // namespace
 }  // namespace bnr::test

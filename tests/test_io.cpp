@@ -19,6 +19,7 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <optional>
 #include <random>
 #include <string>
 #include <vector>
@@ -678,4 +679,74 @@ TEST(CliFixture, WriteEmissionCopies) {
     ExrImage rg = with;
     rg.channels.erase("emission.B");
     write_exr(dir + "/frame_emission_rg.exr", rg);
+}
+
+namespace {
+// A frame whose mean radiance is 2 everywhere and whose emission is `e` (one pixel `e_at_3` instead).
+ExrImage emission_frame(const std::vector<std::string>& names, float e, float e_at_3) {
+    ExrImage im;
+    im.width = 4;
+    im.height = 1;
+    for (const std::string& n : names) {
+        const bool emission = n.find("emission") != std::string::npos && n.rfind("m2", 0) != 0;
+        std::vector<float> plane(4, emission ? e : 2.0f);
+        if (emission) plane[3] = e_at_3;
+        im.set(n, plane);
+    }
+    return im;
+}
+}  // namespace
+
+TEST(Layout, EmissionSemanticsFromTheLayoutAndThePixels) {
+    const ExrImage gb = named(4, 1, {"normal.X", "normal.Y", "normal.Z", "depth"});
+    const std::vector<std::string> generic = {"R", "G", "B", "m2.R", "m2.G", "m2.B", "emission.R", "emission.G", "emission.B",
+                                              "m2.emission.R", "m2.emission.G", "m2.emission.B"};
+    const std::vector<std::string> mitsuba = {"R", "G", "B", "nested.img.R", "nested.img.G", "nested.img.B",
+                                              "m2_nested.img.R", "m2_nested.img.G", "m2_nested.img.B",
+                                              "nested.emission.R", "nested.emission.G", "nested.emission.B",
+                                              "m2_nested.emission.R", "m2_nested.emission.G", "m2_nested.emission.B"};
+    auto choose = [&](const ExrImage& frame, std::optional<EmissionSemantics> requested) {
+        std::vector<LayoutFile> files = {{"frame.exr", FileKind::Input, &frame}, {"gb.exr", FileKind::GBuffer, &gb}};
+        return choose_emission_semantics(files, resolve_layout(files), requested);
+    };
+    const ExrImage generic_ok = emission_frame(generic, 1.0f, 2.0f);  // e <= M1 everywhere (equal at pixel 3)
+    EXPECT_EQ(choose(generic_ok, std::nullopt).semantics, EmissionSemantics::Exact);
+    const EmissionSemanticsChoice stock = choose(emission_frame(mitsuba, 1.0f, 2.0f), std::nullopt);
+    EXPECT_EQ(stock.semantics, EmissionSemantics::SquaredOnly);
+    EXPECT_NE(stock.reason.find("Mitsuba 3 moment"), std::string::npos) << stock.reason;
+    // One pixel whose emission exceeds its radiance: not the samples' own emission.
+    const EmissionSemanticsChoice independent = choose(emission_frame(mitsuba, 1.0f, 2.5f), std::nullopt);
+    EXPECT_EQ(independent.semantics, EmissionSemantics::Independent);
+    EXPECT_EQ(independent.exceeding_pixels, 1u);
+    EXPECT_NE(independent.reason.find("1 pixel where"), std::string::npos) << independent.reason;
+    // Float rounding is not an excess.
+    EXPECT_EQ(choose(emission_frame(generic, 1.0f, 2.0001f), std::nullopt).semantics, EmissionSemantics::Exact);
+    // What the user asks for is kept, with a note where the pixels contradict it.
+    const EmissionSemanticsChoice asked = choose(emission_frame(generic, 1.0f, 3.0f), EmissionSemantics::SquaredOnly);
+    EXPECT_EQ(asked.semantics, EmissionSemantics::SquaredOnly);
+    ASSERT_EQ(asked.notes.size(), 1u);
+    EXPECT_NE(asked.notes[0].find("independent"), std::string::npos) << asked.notes[0];
+    EXPECT_TRUE(choose(generic_ok, EmissionSemantics::Independent).notes.empty());
+    // Without the emission roles nothing is assumed.
+    const ExrImage plain = named(4, 1, {"R", "G", "B", "m2.R", "m2.G", "m2.B"});
+    EXPECT_EQ(choose(plain, std::nullopt).reason, "no emission inputs");
+}
+
+// `bnr reconstruct --debug-layers` writes what the method chose per pixel, by name and in range.
+TEST(CliFixture, DebugLayersAreNamed) {
+    const char* path = std::getenv("BNR_DEBUG_LAYERS_EXR");
+    if (!path) GTEST_SKIP() << "only used by the CLI tests";
+    const ExrImage im = read_exr(path);
+    for (const char* name : {"mean.R", "variance.R", "debug.allowance", "debug.levels", "debug.risk", "debug.within"})
+        ASSERT_TRUE(im.has(name)) << name;
+    double levels = 0.0;
+    for (std::size_t i = 0; i < im.pixel_count(); ++i) {
+        const float a = im.channel("debug.allowance")[i], l = im.channel("debug.levels")[i], w = im.channel("debug.within")[i];
+        ASSERT_TRUE(a >= 0.0f && a <= 1.0f) << a;
+        ASSERT_TRUE(l >= 0.0f && l <= 16.0f) << l;
+        ASSERT_TRUE(w == 0.0f || w == 1.0f) << w;
+        ASSERT_TRUE(std::isfinite(im.channel("debug.risk")[i]));
+        levels += l;
+    }
+    EXPECT_GT(levels, 0.0) << "some pixel must have taken a level";
 }

@@ -33,7 +33,8 @@ settings:
   --variance-estimate pooled|within  --poster
   --no-variance-correction  --mask-size N  --mask-seed S  --mask-offset X,Y  --mask-offset-per-frame
   --marginal uniform|power|lognormal (power)  --firefly-ratio R (0: off; 32 suggested)
-  --emission-balance-levels L (3; 0: the converged emission added back as it is)
+  --emission-balance-levels L (0: the converged emission added back as it is)
+  --scale-selection risk|fixed (risk)  --risk-tolerance T (1)
   --no-emission           do not separate the directly visible emission (live: the emission pass;
                           EXR: emission.R/G/B + m2.emission.R/G/B, G-buffer emission.R/G/B)
   --view V | split:A,B    V in mc, ours, ref, err-mc, err-ours, mean, var  (split:mc,ours)
@@ -128,6 +129,11 @@ Options parse_options(int argc, char** argv) {
                 throw std::runtime_error("--marginal: uniform, power or lognormal, got '" + v + "'");
         } else if (a == "--firefly-ratio") o.settings.firefly_ratio = number(0, 1e6);
         else if (a == "--emission-balance-levels") o.settings.emission_balance_levels = static_cast<int>(integer(0, 12));
+        else if (a == "--scale-selection") {
+            const std::string v = value();
+            if (!bnr::parse_name(v, o.settings.scale_selection))
+                throw std::runtime_error("--scale-selection: risk or fixed, got '" + v + "'");
+        } else if (a == "--risk-tolerance") o.settings.risk_tolerance = static_cast<float>(number(1e-3, 100));
         else if (a == "--no-emission") o.emission_inputs = false;
         else if (a == "--mask-size") o.mask_size = static_cast<int>(integer(4, 1024));
         else if (a == "--mask-seed") o.mask_seed = static_cast<std::uint64_t>(integer(0, 1L << 40));

@@ -133,6 +133,13 @@ void draw_control_panel(UiState& ui, FrameSource* source, const std::string& dev
         int marginal = static_cast<int>(s.marginal);
         const char* marginals[] = {"uniform (poster)", "power (never negative)", "lognormal (never negative)"};
         if (ImGui::Combo("marginal", &marginal, marginals, 3)) s.marginal = static_cast<bnr::Marginal>(marginal);
+        bool risk = s.scale_selection == bnr::ScaleSelection::Risk;
+        if (ImGui::Checkbox("scale selection by risk", &risk))
+            s.scale_selection = risk ? bnr::ScaleSelection::Risk : bnr::ScaleSelection::Fixed;
+        if (ImGui::IsItemHovered())
+            ImGui::SetTooltip("every level checks itself: a pixel stops widening where its filtered mean would be\n"
+                              "biased (off: the full kernel everywhere, the poster's)");
+        if (risk) ImGui::SliderFloat("risk tolerance", &s.risk_tolerance, 0.05f, 20.0f, "%.2f", ImGuiSliderFlags_Logarithmic);
         bool firefly = s.firefly_ratio > 0;
         if (ImGui::Checkbox("##firefly", &firefly)) s.firefly_ratio = firefly ? 32.0f : 0.0f;
         ImGui::SameLine();

@@ -3,6 +3,7 @@
 #include <chrono>
 #include <cmath>
 #include <memory>
+#include <optional>
 #include <sstream>
 
 #include "bnr/context.hpp"
@@ -24,6 +25,7 @@ struct Options {
     double spp = 0.0;
     float exposure = 0.0f;
     bool debug_layers = false, quiet = false;
+    std::string emission_semantics = "auto";
     CLI::Option* o_spp = nullptr;
     CLI::Option* o_exposure = nullptr;
     SettingsOptions settings;
@@ -152,7 +154,7 @@ void run(const Options& o) {
     if (o.o_spp->count()) check_range("--spp", o.spp, 1.0, 1e9);
     if (o.o_exposure->count()) check_range("--exposure", o.exposure, -100.0, 100.0);
     if (o.preview.empty() && o.o_exposure->count()) warn("--exposure has no effect without --preview");
-    const Settings settings = make_settings(o.settings);
+    Settings settings = make_settings(o.settings);
     std::vector<io::ChannelOverride> overrides;
     for (const std::string& c : o.channels) {
         try {
@@ -192,6 +194,18 @@ void run(const Options& o) {
     for (const std::string& n : emission.notes) warn(n);
     if (!o.quiet) std::cout << "channels:\n" << layout.describe(files);
     info(o.quiet, "emission: " + emission.summary);
+    if (emission.separate) {
+        std::optional<EmissionSemantics> requested;
+        if (o.emission_semantics != "auto") {
+            EmissionSemantics s = EmissionSemantics::Exact;
+            parse_name(o.emission_semantics, s);
+            requested = s;
+        }
+        const io::EmissionSemanticsChoice choice = io::choose_emission_semantics(files, layout, requested);
+        for (const std::string& n : choice.notes) warn(n);
+        settings.emission_semantics = choice.semantics;
+        info(o.quiet, std::string("emission semantics: ") + name_of(choice.semantics) + " (" + choice.reason + ")");
+    }
 
     // Non-finite values in any channel used.
     std::vector<io::Role> used = {io::Role::Mean, io::Role::SecondMoment, io::Role::Normal, io::Role::Depth};
@@ -335,6 +349,7 @@ void run(const Options& o) {
     if (o.debug_layers) {
         out.add(result.mean, {"mean.R", "mean.G", "mean.B"});
         out.add(result.variance, {"variance.R", "variance.G", "variance.B"});
+        out.add(result.debug, {"debug.allowance", "debug.levels", "debug.risk", "debug.within"});
     }
     io::write_exr(o.output, out);
     info(o.quiet, "wrote " + o.output);
@@ -367,7 +382,16 @@ void add_reconstruct(CLI::App& app) {
     sub->add_option("--mean", o->host_mean,
                     "The host's own mean (e.g. a denoiser's output) as EXR channels R,G,B: it replaces the filtered "
                     "mean; the remap variance is still bnr's");
-    sub->add_flag("--debug-layers", o->debug_layers, "Also write mean.R/G/B (filtered mean) and variance.R/G/B");
+    sub->add_flag("--debug-layers", o->debug_layers,
+                  "Also write mean.R/G/B (filtered mean), variance.R/G/B and what the method chose per pixel: "
+                  "debug.allowance (1: full kernel, 0: stopped widening), debug.levels (levels taken, 0: left as "
+                  "rendered), debug.risk (squared bias over variance), debug.within (1: within-pixel variance)");
+    sub->add_option("--emission-semantics", o->emission_semantics,
+                    "What the emission channels mean: auto (default: Mitsuba 3's moment layout is 'squared', the "
+                    "generic one 'exact', and an emission exceeding the radiance anywhere 'independent'), exact "
+                    "(m2.emission = mean of L^2 - (L - e)^2), squared (= mean of e^2, no cross term) or "
+                    "independent (the emission is an independent estimate on the same rays)")
+        ->check(CLI::IsMember({"auto", "exact", "squared", "independent"}));
     sub->add_option("--nonfinite", o->nonfinite,
                     "NaN/Inf in a used channel: 'error' (default: stop, naming the first pixel) or 'repair' (the "
                     "library treats those pixels as holes)")

@@ -109,6 +109,16 @@ void add_settings_options(CLI::App& app, SettingsOptions& o) {
                                "(never negative: the uniform where it stays >= 0, else a power law) or lognormal") +
                        " (default " + name_of(d.marginal) + ", poster " + name_of(p.marginal) + ")")
         ->check(CLI::IsMember({"uniform", "power", "lognormal"}));
+    app.add_option("--scale-selection", o.scale_selection,
+                   std::string("fixed (every pixel takes the full kernel for its sigma) or risk (each pixel stops "
+                               "widening where an unbiased estimate of its filtered mean's bias says it would lose, "
+                               "and stays as rendered where even the first level would)") +
+                       " (default " + name_of(d.scale_selection) + ", poster " + name_of(p.scale_selection) + ")")
+        ->check(CLI::IsMember({"fixed", "risk"}));
+    o.o_risk_tolerance = app.add_option("--risk-tolerance", o.risk_tolerance,
+                                        "With risk selection: the squared bias, in units of the pixels' own variance over "
+                                        "5x5 pixels, from which a pixel stops widening (fully at twice it)" +
+                                            dflt(d.risk_tolerance, p.risk_tolerance));
     app.add_flag("--no-variance-correction", o.no_variance_correction,
                  "Do not subtract the residual noise of the filtered mean from the remap variance");
     app.add_option("--mask-offset", o.mask_offset, "Toroidal offset of the mask in texels, X,Y (default 0,0)");
@@ -130,6 +140,8 @@ Settings make_settings(const SettingsOptions& o) {
     parse_name(o.channel_mode, s.channel_mode);
     parse_name(o.variance_estimate, s.variance_estimate);
     parse_name(o.marginal, s.marginal);
+    parse_name(o.scale_selection, s.scale_selection);
+    if (o.o_risk_tolerance && o.o_risk_tolerance->count()) s.risk_tolerance = o.risk_tolerance;
     if (o.no_variance_correction) s.residual_variance_correction = false;
     if (!o.mask_offset.empty()) {
         long x = 0, y = 0;

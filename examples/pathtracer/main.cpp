@@ -59,6 +59,7 @@ struct BnrOptions {
     int emission_balance_levels = -1;  // Settings::emission_balance_levels; < 0 keeps the preset's
     std::optional<bnr::ChannelMode> channel_mode;           // unset keeps the preset's
     std::optional<bnr::VarianceEstimate> variance_estimate;  // unset keeps the preset's
+    std::optional<bnr::ScaleSelection> scale_selection;     // unset keeps the preset's
 
     bnr::Settings settings() const {
         bnr::Settings s = poster ? bnr::Settings::poster() : bnr::Settings{};
@@ -69,6 +70,7 @@ struct BnrOptions {
         if (emission_balance_levels >= 0) s.emission_balance_levels = emission_balance_levels;
         if (channel_mode) s.channel_mode = *channel_mode;
         if (variance_estimate) s.variance_estimate = *variance_estimate;
+        if (scale_selection) s.scale_selection = *scale_selection;
         s.validate();
         return s;
     }
@@ -152,6 +154,11 @@ bool parse_bnr_option(const std::string& a, Value&& value, BnrOptions& o) {
         bnr::VarianceEstimate estimate{};
         if (!bnr::parse_name(v, estimate)) throw std::runtime_error("--variance-estimate: pooled or within, got '" + v + "'");
         o.variance_estimate = estimate;
+    } else if (a == "--scale-selection") {
+        const std::string v = value();
+        bnr::ScaleSelection selection{};
+        if (!bnr::parse_name(v, selection)) throw std::runtime_error("--scale-selection: risk or fixed, got '" + v + "'");
+        o.scale_selection = selection;
     }
     else if (a == "--settings") {
         const std::string v = value();
@@ -193,6 +200,7 @@ Options parse(int argc, char** argv) {
                 "                      [--nee on|off] [--emission on|off] [--emission-spp K] [--emission-only]\n"
                 "                      [--settings default|poster] [--sigma0 S] [--color-sigma C]\n"
                 "                      [--firefly-ratio R] [--sigma-exponent E] [--emission-balance-levels L]\n"
+                "                      [--scale-selection risk|fixed]\n"
                 "                      [--channel-mode shared|decorrelated|matched] [--variance-estimate pooled|within]\n"
                 "                      [--validation] [--quiet]\n"
                 "       bnr_pathtracer compare --help\n");
@@ -552,7 +560,7 @@ CompareOptions parse_compare(int argc, char** argv) {
                 "                              [--ref-spp 1024] [--out bnr-compare] [--cache DIR] [--seed S] [--max-depth D]\n"
                 "                              [--emission on|off] [--emission-spp 1024] [--settings default|poster]\n"
                 "                              [--sigma0 S] [--color-sigma C] [--firefly-ratio R] [--sigma-exponent E]\n"
-                "                              [--emission-balance-levels L]\n"
+                "                              [--emission-balance-levels L] [--scale-selection risk|fixed]\n"
                 "                              [--channel-mode shared|decorrelated|matched] [--variance-estimate pooled|within]\n"
                 "                              [--validation] [--quiet]\n");
             std::exit(0);

@@ -6,6 +6,7 @@
 // SPIR-V compiled from shaders/ at build time (glslangValidator --vn).
 #include "spirv/atrous.h"
 #include "spirv/emission_balance.h"
+#include "spirv/risk.h"
 #include "spirv/prepare.h"
 #include "spirv/remap.h"
 
@@ -65,6 +66,7 @@ Pipelines create_pipelines(const Context& ctx) {
         p.remap = create_compute(ctx, p.layout, bnr_spirv_remap, sizeof(bnr_spirv_remap), "creating the remap pipeline");
         p.emission_balance = create_compute(ctx, p.layout, bnr_spirv_emission_balance, sizeof(bnr_spirv_emission_balance),
                                             "creating the emission balance pipeline");
+        p.risk = create_compute(ctx, p.layout, bnr_spirv_risk, sizeof(bnr_spirv_risk), "creating the risk pipeline");
     } catch (...) {
         destroy_pipelines(ctx, p);
         throw;
@@ -74,7 +76,7 @@ Pipelines create_pipelines(const Context& ctx) {
 
 void destroy_pipelines(const Context& ctx, Pipelines& p) {
     const DeviceFunctions& fn = ctx.functions();
-    for (VkPipeline pl : {p.prepare, p.atrous, p.remap, p.emission_balance})
+    for (VkPipeline pl : {p.prepare, p.atrous, p.remap, p.emission_balance, p.risk})
         if (pl) fn.vkDestroyPipeline(ctx.device(), pl, nullptr);
     if (p.layout) fn.vkDestroyPipelineLayout(ctx.device(), p.layout, nullptr);
     if (p.set_layout) fn.vkDestroyDescriptorSetLayout(ctx.device(), p.set_layout, nullptr);

@@ -1,5 +1,5 @@
 #pragma once
-// The compute pipelines (prepare, a-trous level, remap, emission balance) with their embedded SPIR-V, one
+// The compute pipelines (prepare, a-trous level, risk, remap, emission balance) with their embedded SPIR-V, one
 // descriptor set layout shared by all of them, and the push constants of shaders/bnr_bindings.glsl.
 #include <cstdint>
 
@@ -36,7 +36,11 @@ enum Binding : std::uint32_t {
     kLevelCOut = 22,
     kBalanceIn = 23,
     kBalanceOut = 24,
-    kBindingCount = 25,
+    kOrigin = 25,      // the pixel's own luminance and variance (prepare), for the risk
+    kRiskPixel = 26,   // per pixel after each level: squared bias estimate, variance, self weight
+    kAllowance = 27,   // per pixel: how much it takes part in the next level (risk.comp)
+    kDebugOut = 28,    // Outputs::debug
+    kBindingCount = 29,
 };
 
 // Must match `Params` in shaders/bnr_bindings.glsl, member for member.
@@ -44,18 +48,32 @@ struct PushParams {
     std::int32_t width, height, level, step_px;
     float spp, sigma0, sigma_exponent, spp_lower_bound;
     float normal_power, depth_sigma, albedo_sigma, color_sigma;
-    std::int32_t use_spp_image, use_albedo, channel_mode, variance_correction;
-    std::int32_t mask_width, mask_height, mask_channels, mask_offset_x;
-    std::int32_t mask_offset_y, write_debug, use_position;
+    std::int32_t flags;  // kFlag* below
+    std::int32_t channel_mode;
+    std::int32_t mask_width, mask_height, mask_channels, mask_offset_x, mask_offset_y;
+    std::int32_t write_debug;  // bit 0 mean, bit 1 variance, bit 2 debug layers
     float plane_sigma;
-    std::int32_t emission_inputs;  // bit 0: frame emission + its second moment, bit 1: converged emission
-    std::int32_t marginal;         // BNR_MARGINAL_* of shaders/bnr_math.h
-    std::int32_t use_host_mean;    // the host's mean replaces the filtered one in the remap
-    float firefly_ratio;           // Settings::firefly_ratio
-    std::int32_t variance_within;  // Settings::variance_estimate == WithinPixel
-    std::int32_t use_squared_means;  // the levels filter the third image (matched or within)
-    std::int32_t emission_balance;   // the remap adds back the balanced emission
-    std::int32_t balance_stage;      // BNR_BALANCE_* of shaders/bnr_math.h (emission_balance.comp)
+    std::int32_t emission_inputs;     // bit 0: frame emission + its second moment, bit 1: converged emission
+    std::int32_t marginal;            // BNR_MARGINAL_* of shaders/bnr_math.h
+    float firefly_ratio;              // Settings::firefly_ratio
+    std::int32_t balance_stage;       // BNR_BALANCE_* of shaders/bnr_math.h (emission_balance.comp)
+    std::int32_t emission_semantics;  // BNR_EMISSION_* of shaders/bnr_math.h
+    float risk_tolerance;             // Settings::risk_tolerance
+    std::int32_t reserved[5];
+};
+
+// Bits of PushParams::flags (FLAG_* in shaders/bnr_bindings.glsl).
+enum PushFlag : std::int32_t {
+    kFlagSppImage = 1,
+    kFlagAlbedo = 2,
+    kFlagVarianceCorrection = 4,
+    kFlagPosition = 8,
+    kFlagHostMean = 16,
+    kFlagVarianceWithin = 32,
+    kFlagSquaredMeans = 64,
+    kFlagEmissionBalance = 128,
+    kFlagRisk = 256,
+    kFlagTrial = 512,
 };
 // 128 bytes: the most push constant space Vulkan guarantees.
 static_assert(sizeof(PushParams) == 128, "PushParams must match the GLSL push constant block");
@@ -67,6 +85,7 @@ struct Pipelines {
     VkPipeline atrous = VK_NULL_HANDLE;
     VkPipeline remap = VK_NULL_HANDLE;
     VkPipeline emission_balance = VK_NULL_HANDLE;
+    VkPipeline risk = VK_NULL_HANDLE;
 };
 
 Pipelines create_pipelines(const Context& ctx);

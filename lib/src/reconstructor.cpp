@@ -26,7 +26,7 @@ constexpr std::uint32_t kGroup = 8;  // local_size_x/y of every pass
 constexpr std::uint32_t kSetsPerPool = 32;
 
 // The host views a pair of descriptor sets is written for.
-using ViewKey = std::array<VkImageView, 13>;
+using ViewKey = std::array<VkImageView, 14>;
 
 struct DescriptorPair {
     VkDescriptorSet sets[2] = {VK_NULL_HANDLE, VK_NULL_HANDLE};  // [0]: level ping 0 -> 1, [1]: 1 -> 0
@@ -53,6 +53,7 @@ struct Reconstructor::State {
     Pipelines pipes;
     GpuImage guide, aux, position_guide, level_a[2], level_b[2], level_c[2];
     GpuImage balance[2];  // the emission balance's block grid (ping-pong), read by the remap
+    GpuImage origin, risk_pixel, allowance;  // scale selection by risk (risk.comp)
     GpuImage dummy_rgba, dummy_r32;  // bound where the host gives no optional image
     GpuBuffer mask;
     int mask_w = 0, mask_h = 0, mask_c = 0;
@@ -63,7 +64,7 @@ struct Reconstructor::State {
     // Convenience path (run): device images for host data, staging, one command buffer.
     struct Convenience {
         GpuImage mean, m2, normal_depth, albedo, position, emission, emission_m2, converged_emission, host_mean, spp, color,
-            out_mean, out_variance;
+            out_mean, out_variance, out_debug;
         GpuBuffer upload, readback;
         VkCommandPool pool = VK_NULL_HANDLE;
         VkCommandBuffer cmd = VK_NULL_HANDLE;
@@ -85,14 +86,14 @@ void Reconstructor::State::destroy() {
     if (conv.pool) fn().vkDestroyCommandPool(dev, conv.pool, nullptr);
     for (GpuImage* img : {&conv.mean, &conv.m2, &conv.normal_depth, &conv.albedo, &conv.position, &conv.emission,
                           &conv.emission_m2, &conv.converged_emission, &conv.host_mean, &conv.spp, &conv.color,
-                          &conv.out_mean, &conv.out_variance})
+                          &conv.out_mean, &conv.out_variance, &conv.out_debug})
         destroy_image(c, *img);
     destroy_buffer(c, conv.upload);
     destroy_buffer(c, conv.readback);
     for (VkDescriptorPool p : pools) fn().vkDestroyDescriptorPool(dev, p, nullptr);
     pools.clear();
     for (GpuImage* img : {&guide, &aux, &position_guide, &level_a[0], &level_a[1], &level_b[0], &level_b[1], &level_c[0], &level_c[1],
-                          &balance[0], &balance[1], &dummy_rgba, &dummy_r32})
+                          &balance[0], &balance[1], &origin, &risk_pixel, &allowance, &dummy_rgba, &dummy_r32})
         destroy_image(c, *img);
     destroy_buffer(c, mask);
     destroy_pipelines(c, pipes);
@@ -123,6 +124,9 @@ Reconstructor::Reconstructor(std::shared_ptr<Context> context, std::uint32_t wid
         for (GpuImage& img : s.balance)
             img = create_storage_image(*s.ctx, (width + BNR_BALANCE_BLOCK - 1) / BNR_BALANCE_BLOCK,
                                        (height + BNR_BALANCE_BLOCK - 1) / BNR_BALANCE_BLOCK, kRgba32f);
+        s.origin = create_storage_image(*s.ctx, width, height, kRgba32f);
+        s.risk_pixel = create_storage_image(*s.ctx, width, height, kRgba32f);
+        s.allowance = create_storage_image(*s.ctx, width, height, kRgba32f);
         s.dummy_rgba = create_storage_image(*s.ctx, 1, 1, kRgba32f);
         s.dummy_r32 = create_storage_image(*s.ctx, 1, 1, kR32f);
         const auto& values = mask.values();
@@ -149,7 +153,7 @@ std::uint32_t Reconstructor::height() const { return state_->height; }
 DescriptorPair& Reconstructor::State::descriptor_pair(const Inputs& in, const Outputs& out) {
     ViewKey key = {in.mean.view, in.second_moment.view, in.normal_depth.view, in.albedo.view, in.position.view,
                    in.spp_image.view, out.color.view, out.mean.view, out.variance.view, in.emission.view,
-                   in.emission_second_moment.view, in.converged_emission.view, in.host_mean.view};
+                   in.emission_second_moment.view, in.converged_emission.view, in.host_mean.view, out.debug.view};
     auto it = descriptors.find(key);
     if (it != descriptors.end()) return it->second;
 
@@ -204,6 +208,10 @@ DescriptorPair& Reconstructor::State::descriptor_pair(const Inputs& in, const Ou
         views[kHostMeanIn] = view_or(in.host_mean, dummy_rgba);
         views[kBalanceIn] = balance[src].view;
         views[kBalanceOut] = balance[dst].view;
+        views[kOrigin] = origin.view;
+        views[kRiskPixel] = risk_pixel.view;
+        views[kAllowance] = allowance.view;
+        views[kDebugOut] = view_or(out.debug, dummy_rgba);
 
         VkDescriptorImageInfo image_infos[kBindingCount] = {};
         VkWriteDescriptorSet writes[kBindingCount] = {};
@@ -254,6 +262,7 @@ void Reconstructor::record(VkCommandBuffer cmd, const Inputs& in, const Outputs&
     check_image(out.color, kRgba32f, "Outputs::color", true);
     check_image(out.mean, kRgba32f, "Outputs::mean", false);
     check_image(out.variance, kRgba32f, "Outputs::variance", false);
+    check_image(out.debug, kRgba32f, "Outputs::debug", false);
     bool per_pixel_spp = in.spp_image.present();
     if (!per_pixel_spp && !(std::isfinite(in.spp) && in.spp >= 1.0f))
         throw Error(ErrorCode::InvalidArgument, "Inputs::spp: the sample count N must be finite and >= 1, got " + std::to_string(in.spp));
@@ -281,14 +290,14 @@ void Reconstructor::record(VkCommandBuffer cmd, const Inputs& in, const Outputs&
     for (const ImageRef* r : {&in.mean, &in.second_moment, &in.normal_depth, &in.albedo, &in.position, &in.spp_image,
                               &in.emission, &in.emission_second_moment, &in.converged_emission, &in.host_mean})
         if (r->present()) transition(r->image, r->layout, VK_ACCESS_MEMORY_WRITE_BIT, VK_ACCESS_SHADER_READ_BIT);
-    for (const ImageRef* r : {&out.color, &out.mean, &out.variance})
+    for (const ImageRef* r : {&out.color, &out.mean, &out.variance, &out.debug})
         if (r->present()) transition(r->image, r->layout, VK_ACCESS_MEMORY_WRITE_BIT, VK_ACCESS_SHADER_WRITE_BIT);
     fn.vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_ALL_COMMANDS_BIT, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, 0, 0, nullptr, 0,
                             nullptr, static_cast<std::uint32_t>(barriers.size()), barriers.data());
     // bnr's own images: their contents are rewritten every frame, so they start from UNDEFINED.
     barriers.clear();
     for (GpuImage* img : {&s.guide, &s.aux, &s.position_guide, &s.level_a[0], &s.level_a[1], &s.level_b[0], &s.level_b[1], &s.level_c[0], &s.level_c[1],
-                          &s.balance[0], &s.balance[1], &s.dummy_rgba, &s.dummy_r32})
+                          &s.balance[0], &s.balance[1], &s.origin, &s.risk_pixel, &s.allowance, &s.dummy_rgba, &s.dummy_r32})
         transition(img->image, VK_IMAGE_LAYOUT_UNDEFINED, VK_ACCESS_SHADER_WRITE_BIT,
                    VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT);  // after a previous record()'s writes
     fn.vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, 0, 0, nullptr, 0,
@@ -305,32 +314,36 @@ void Reconstructor::record(VkCommandBuffer cmd, const Inputs& in, const Outputs&
     p.depth_sigma = settings.edges.depth_sigma;
     p.albedo_sigma = settings.edges.albedo_sigma;
     p.color_sigma = settings.edges.color_sigma;
-    p.use_spp_image = per_pixel_spp ? 1 : 0;
-    p.use_albedo = in.albedo.present() ? 1 : 0;
+    const bool within = settings.variance_estimate == VarianceEstimate::WithinPixel;
+    const bool risk = settings.scale_selection == ScaleSelection::Risk;
+    const int balance_levels =
+        emission == (kEmissionOfFrame | kEmissionConverged) ? settings.emission_balance_levels : 0;
+    p.flags = (per_pixel_spp ? kFlagSppImage : 0) | (in.albedo.present() ? kFlagAlbedo : 0) |
+              (settings.residual_variance_correction ? kFlagVarianceCorrection : 0) |
+              (in.position.present() ? kFlagPosition : 0) | (in.host_mean.present() ? kFlagHostMean : 0) |
+              (within ? kFlagVarianceWithin : 0) |
+              // The third level image costs a load per tap: filter it only where something reads it.
+              ((within || settings.channel_mode == ChannelMode::Matched) ? kFlagSquaredMeans : 0) |
+              (balance_levels > 0 ? kFlagEmissionBalance : 0) | (risk ? kFlagRisk : 0);
     p.channel_mode = settings.channel_mode == ChannelMode::Shared         ? 0
                      : settings.channel_mode == ChannelMode::Decorrelated ? 1
                                                                           : 2;
-    p.variance_within = settings.variance_estimate == VarianceEstimate::WithinPixel ? 1 : 0;
-    // The third level image costs a load per tap: filter it only where something reads it.
-    p.use_squared_means = (p.variance_within != 0 || settings.channel_mode == ChannelMode::Matched) ? 1 : 0;
-    p.variance_correction = settings.residual_variance_correction ? 1 : 0;
     p.mask_width = s.mask_w;
     p.mask_height = s.mask_h;
     p.mask_channels = s.mask_c;
     p.mask_offset_x = settings.mask_offset_x;
     p.mask_offset_y = settings.mask_offset_y;
-    p.write_debug = (out.mean.present() ? 1 : 0) | (out.variance.present() ? 2 : 0);
-    p.use_position = in.position.present() ? 1 : 0;
+    p.write_debug = (out.mean.present() ? 1 : 0) | (out.variance.present() ? 2 : 0) | (out.debug.present() ? 4 : 0);
     p.plane_sigma = settings.edges.plane_sigma;
     p.firefly_ratio = settings.firefly_ratio;
     p.emission_inputs = emission;
     p.marginal = settings.marginal == Marginal::Uniform ? BNR_MARGINAL_UNIFORM
                  : settings.marginal == Marginal::Power ? BNR_MARGINAL_POWER
                                                         : BNR_MARGINAL_LOGNORMAL;
-    p.use_host_mean = in.host_mean.present() ? 1 : 0;
-    const int balance_levels =
-        emission == (kEmissionOfFrame | kEmissionConverged) ? settings.emission_balance_levels : 0;
-    p.emission_balance = balance_levels > 0 ? 1 : 0;
+    p.emission_semantics = settings.emission_semantics == EmissionSemantics::Exact         ? BNR_EMISSION_EXACT
+                           : settings.emission_semantics == EmissionSemantics::SquaredOnly ? BNR_EMISSION_SQUARED
+                                                                                           : BNR_EMISSION_INDEPENDENT;
+    p.risk_tolerance = settings.risk_tolerance;
 
     const std::uint32_t gx = (s.width + kGroup - 1) / kGroup;
     const std::uint32_t gy = (s.height + kGroup - 1) / kGroup;
@@ -369,10 +382,20 @@ void Reconstructor::record(VkCommandBuffer cmd, const Inputs& in, const Outputs&
     p.level = 0;
     p.step_px = 0;
     dispatch(s.pipes.prepare, sets.sets[1]);  // variant 1 writes ping 0
-    for (int level = 0; level < plan.dispatched_levels; ++level) {
+    auto level_pass = [&](int level, bool trial) {
         p.level = level;
         p.step_px = 1 << level;
+        p.flags = trial ? (p.flags | kFlagTrial) : (p.flags & ~kFlagTrial);
         dispatch(s.pipes.atrous, sets.sets[level % 2]);
+    };
+    for (int level = 0; level < plan.dispatched_levels; ++level) {
+        if (risk) {
+            // Every level checks itself: a trial run for its risk, the allowances that risk gives
+            // (risk.comp), then the level again with them.
+            level_pass(level, true);
+            dispatch(s.pipes.risk, sets.sets[0]);
+        }
+        level_pass(level, false);
     }
     p.level = plan.dispatched_levels;
     p.step_px = 0;
@@ -400,7 +423,7 @@ void Reconstructor::record(VkCommandBuffer cmd, const Inputs& in, const Outputs&
     for (const ImageRef* r : {&in.mean, &in.second_moment, &in.normal_depth, &in.albedo, &in.position, &in.spp_image,
                               &in.emission, &in.emission_second_moment, &in.converged_emission, &in.host_mean})
         finish(*r, in.final_layout, 0);
-    for (const ImageRef* r : {&out.color, &out.mean, &out.variance}) finish(*r, out.final_layout, VK_ACCESS_SHADER_WRITE_BIT);
+    for (const ImageRef* r : {&out.color, &out.mean, &out.variance, &out.debug}) finish(*r, out.final_layout, VK_ACCESS_SHADER_WRITE_BIT);
     VkMemoryBarrier done{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
     done.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT;
     done.dstAccessMask = VK_ACCESS_MEMORY_READ_BIT | VK_ACCESS_MEMORY_WRITE_BIT;
@@ -416,13 +439,13 @@ void Reconstructor::State::prepare_convenience() {
     VkDevice dev = c.device();
     for (GpuImage* img : {&conv.mean, &conv.m2, &conv.normal_depth, &conv.albedo, &conv.position, &conv.emission,
                           &conv.emission_m2, &conv.converged_emission, &conv.host_mean, &conv.color, &conv.out_mean,
-                          &conv.out_variance})
+                          &conv.out_variance, &conv.out_debug})
         *img = create_storage_image(c, width, height, kRgba32f);
     conv.spp = create_storage_image(c, width, height, kR32f);
     const VkDeviceSize plane = static_cast<VkDeviceSize>(width) * height * sizeof(float);
     // Nine RGBA images, then the R32F sample counts (RGBA offsets stay multiples of 16 bytes).
     conv.upload = create_host_buffer(c, plane * (9 * 4 + 1), VK_BUFFER_USAGE_TRANSFER_SRC_BIT);
-    conv.readback = create_host_buffer(c, plane * 4 * 3, VK_BUFFER_USAGE_TRANSFER_DST_BIT);
+    conv.readback = create_host_buffer(c, plane * 4 * 4, VK_BUFFER_USAGE_TRANSFER_DST_BIT);
     VkCommandPoolCreateInfo cpci{VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO};
     cpci.flags = VK_COMMAND_POOL_CREATE_RESET_COMMAND_BUFFER_BIT;
     cpci.queueFamilyIndex = c.queue_family();
@@ -582,11 +605,12 @@ HostResult Reconstructor::run(const HostFrame& frame, const Settings& settings) 
     out.color = ref(s.conv.color, VK_IMAGE_LAYOUT_UNDEFINED);
     out.mean = ref(s.conv.out_mean, VK_IMAGE_LAYOUT_UNDEFINED);
     out.variance = ref(s.conv.out_variance, VK_IMAGE_LAYOUT_UNDEFINED);
+    out.debug = ref(s.conv.out_debug, VK_IMAGE_LAYOUT_UNDEFINED);
     out.final_layout = VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL;
     record(cmd, in, out, settings);
 
-    const GpuImage* results[3] = {&s.conv.color, &s.conv.out_mean, &s.conv.out_variance};
-    for (int i = 0; i < 3; ++i) {
+    const GpuImage* results[4] = {&s.conv.color, &s.conv.out_mean, &s.conv.out_variance, &s.conv.out_debug};
+    for (int i = 0; i < 4; ++i) {
         VkBufferImageCopy region{};
         region.bufferOffset = pb * 4 * static_cast<VkDeviceSize>(i);
         region.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
@@ -607,8 +631,8 @@ HostResult Reconstructor::run(const HostFrame& frame, const Settings& settings) 
 
     HostResult result;
     const float* down = static_cast<const float*>(s.conv.readback.mapped);
-    ImageF* dst[3] = {&result.color, &result.mean, &result.variance};
-    for (int i = 0; i < 3; ++i) {
+    ImageF* dst[4] = {&result.color, &result.mean, &result.variance, &result.debug};
+    for (int i = 0; i < 4; ++i) {
         *dst[i] = ImageF(static_cast<int>(s.width), static_cast<int>(s.height), 4);
         std::memcpy(dst[i]->data.data(), down + plane * 4 * static_cast<std::size_t>(i), pb * 4);
     }

@@ -53,6 +53,18 @@ struct Level {
     Plane a, b, c;  // a = (mean, kappa), b = (m2, state), c = squared_means_entry
 };
 
+// Scale selection by risk: origin = (Y of the pixel's own rest mean, its own variance or -1),
+// risk = per pixel after a level (squared bias estimate, variance, self weight, counted),
+// allowance = (gate for the next level, levels taken, last ratio, 0).
+struct RiskPlanes {
+    Plane origin, risk, allowance;
+};
+
+int semantics_code(EmissionSemantics s) {
+    return s == EmissionSemantics::Exact ? BNR_EMISSION_EXACT : s == EmissionSemantics::SquaredOnly ? BNR_EMISSION_SQUARED
+                                                                                                    : BNR_EMISSION_INDEPENDENT;
+}
+
 double inverse_depth(const ImageF& nd, int x, int y) {
     real4 v = load(nd, x, y);
     real3 n(v.x, v.y, v.z);
@@ -74,10 +86,17 @@ double gradient_1d(const Params& p, const ImageF& nd, double u, int x, int y, in
     return 0.0;
 }
 
+// What is taken out of M1 at (x, y) before filtering (prepare.comp, subtracted_at).
+real3 subtracted_at(const Params& p, const HostFrame& f, int x, int y) {
+    const bool converged = (p.emission_inputs & kEmissionConverged) != 0;
+    return subtracted_emission(real3(load(*f.emission, x, y)), converged ? real3(load(*f.converged_emission, x, y)) : real3(0.0),
+                               semantics_code(p.s.emission_semantics), converged);
+}
+
 // Luminance of the non-emitted mean at (x, y), 0 where it is not finite (prepare.comp).
 double filtered_luminance(const Params& p, const HostFrame& f, int x, int y) {
     real3 m1(load(*f.mean, x, y));
-    if (p.emission_inputs & kEmissionOfFrame) m1 = non_emitted_mean(m1, real3(load(*f.emission, x, y)));
+    if (p.emission_inputs & kEmissionOfFrame) m1 = non_emitted_mean(m1, subtracted_at(p, f, x, y));
     return finite3(m1) ? luminance(m1) : 0.0;
 }
 
@@ -94,7 +113,7 @@ bool is_firefly(const Params& p, const HostFrame& f, int x, int y, double yq) {
 }
 
 // Mirrors shaders/prepare.comp.
-void prepare(const Params& p, const HostFrame& f, Level& out, Plane& guide, Plane& aux, Plane& position_guide) {
+void prepare(const Params& p, const HostFrame& f, Level& out, Plane& guide, Plane& aux, Plane& position_guide, RiskPlanes& risk) {
     for (int y = 0; y < p.height; ++y)
         for (int x = 0; x < p.width; ++x) {
             real4 m1v = load(*f.mean, x, y), m2v = load(*f.second_moment, x, y);
@@ -103,9 +122,12 @@ void prepare(const Params& p, const HostFrame& f, Level& out, Plane& guide, Plan
             bool valid = finite3(m1) && finite3(m2) && std::isfinite(n) && n > 0.0;
             if (p.emission_inputs & kEmissionOfFrame) {
                 real3 e(load(*f.emission, x, y)), e2(load(*f.emission_second_moment, x, y));
-                valid = valid && finite3(e) && finite3(e2);
-                m1 = non_emitted_mean(m1, e);
-                m2 = non_emitted_second_moment(m2, e2);
+                const real3 sub = subtracted_at(p, f, x, y);
+                const bool converged_subtracted = p.s.emission_semantics == EmissionSemantics::Independent &&
+                                                  (p.emission_inputs & kEmissionConverged) != 0;
+                valid = valid && finite3(e) && finite3(e2) && finite3(sub);
+                m2 = rest_second_moment(m1, m2, e, e2, sub, semantics_code(p.s.emission_semantics), converged_subtracted);
+                m1 = non_emitted_mean(m1, sub);
             }
             if (!valid) {
                 m1 = real3(0.0);
@@ -125,6 +147,8 @@ void prepare(const Params& p, const HostFrame& f, Level& out, Plane& guide, Plan
             out.c.at(x, y) = squared_means_entry(m1);
             guide.at(x, y) = real4(normal, u);
             aux.at(x, y) = real4(grad.x, grad.y, kernel_variance(n_kernel, p.s.sigma0, p.s.sigma_exponent), n);
+            risk.origin.at(x, y) = real4(luminance(m1), valid ? own_estimate_variance(m1, m2, n) : 0.0, 0.0, 0.0);
+            risk.allowance.at(x, y) = real4(1.0, 0.0, 0.0, 0.0);
             if (p.use_position) {
                 real3 xw(load(*f.position, x, y));
                 if (!finite3(xw)) {
@@ -140,27 +164,43 @@ double luminance_variance(const real4& a, const real4& b, double n) {
     return luminance(glm::max(real3(b) - real3(a) * real3(a), real3(0.0))) / std::max(n, 1.0);
 }
 
-// Mirrors shaders/atrous.comp.
-void atrous_level(const Params& p, const HostFrame& f, int level, const Level& src, Level& dst, const Plane& guide,
-                  const Plane& aux, const Plane& position_guide) {
+// The level's result for (x, y), and with scale selection by risk its risk entry (atrous.comp, store).
+void store(const Params& p, int level, bool trial, int x, int y, Level& dst, real4 a, real4 b, real4 c, double fc, double n,
+           RiskPlanes& risk) {
+    dst.a.at(x, y) = a;
+    dst.b.at(x, y) = b;
+    dst.c.at(x, y) = c;
+    if (p.s.scale_selection != ScaleSelection::Risk) return;
+    const real4 origin = risk.origin.at(x, y);
+    const double w_before = level == 0 ? 1.0 : risk.risk.at(x, y).w;  // the levels before this one
+    const double w_self = fc * w_before;
+    double v = origin.y >= 0.0 ? origin.y
+                               : luminance_variance_correlated(glm::max(real3(b) - real3(a) * real3(a), real3(0.0))) / std::max(n, 1.0);
+    v = risk_pixel_variance(v, origin.x);
+    const bool counted = b.w == kStateValid;
+    const double d = luminance(real3(a)) - origin.x;
+    risk.risk.at(x, y) = real4(d * d, counted ? v : -1.0, risk_variance_factor(a.w, w_self), trial ? w_before : w_self);
+}
+
+// Mirrors shaders/atrous.comp; `trial`: the trial run of the level (FLAG_TRIAL).
+void atrous_level(const Params& p, const HostFrame& f, int level, bool trial, const Level& src, Level& dst, const Plane& guide,
+                  const Plane& aux, const Plane& position_guide, RiskPlanes& risk) {
     const int step = level_step(level);
     const EdgeSettings& e = p.s.edges;
     for (int y = 0; y < p.height; ++y)
         for (int x = 0; x < p.width; ++x) {
             real4 aq = src.a.at(x, y), bq = src.b.at(x, y), auxq = aux.at(x, y);
             bool hole = bq.w < 0.5;
-            if (bq.w == kStateIsolated) {  // a firefly keeps its own value (and takes nothing)
-                dst.a.at(x, y) = aq;
-                dst.b.at(x, y) = bq;
-                dst.c.at(x, y) = src.c.at(x, y);
+            const bool gated = p.s.scale_selection == ScaleSelection::Risk;
+            const double allow_q = gated && !hole ? risk.allowance.at(x, y).x : 1.0;
+            if (bq.w == kStateIsolated || allow_q <= 0.0) {  // a firefly, or a pixel that stopped: keeps its value
+                store(p, level, trial, x, y, dst, aq, bq, src.c.at(x, y), 1.0, auxq.w, risk);
                 continue;
             }
             real4 taps = level_taps(auxq.z, level);
             if (taps.w == 0.0) {
                 if (!hole || bq.w > 0.0) {
-                    dst.a.at(x, y) = aq;
-                    dst.b.at(x, y) = bq;
-                    dst.c.at(x, y) = src.c.at(x, y);
+                    store(p, level, trial, x, y, dst, aq, bq, src.c.at(x, y), 1.0, auxq.w, risk);
                     continue;
                 }
                 taps = real4(0.375, 0.25, 0.0625, 1.0);
@@ -181,6 +221,8 @@ void atrous_level(const Params& p, const HostFrame& f, int level, const Level& s
                     if (!inside(p, px, py)) continue;
                     real4 bp = src.b.at(px, py);
                     if (bp.w != kStateValid) continue;  // holes, filled holes and fireflies give nothing
+                    const double gate = gated && !hole ? std::min(allow_q, risk.allowance.at(px, py).x) : 1.0;
+                    if (gate <= 0.0) continue;
                     real4 ap = src.a.at(px, py), gp = guide.at(px, py), auxp = aux.at(px, py);
                     real2 d(dx * step, dy * step);
                     double w = p.use_position
@@ -191,7 +233,7 @@ void atrous_level(const Params& p, const HostFrame& f, int level, const Level& s
                     if (p.use_albedo) w *= albedo_weight(albq, real3(load(*f.albedo, px, py)), e.albedo_sigma);
                     if (e.color_sigma > 0.0f)
                         w *= color_weight(yq, luminance(real3(ap)), vq, luminance_variance(ap, bp, auxp.w), e.color_sigma);
-                    double fw = h[std::abs(dx)] * h[std::abs(dy)] * w;
+                    double fw = h[std::abs(dx)] * h[std::abs(dy)] * w * gate;
                     sum_mean += fw * real3(ap);
                     sum_m2 += fw * real3(bp);
                     sum_c += fw * src.c.at(px, py);
@@ -200,18 +242,63 @@ void atrous_level(const Params& p, const HostFrame& f, int level, const Level& s
                 }
             if (!hole) {
                 double fc = 1.0 - sum_w;
-                dst.a.at(x, y) = real4(fc * real3(aq) + sum_mean, fc * fc * aq.w + sum_kappa);
-                dst.b.at(x, y) = real4(fc * real3(bq) + sum_m2, kStateValid);
-                dst.c.at(x, y) = fc * src.c.at(x, y) + sum_c;
+                store(p, level, trial, x, y, dst, real4(fc * real3(aq) + sum_mean, fc * fc * aq.w + sum_kappa),
+                      real4(fc * real3(bq) + sum_m2, kStateValid), fc * src.c.at(x, y) + sum_c, fc, auxq.w, risk);
             } else if (sum_w > 0.0) {
-                dst.a.at(x, y) = real4(sum_mean / sum_w, sum_kappa / (sum_w * sum_w));
-                dst.b.at(x, y) = real4(sum_m2 / sum_w, kStateFilled);
-                dst.c.at(x, y) = sum_c / sum_w;
+                store(p, level, trial, x, y, dst, real4(sum_mean / sum_w, sum_kappa / (sum_w * sum_w)),
+                      real4(sum_m2 / sum_w, kStateFilled), sum_c / sum_w, 1.0, auxq.w, risk);
             } else {
-                dst.a.at(x, y) = aq;
-                dst.b.at(x, y) = bq;
-                dst.c.at(x, y) = src.c.at(x, y);
+                store(p, level, trial, x, y, dst, aq, bq, src.c.at(x, y), 1.0, auxq.w, risk);
             }
+        }
+}
+
+// Mirrors shaders/risk.comp: the allowances of a level from the risk entries of its trial run.
+void risk_pass(const Params& p, int level, const Plane& aux, RiskPlanes& risk) {
+    const double tolerance = p.s.risk_tolerance;  // as a float, like the push constant
+    for (int y = 0; y < p.height; ++y)
+        for (int x = 0; x < p.width; ++x) {
+            // The window's typical variance: the mean without the BNR_RISK_TRIMMED (2) largest.
+            double sum_v = 0.0, top1 = 0.0, top2 = 0.0;
+            int count = 0, at1 = -1, at2 = -1;  // window offsets of the two largest
+            for (int dy = -BNR_RISK_RADIUS; dy <= BNR_RISK_RADIUS; ++dy)
+                for (int dx = -BNR_RISK_RADIUS; dx <= BNR_RISK_RADIUS; ++dx) {
+                    const int px = x + dx, py = y + dy;
+                    if (!inside(p, px, py)) continue;
+                    const double v = risk.risk.at(px, py).y;
+                    if (v < 0.0) continue;
+                    sum_v += v;
+                    count += 1;
+                    const int at = py * p.width + px;
+                    if (v > top1) {
+                        top2 = top1;
+                        at2 = at1;
+                        top1 = v;
+                        at1 = at;
+                    } else if (v > top2) {
+                        top2 = v;
+                        at2 = at;
+                    }
+                }
+            const double typical = count > BNR_RISK_TRIMMED ? (sum_v - top1 - top2) / (count - BNR_RISK_TRIMMED) : 0.0;
+            double sum_b = 0.0, sum_wv = 0.0;
+            for (int dy = -BNR_RISK_RADIUS; dy <= BNR_RISK_RADIUS; ++dy)
+                for (int dx = -BNR_RISK_RADIUS; dx <= BNR_RISK_RADIUS; ++dx) {
+                    const int px = x + dx, py = y + dy;
+                    if (!inside(p, px, py)) continue;
+                    const real4 r = risk.risk.at(px, py);
+                    const int at = py * p.width + px;
+                    if (r.y < 0.0 || (count > BNR_RISK_TRIMMED && (at == at1 || at == at2))) continue;
+                    const double v = risk_variance(r.y, typical);
+                    sum_b += r.x - r.z * v;
+                    sum_wv += v;
+                }
+            const double gate = risk_gate(sum_b, sum_wv, tolerance);
+            const double ratio = sum_wv > 0.0 ? sum_b / sum_wv : 0.0;
+            const real4 a = risk.allowance.at(x, y);
+            const double allow = a.x * gate;
+            const double active = level_taps(aux.at(x, y).z, level).w;
+            risk.allowance.at(x, y) = real4(allow, a.y + allow * active, ratio, 0.0);
         }
 }
 
@@ -297,7 +384,8 @@ double mask_for_channel(const Mask& m, const Settings& s, int x, int y, int c, d
 }
 
 // Mirrors shaders/remap.comp.
-void remap(const Params& p, const HostFrame& f, const Mask& m, const Level& src, const Plane& aux, HostResult& out) {
+void remap(const Params& p, const HostFrame& f, const Mask& m, const Level& src, const Plane& aux, const RiskPlanes& risk,
+           HostResult& out) {
     const float nan = std::numeric_limits<float>::quiet_NaN();
     const bool balance = p.emission_inputs == (kEmissionOfFrame | kEmissionConverged) && p.s.emission_balance_levels > 0;
     const Plane gains = balance ? balance_gains(p, f) : Plane(1, 1);
@@ -333,9 +421,12 @@ void remap(const Params& p, const HostFrame& f, const Mask& m, const Level& src,
                 a = real4(mean - e, a.w);
             }
             bool hole = b.w == kStateHole || !finite3(e) || !finite3(mean);
+            // Independent emission estimates: the marginal applies to the whole radiance.
+            const bool total = p.s.emission_semantics == EmissionSemantics::Independent && (p.emission_inputs & kEmissionOfFrame);
             for (int c = 0; c < 3; ++c) {
                 double var = variance[c];
-                double col = remap_value_marginal(a[c], var, mask_for_channel(m, p.s, x, y, c, r), marginal) + e[c];
+                const double shift = total ? e[c] : 0.0;
+                double col = remap_value_marginal(a[c] + shift, var, mask_for_channel(m, p.s, x, y, c, r), marginal) + e[c] - shift;
                 out.color.at(x, y, c) = hole ? nan : static_cast<float>(col);
                 out.mean.at(x, y, c) = hole ? nan : static_cast<float>(mean[c]);
                 out.variance.at(x, y, c) = hole ? nan : static_cast<float>(var);
@@ -343,6 +434,16 @@ void remap(const Params& p, const HostFrame& f, const Mask& m, const Level& src,
             out.color.at(x, y, 3) = 1.0f;
             out.mean.at(x, y, 3) = 1.0f;
             out.variance.at(x, y, 3) = static_cast<float>(a.w);
+            real4 layers;
+            const double within_used = within && n >= 2.0 ? 1.0 : 0.0;
+            if (p.s.scale_selection == ScaleSelection::Risk) {
+                const real4 allow = risk.allowance.at(x, y);
+                layers = real4(allow.x, allow.y, allow.z, within_used);
+            } else {
+                layers = real4(1.0, levels_for_variance(aux.at(x, y).z), 0.0, within_used);
+            }
+            if (b.w == kStateIsolated) layers.x = layers.y = 0.0;
+            for (int c = 0; c < 4; ++c) out.debug.at(x, y, c) = static_cast<float>(layers[c]);
         }
 }
 
@@ -390,11 +491,17 @@ HostResult reconstruct(const HostFrame& f, const Settings& settings, const Mask&
 
     Level levels[2] = {{Plane(w, h), Plane(w, h), Plane(w, h)}, {Plane(w, h), Plane(w, h), Plane(w, h)}};
     Plane guide(w, h), aux(w, h), position_guide(w, h);
-    prepare(p, f, levels[0], guide, aux, position_guide);
-    for (int level = 0; level < plan.dispatched_levels; ++level)
-        atrous_level(p, f, level, levels[level % 2], levels[(level + 1) % 2], guide, aux, position_guide);
-    HostResult out{ImageF(w, h, 4), ImageF(w, h, 4), ImageF(w, h, 4)};
-    remap(p, f, mask, levels[plan.dispatched_levels % 2], aux, out);
+    RiskPlanes risk{Plane(w, h), Plane(w, h), Plane(w, h)};
+    prepare(p, f, levels[0], guide, aux, position_guide, risk);
+    for (int level = 0; level < plan.dispatched_levels; ++level) {
+        if (settings.scale_selection == ScaleSelection::Risk) {  // like Reconstructor::record: trial, risk, level
+            atrous_level(p, f, level, true, levels[level % 2], levels[(level + 1) % 2], guide, aux, position_guide, risk);
+            risk_pass(p, level, aux, risk);
+        }
+        atrous_level(p, f, level, false, levels[level % 2], levels[(level + 1) % 2], guide, aux, position_guide, risk);
+    }
+    HostResult out{ImageF(w, h, 4), ImageF(w, h, 4), ImageF(w, h, 4), ImageF(w, h, 4)};
+    remap(p, f, mask, levels[plan.dispatched_levels % 2], aux, risk, out);
     return out;
 }
 

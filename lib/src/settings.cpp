@@ -32,6 +32,7 @@ Settings Settings::poster() {
     s.marginal = Marginal::Uniform;
     s.firefly_ratio = 0.0f;
     s.emission_balance_levels = 0;
+    s.scale_selection = ScaleSelection::Fixed;
     return s;
 }
 
@@ -56,6 +57,13 @@ void Settings::validate() const {
             "firefly_ratio must be 0 (off) or in [1, 1e6], got " + std::to_string(firefly_ratio));
     require(emission_balance_levels >= 0 && emission_balance_levels <= 12,
             "emission_balance_levels must be in [0, 12] (0: off), got " + std::to_string(emission_balance_levels));
+    require(emission_semantics == EmissionSemantics::Exact || emission_semantics == EmissionSemantics::SquaredOnly ||
+                emission_semantics == EmissionSemantics::Independent,
+            "emission_semantics is not an EmissionSemantics");
+    require(scale_selection == ScaleSelection::Fixed || scale_selection == ScaleSelection::Risk,
+            "scale_selection is not a ScaleSelection");
+    require(std::isfinite(risk_tolerance) && risk_tolerance > 0.0f && risk_tolerance <= 100.0f,
+            "risk_tolerance must be in (0, 100], got " + std::to_string(risk_tolerance));
 }
 
 const char* name_of(ChannelMode mode) {
@@ -65,6 +73,11 @@ const char* name_of(VarianceEstimate estimate) { return estimate == VarianceEsti
 const char* name_of(Marginal marginal) {
     return marginal == Marginal::Uniform ? "uniform" : marginal == Marginal::Power ? "power" : "lognormal";
 }
+
+const char* name_of(EmissionSemantics semantics) {
+    return semantics == EmissionSemantics::Exact ? "exact" : semantics == EmissionSemantics::SquaredOnly ? "squared" : "independent";
+}
+const char* name_of(ScaleSelection selection) { return selection == ScaleSelection::Fixed ? "fixed" : "risk"; }
 
 namespace {
 template <typename Enum, std::size_t K>
@@ -84,6 +97,14 @@ bool parse_name(std::string_view name, ChannelMode& out) {
 }
 bool parse_name(std::string_view name, VarianceEstimate& out) {
     const VarianceEstimate all[] = {VarianceEstimate::Pooled, VarianceEstimate::WithinPixel};
+    return parse_among(name, all, out);
+}
+bool parse_name(std::string_view name, EmissionSemantics& out) {
+    const EmissionSemantics all[] = {EmissionSemantics::Exact, EmissionSemantics::SquaredOnly, EmissionSemantics::Independent};
+    return parse_among(name, all, out);
+}
+bool parse_name(std::string_view name, ScaleSelection& out) {
+    const ScaleSelection all[] = {ScaleSelection::Fixed, ScaleSelection::Risk};
     return parse_among(name, all, out);
 }
 bool parse_name(std::string_view name, Marginal& out) {

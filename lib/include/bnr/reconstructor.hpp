@@ -62,6 +62,11 @@ struct Outputs {
     ImageRef mean;      // optional debug output: the filtered mean E (plus the emission added back,
                         // so color - mean is the remapped noise), RGB + A = 1
     ImageRef variance;  // optional debug output: the remap variance per channel, RGB + A = kappa
+    ImageRef debug;     // optional debug layers: what the method chose per pixel (docs/api.md#debug-layers):
+                        // R = the allowance of the last level (1: full kernel, 0: stopped widening),
+                        // G = the levels the pixel took part in (0: left as Monte Carlo rendered it),
+                        // B = its last risk ratio (squared bias over variance in its 5x5 window),
+                        // A = the variance estimate the remap used (1 within-pixel, 0 pooled)
     // The layout every output image is left in, e.g. TRANSFER_SRC_OPTIMAL or
     // SHADER_READ_ONLY_OPTIMAL for the host's next use.
     VkImageLayout final_layout = VK_IMAGE_LAYOUT_GENERAL;
@@ -88,6 +93,7 @@ struct HostResult {
     ImageF color;     // 4 channels
     ImageF mean;      // 4 channels: the filtered mean, plus the emission added back
     ImageF variance;  // 4 channels: the remap variance (of the non-emitted radiance), A = kappa
+    ImageF debug;     // 4 channels: the debug layers, as Outputs::debug
 };
 
 class Reconstructor {

@@ -32,6 +32,34 @@ enum class Marginal {
     Lognormal,  // never negative: exp(mu + s Phi^-1(X)), s^2 = ln(1 + V/E^2), mu = ln E - s^2/2
 };
 
+// What the emission inputs mean (docs/api.md#what-the-emission-inputs-mean). Renderers write
+// different things, and a wrong assumption costs quality: bnr takes the emission out before
+// filtering as these say, and reports which it assumed.
+enum class EmissionSemantics {
+    Exact,        // emission = mean of each sample's own directly visible emission e;
+                  // emission_second_moment = mean of L^2 - (L - e)^2 (= e^2 + 2 e (L - e)), exactly
+    SquaredOnly,  // emission as Exact, emission_second_moment = mean of e^2 only (Mitsuba 3's stock
+                  // moment(aov(...)): no cross term). The cross term 2 E[e (L - e)] is approximated by
+                  // 2 e (M1 - e), taking e and the rest of the sample independent
+    Independent,  // emission = an independent estimate of the visible emission on the same camera
+                  // rays (e.g. Mitsuba's volpath at max_depth 1 nested beside the path tracer: it draws
+                  // its own free-flight distances), second moment = mean of its squares. bnr subtracts
+                  // the converged emission when given (a control variate: the rest keeps the frame's
+                  // own noise and nothing of e's), else e with the second moment of L - e for
+                  // independent L and e; the non-negative marginal then applies to the whole radiance
+};
+
+// How wide each pixel's kernel gets (docs/method.md "Scale selection by risk").
+enum class ScaleSelection {
+    Fixed,  // every pixel takes the full cascade for its sigma (the poster's and bnr 0.x's behaviour)
+    Risk,   // the cascade checks itself: after each level an unbiased (SURE) estimate of the filtered
+            // mean's squared bias at every pixel, summed over 5x5 pixels against the pixels' own
+            // variance (without the two largest: one outlier cannot hide a bias), decides how much the
+            // pixel takes part in the next level; a pixel whose first level would already be biased
+            // stays exactly as Monte Carlo rendered it. The gate is symmetric (min of both pixels'),
+            // so every level stays doubly stochastic and the image's energy is kept
+};
+
 // Edge-stopping terms of the edge-avoiding weight w(p,q). A value of 0 switches a term off.
 // Every term is symmetric in p and q, which is what makes the filter conserve energy.
 struct EdgeSettings {
@@ -71,20 +99,27 @@ struct Settings {
     // it instead of being spread into a blotch of loud remap noise. Off by default: spreading
     // measured better on most renders (docs/method.md "Fireflies"); 32 is the suggested value.
     float firefly_ratio = 0.0f;
-    // With both emission inputs (the frame's emission and a converged one): the converged emission
-    // added back keeps the frame's own emission energy. The difference e_frame - e_conv, summed per
-    // block of 4x4 pixels, is shared among the converged emission within 8 (2^levels - 1) px (a
-    // cascade of that many B3 levels on the block grid: 56 px at 3), in proportion to it (bnr_math.h,
-    // balanced_emission), so the image's total is the Monte Carlo input's, as the filter keeps it for
-    // the rest. 0: the converged emission is added back as it is, and the total carries the
-    // difference between the two. Measured on Mitsuba renders (docs/results.md, "Keeping the frame's
-    // emission energy"): within 0.24% of the input in every frame where 0 was up to 2% off at N = 1;
-    // in [0, 12].
-    std::int32_t emission_balance_levels = 3;
+    // With both emission inputs (the frame's emission and a converged one), > 0: the converged
+    // emission added back keeps the frame's own emission energy. The difference e_frame - e_conv,
+    // summed per block of 4x4 pixels, is shared among the converged emission within
+    // 8 (2^levels - 1) px (a cascade of that many B3 levels on the block grid: 56 px at 3), in
+    // proportion to it (bnr_math.h, balanced_emission), so the image's total is the Monte Carlo
+    // input's. 0 (the default): the converged emission is added back as it is. Energy is judged
+    // against the converged image, and matching the noisy input's total re-adds the input's emission
+    // noise as a shift of whole lights (docs/results.md, "Energy against the reference"); in [0, 12].
+    std::int32_t emission_balance_levels = 0;
+    // What the emission inputs mean; the CLI picks it from the EXR layout (Mitsuba 3's moment(aov)
+    // layout: SquaredOnly) unless told otherwise.
+    EmissionSemantics emission_semantics = EmissionSemantics::Exact;
+    // Per-pixel scale selection, and the squared bias (in units of the pixel's own MC variance, over
+    // 5x5 pixels) at which a pixel stops widening: from risk_tolerance on it takes part less, at
+    // twice it not at all. In (0, 100].
+    ScaleSelection scale_selection = ScaleSelection::Risk;
+    float risk_tolerance = 1.0f;
 
     // The poster's method as stated: sigma0 = 64, G-buffer terms only, pooled variance without the
     // residual correction, one shared mask value, the uniform marginal, no firefly isolation, and
-    // (it has no emission inputs) the converged emission added back as it is.
+    // (it has no emission inputs) the converged emission added back as it is; the fixed scale.
     static Settings poster();
 
     void validate() const;
@@ -96,6 +131,10 @@ struct Settings {
 const char* name_of(ChannelMode mode);
 const char* name_of(VarianceEstimate estimate);
 const char* name_of(Marginal marginal);
+const char* name_of(EmissionSemantics semantics);  // "exact", "squared", "independent"
+const char* name_of(ScaleSelection selection);     // "fixed", "risk"
+bool parse_name(std::string_view name, EmissionSemantics& out);
+bool parse_name(std::string_view name, ScaleSelection& out);
 bool parse_name(std::string_view name, ChannelMode& out);
 bool parse_name(std::string_view name, VarianceEstimate& out);
 bool parse_name(std::string_view name, Marginal& out);

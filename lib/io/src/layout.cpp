@@ -599,4 +599,48 @@ NonFiniteReport scan_nonfinite(const std::vector<LayoutFile>& files, const Layou
     return report;
 }
 
+EmissionSemanticsChoice choose_emission_semantics(const std::vector<LayoutFile>& files, const Layout& layout,
+                                                  std::optional<EmissionSemantics> requested) {
+    EmissionSemanticsChoice choice;
+    if (!layout.has(Role::Emission) || !layout.has(Role::EmissionSecondMoment)) {
+        choice.reason = "no emission inputs";
+        return choice;
+    }
+    const bool mitsuba = layout.binding(Role::EmissionSecondMoment).source == "Mitsuba 3 moment";
+    const ImageF mean = gather(files, layout, Role::Mean, 3);
+    const ImageF emission = gather(files, layout, Role::Emission, 3);
+    for (std::size_t i = 0; i < mean.pixel_count(); ++i) {
+        bool exceeds = false;
+        for (int c = 0; c < 3; ++c) {
+            const float m = mean.data[i * 3 + c], e = emission.data[i * 3 + c];
+            exceeds = exceeds || (std::isfinite(m) && std::isfinite(e) && e > m + 1e-4f * std::abs(m) + 1e-6f);
+        }
+        choice.exceeding_pixels += exceeds ? 1 : 0;
+    }
+    const std::string exceeding = std::to_string(choice.exceeding_pixels) + " pixel" +
+                                  (choice.exceeding_pixels == 1 ? "" : "s") +
+                                  " where the frame's emission exceeds its mean radiance";
+    if (requested) {
+        choice.semantics = *requested;
+        choice.reason = "as requested";
+        if (choice.exceeding_pixels > 0 && *requested != EmissionSemantics::Independent)
+            choice.notes.push_back(exceeding + ": a sample's own emission cannot exceed its radiance, so the emission "
+                                   "looks like an independent estimate (--emission-semantics independent)");
+        return choice;
+    }
+    if (choice.exceeding_pixels > 0) {
+        choice.semantics = EmissionSemantics::Independent;
+        choice.reason = exceeding + ": not the samples' own emission, taken as an independent estimate on the same rays "
+                        "(e.g. a volpath emission pass in a medium)";
+    } else if (mitsuba) {
+        choice.semantics = EmissionSemantics::SquaredOnly;
+        choice.reason = "Mitsuba 3 moment layout: the emission's second moment is the mean of e^2, without the cross term "
+                        "2 e (L - e), which is approximated as 2 e (M1 - e)";
+    } else {
+        choice.semantics = EmissionSemantics::Exact;
+        choice.reason = "generic layout: m2.emission is the mean of L^2 - (L - e)^2 (docs/api.md)";
+    }
+    return choice;
+}
+
 }  // namespace bnr::io

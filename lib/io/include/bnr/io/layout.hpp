@@ -48,6 +48,7 @@
 
 #include "bnr/image.hpp"
 #include "bnr/io/exr.hpp"
+#include "bnr/settings.hpp"
 
 namespace bnr::io {
 
@@ -121,6 +122,24 @@ Layout resolve_layout(const std::vector<LayoutFile>& files, const LayoutOptions&
 // channels; the remaining channels are set to `fill`.
 ImageF gather(const std::vector<LayoutFile>& files, const Layout& layout, Role role, int channels,
               float fill = 1.0f);
+
+// What the emission inputs of a layout mean (Settings::emission_semantics), and why bnr takes them so.
+// `requested`: what the user said (nullopt: decide). Deciding:
+//   1. a second moment found as Mitsuba 3's m2_<emission> (the stock moment(aov(...)) layout) is the
+//      mean of e^2 only: SquaredOnly; the generic layout's m2.emission.R/G/B is Exact (docs/api.md);
+//   2. then the pixels: a sample's own emission never exceeds its radiance, so a frame whose mean
+//      emission exceeds its mean radiance in any channel of a pixel (beyond float rounding:
+//      e > M1 + 1e-4 |M1| + 1e-6) holds an independent estimate: Independent.
+// A requested semantics is kept, with a note where the pixels contradict it. Without both emission
+// roles the result is Exact and nothing is read.
+struct EmissionSemanticsChoice {
+    EmissionSemantics semantics = EmissionSemantics::Exact;
+    std::string reason;                  // one line for the user, e.g. "Mitsuba 3 moment layout: ..."
+    std::size_t exceeding_pixels = 0;    // pixels whose emission exceeds their mean radiance
+    std::vector<std::string> notes;      // warnings
+};
+EmissionSemanticsChoice choose_emission_semantics(const std::vector<LayoutFile>& files, const Layout& layout,
+                                                  std::optional<EmissionSemantics> requested);
 
 // Pixels where any channel of any bound role (or of the roles listed, if not empty) is NaN or Inf.
 struct NonFiniteReport {
