@@ -50,6 +50,7 @@ const int FLAG_SQUARED_MEANS = 64;       // the levels filter image C (matched c
 const int FLAG_EMISSION_BALANCE = 128;   // the remap adds back the balanced emission (emission_balance.comp)
 const int FLAG_RISK = 256;               // scale selection by risk: levels are gated and write risk entries
 const int FLAG_TRIAL = 512;              // this level pass is the trial run of its level (risk.comp)
+const int FLAG_NOISE_BALANCE = 1024;     // the remap writes its values for the noise balance; emission_balance.comp balances them
 
 bool has(int flag) {
     return (params.flags & flag) != 0;

@@ -281,6 +281,9 @@ BNR_FN real risk_gate(real bias2_sum, real variance_sum, real tolerance) {
 #define BNR_BALANCE_SPREAD_CONVERGED 1  // D = K^T P e_conv
 #define BNR_BALANCE_RATIO 2             // Q = P d / D
 #define BNR_BALANCE_SPREAD_RATIO 3      // K Q, read by the remap
+// The noise balance (Settings::noise_balance_levels) runs the same stages on (remapped value,
+// expected value) in place of (converged emission, frame emission), after the remap, then applies:
+#define BNR_BALANCE_APPLY_NOISE 4       // full resolution: colour += remapped (K Q) (or expected - remapped in place)
 BNR_FN bool balance_keeps_in_place(real block_d, real spread_converged) {
     // Also where Q would not stay far from overflow in the sums of the second cascade.
     return !(spread_converged > real(0.0)) || !(abs(block_d) <= real(1e20) * spread_converged);

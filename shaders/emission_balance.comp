@@ -9,6 +9,10 @@
 //   SPREAD_RATIO      K Q: the B3 levels at steps 1 ... 2^(L-1) (alpha kept); the remap reads it
 // Each level is h(b - b') off the centre for taps inside the grid, the centre keeping the rest:
 // symmetric, so K^T is the same levels in the reverse order.
+// With FLAG_NOISE_BALANCE the same stages balance the remap's noise instead: the base is the remap's
+// marginal value (remap_value_in) and the "frame" its expected value (remap_expected_in), so that
+// the balanced values sum to the expected ones; APPLY_NOISE (on the full-resolution grid) then adds
+// remapped (K Q) to the output colour, or expected - remapped where a block keeps it in place.
 // A non-finite frame emission tells nothing of the difference there (d = 0: the prepare pass makes
 // the pixel a hole, filled from its neighbours); a non-finite converged emission adds nothing to
 // the sums, and the remap makes its pixel a hole.
@@ -19,6 +23,9 @@ layout(set = 0, binding = 17, rgba32f) uniform readonly image2D emission_in;
 layout(set = 0, binding = 19, rgba32f) uniform readonly image2D converged_emission_in;
 layout(set = 0, binding = 23, rgba32f) uniform readonly image2D balance_in;
 layout(set = 0, binding = 24, rgba32f) uniform writeonly image2D balance_out;
+layout(set = 0, binding = 12, rgba32f) uniform image2D color_io;  // APPLY_NOISE: each invocation its own texel
+layout(set = 0, binding = 29, rgba32f) uniform readonly image2D remap_value_in;
+layout(set = 0, binding = 30, rgba32f) uniform readonly image2D remap_expected_in;
 
 bool finite3(vec3 v) {
     return !any(isnan(v)) && !any(isinf(v));
@@ -41,9 +48,10 @@ void block_sums(ivec2 b, out vec3 converged_sum, out vec3 d_sum) {
         for (int x = 0; x < BNR_BALANCE_BLOCK; ++x) {
             ivec2 p = b * BNR_BALANCE_BLOCK + ivec2(x, y);
             if (!inside(p)) continue;
-            vec3 conv = imageLoad(converged_emission_in, p).rgb;
+            bool noise = has(FLAG_NOISE_BALANCE);
+            vec3 conv = noise ? imageLoad(remap_value_in, p).rgb : imageLoad(converged_emission_in, p).rgb;
             if (!finite3(conv)) continue;
-            vec3 frame = imageLoad(emission_in, p).rgb;
+            vec3 frame = noise ? imageLoad(remap_expected_in, p).rgb : imageLoad(emission_in, p).rgb;
             converged_sum += conv;
             if (finite3(frame)) d_sum += frame - conv;
         }
@@ -51,6 +59,19 @@ void block_sums(ivec2 b, out vec3 converged_sum, out vec3 d_sum) {
 }
 
 void main() {
+    if (params.balance_stage == BNR_BALANCE_APPLY_NOISE) {
+        ivec2 q = ivec2(gl_GlobalInvocationID.xy);
+        if (!inside(q)) return;
+        vec4 gain = imageLoad(balance_in, q / BNR_BALANCE_BLOCK);
+        vec3 value = imageLoad(remap_value_in, q).rgb;
+        vec3 expected = imageLoad(remap_expected_in, q).rgb;
+        vec4 color = imageLoad(color_io, q);
+        int in_place = int(gain.a);
+        for (int c = 0; c < 3; ++c)
+            color[c] += balanced_emission(value[c], expected[c] - value[c], gain[c], (in_place & (1 << c)) != 0) - value[c];
+        imageStore(color_io, q, color);
+        return;
+    }
     ivec2 b = ivec2(gl_GlobalInvocationID.xy);
     if (!inside_grid(b)) return;
 

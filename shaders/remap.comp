@@ -8,6 +8,8 @@
 // else the frame's own emission mean).
 // With the host's own mean (of the whole radiance), that mean replaces the filtered one plus the
 // emission; the variance is still the filter's.
+// With the noise balance (Settings::noise_balance_levels) it also writes the marginal's value and
+// its expected value per pixel, which emission_balance.comp evens out afterwards.
 // With independent emission estimates the rest can be negative by construction, so the marginal
 // applies to the whole radiance (rest plus what is added back).
 // The debug layers (Outputs::debug): R = the allowance of the last level (1: the full kernel, 0:
@@ -33,6 +35,8 @@ layout(set = 0, binding = 21, rgba32f) uniform readonly image2D level_c_in;
 layout(set = 0, binding = 23, rgba32f) uniform readonly image2D balance_in;  // block gains (emission_balance.comp)
 layout(set = 0, binding = 27, rgba32f) uniform readonly image2D allowance_in;
 layout(set = 0, binding = 28, rgba32f) uniform writeonly image2D debug_out;
+layout(set = 0, binding = 29, rgba32f) uniform writeonly image2D remap_value_out;
+layout(set = 0, binding = 30, rgba32f) uniform writeonly image2D remap_expected_out;
 
 float mask_at(ivec2 p, int channel) {
     ivec2 m = ivec2(params.mask_width, params.mask_height);
@@ -100,10 +104,19 @@ void main() {
     }
     bool total = params.emission_semantics == BNR_EMISSION_INDEPENDENT && (params.emission_inputs & EMISSION_OF_FRAME) != 0;
     vec3 shift = total ? e : vec3(0.0);
-    vec3 color = vec3(remap_value_marginal(a.r + shift.r, variance.r, mask_for_channel(q, 0, r), params.marginal),
+    vec3 value = vec3(remap_value_marginal(a.r + shift.r, variance.r, mask_for_channel(q, 0, r), params.marginal),
                       remap_value_marginal(a.g + shift.g, variance.g, mask_for_channel(q, 1, r), params.marginal),
                       remap_value_marginal(a.b + shift.b, variance.b, mask_for_channel(q, 2, r), params.marginal));
-    color += e - shift;
+    vec3 color = value + e - shift;
+    if (has(FLAG_NOISE_BALANCE)) {
+        // What the noise balance (emission_balance.comp) evens out: the marginal's values and the
+        // means they were drawn around (non-negative marginals send a mean <= 0 to 0). Holes and
+        // non-finite values add nothing.
+        vec3 expected = max(a.rgb + shift, vec3(0.0));
+        bool usable = b.a != STATE_HOLE && !any(isnan(value)) && !any(isinf(value)) && !any(isnan(expected)) && !any(isinf(expected));
+        imageStore(remap_value_out, q, vec4(usable ? value : vec3(0.0), 0.0));
+        imageStore(remap_expected_out, q, vec4(usable ? expected : vec3(0.0), 0.0));
+    }
     if (b.a == STATE_HOLE) {
         float nan_value = uintBitsToFloat(0x7fc00000u);
         color = vec3(nan_value);

@@ -34,7 +34,7 @@ settings:
   --no-variance-correction  --mask-size N  --mask-seed S  --mask-offset X,Y  --mask-offset-per-frame
   --marginal uniform|power|lognormal (power)  --firefly-ratio R (0: off; 32 suggested)
   --emission-balance-levels L (0: the converged emission added back as it is)
-  --scale-selection risk|fixed (risk)  --risk-tolerance T (1)
+  --scale-selection risk|fixed (risk)  --risk-tolerance T (1)  --noise-balance-levels L (3)
   --no-emission           do not separate the directly visible emission (live: the emission pass;
                           EXR: emission.R/G/B + m2.emission.R/G/B, G-buffer emission.R/G/B)
   --view V | split:A,B    V in mc, ours, ref, err-mc, err-ours, mean, var  (split:mc,ours)
@@ -134,6 +134,7 @@ Options parse_options(int argc, char** argv) {
             if (!bnr::parse_name(v, o.settings.scale_selection))
                 throw std::runtime_error("--scale-selection: risk or fixed, got '" + v + "'");
         } else if (a == "--risk-tolerance") o.settings.risk_tolerance = static_cast<float>(number(1e-3, 100));
+        else if (a == "--noise-balance-levels") o.settings.noise_balance_levels = static_cast<int>(integer(0, 12));
         else if (a == "--no-emission") o.emission_inputs = false;
         else if (a == "--mask-size") o.mask_size = static_cast<int>(integer(4, 1024));
         else if (a == "--mask-seed") o.mask_seed = static_cast<std::uint64_t>(integer(0, 1L << 40));

@@ -150,6 +150,11 @@ void draw_control_panel(UiState& ui, FrameSource* source, const std::string& dev
             ImGui::SetTooltip("separate the directly visible emission (if the source has it): bnr filters the rest and adds\n"
                               "the converged emission back");
         ImGui::SetNextItemWidth(120);
+        ImGui::SliderInt("noise balance levels", &s.noise_balance_levels, 0, 12);
+        if (ImGui::IsItemHovered())
+            ImGui::SetTooltip("with a non-negative marginal: the remap noise sums to zero over each neighbourhood of\n"
+                              "8 (2^L - 1) px, so the output keeps the filtered energy (0: off)");
+        ImGui::SetNextItemWidth(120);
         ImGui::SliderInt("emission balance levels", &s.emission_balance_levels, 0, 12);
         if (ImGui::IsItemHovered())
             ImGui::SetTooltip("with a converged emission: it keeps the frame's own emission energy, each pixel's\n"

@@ -93,6 +93,13 @@ void add_settings_options(CLI::App& app, SettingsOptions& o) {
                            std::to_string(d.emission_balance_levels) + ", poster " +
                            std::to_string(p.emission_balance_levels) + ")")
             ->check(CLI::Range(0, 12));
+    o.o_noise_balance_levels =
+        app.add_option("--noise-balance-levels", o.noise_balance_levels,
+                       "With a non-negative marginal: the remap noise sums to zero over each neighbourhood (each 4x4 "
+                       "block's noise sum taken off the remapped values within 8 (2^L - 1) px in proportion to them), so "
+                       "the output keeps the filtered energy; 0: off (default " +
+                           std::to_string(d.noise_balance_levels) + ", poster " + std::to_string(p.noise_balance_levels) + ")")
+            ->check(CLI::Range(0, 12));
     app.add_option("--channel-mode", o.channel_mode,
                    std::string("shared (one mask value for R, G, B), decorrelated (mask channels 0, 1, 2) or matched "
                                "(correlated as much as the frame's noise, estimated per pixel)") +
@@ -142,6 +149,7 @@ Settings make_settings(const SettingsOptions& o) {
     parse_name(o.marginal, s.marginal);
     parse_name(o.scale_selection, s.scale_selection);
     if (o.o_risk_tolerance && o.o_risk_tolerance->count()) s.risk_tolerance = o.risk_tolerance;
+    if (o.o_noise_balance_levels && o.o_noise_balance_levels->count()) s.noise_balance_levels = o.noise_balance_levels;
     if (o.no_variance_correction) s.residual_variance_correction = false;
     if (!o.mask_offset.empty()) {
         long x = 0, y = 0;

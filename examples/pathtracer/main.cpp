@@ -717,6 +717,7 @@ int run_compare(const CompareOptions& co) {
         std::vector<bnr::analysis::PlotCurve> curves;
         bnr::analysis::ErrorMetrics m[3];
         const PixelStats ps_mc = pixel_stats(mc);
+        const double ref_y = pixel_stats(reference).mean_luminance;
         for (int j = 0; j < 3; ++j) {
             m[j] = bnr::analysis::error_metrics(*methods[j], reference);
             bnr::analysis::PlotCurve curve;
@@ -728,6 +729,8 @@ int run_compare(const CompareOptions& co) {
             curves.push_back(std::move(curve));
             const PixelStats ps = pixel_stats(*methods[j]);
             const double energy = ps.mean_luminance / ps_mc.mean_luminance - 1.0;  // against the MC input
+            // Against the converged reference: how much farther from it than MC (the quality bar).
+            const double energy_excess = (std::abs(ps.mean_luminance - ref_y) - std::abs(ps_mc.mean_luminance - ref_y)) / ref_y;
             std::printf("%-6d %-6s %12.5g %12.5g %8.4f %8.3f %10.3f %9.3f %7.2f%% %+7.2f%%\n", n, names[j], m[j].mse, m[j].pmse_s1,
                         m[j].lf_025, m[j].mse / m[0].mse, m[j].pmse_s1 / m[0].pmse_s1, m[j].lf_025 / m[0].lf_025,
                         100.0 * ps.negative_fraction, 100.0 * energy);
@@ -735,9 +738,9 @@ int run_compare(const CompareOptions& co) {
             std::snprintf(row, sizeof row,
                           "%s\n    {\"n\": %d, \"method\": \"%s\", \"mse\": %.6g, \"pmse_s1\": %.6g, \"pmse_s1_48\": %.6g, "
                           "\"pmse_s2\": %.6g, \"lf_010\": %.6g, \"lf_025\": %.6g, \"hf_lf_db\": %.6g, \"negative_fraction\": %.6g, "
-                          "\"energy\": %.6g}",
+                          "\"energy\": %.6g, \"energy_vs_ref_excess\": %.6g}",
                           first_row ? "" : ",", n, names[j], m[j].mse, m[j].pmse_s1, m[j].pmse_s1_48, m[j].pmse_s2, m[j].lf_010,
-                          m[j].lf_025, m[j].hf_lf_db, ps.negative_fraction, energy);
+                          m[j].lf_025, m[j].hf_lf_db, ps.negative_fraction, energy, energy_excess);
             json += row;
             first_row = false;
         }

@@ -40,7 +40,9 @@ enum Binding : std::uint32_t {
     kRiskPixel = 26,   // per pixel after each level: squared bias estimate, variance, self weight
     kAllowance = 27,   // per pixel: how much it takes part in the next level (risk.comp)
     kDebugOut = 28,    // Outputs::debug
-    kBindingCount = 29,
+    kRemapValue = 29,     // the remap's marginal value per pixel (the noise balance's base)
+    kRemapExpected = 30,  // its expected value (the filtered mean it was drawn around)
+    kBindingCount = 31,
 };
 
 // Must match `Params` in shaders/bnr_bindings.glsl, member for member.
@@ -74,6 +76,7 @@ enum PushFlag : std::int32_t {
     kFlagEmissionBalance = 128,
     kFlagRisk = 256,
     kFlagTrial = 512,
+    kFlagNoiseBalance = 1024,
 };
 // 128 bytes: the most push constant space Vulkan guarantees.
 static_assert(sizeof(PushParams) == 128, "PushParams must match the GLSL push constant block");

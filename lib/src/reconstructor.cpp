@@ -54,6 +54,7 @@ struct Reconstructor::State {
     GpuImage guide, aux, position_guide, level_a[2], level_b[2], level_c[2];
     GpuImage balance[2];  // the emission balance's block grid (ping-pong), read by the remap
     GpuImage origin, risk_pixel, allowance;  // scale selection by risk (risk.comp)
+    GpuImage remap_value, remap_expected;    // the noise balance's inputs (remap.comp)
     GpuImage dummy_rgba, dummy_r32;  // bound where the host gives no optional image
     GpuBuffer mask;
     int mask_w = 0, mask_h = 0, mask_c = 0;
@@ -93,7 +94,8 @@ void Reconstructor::State::destroy() {
     for (VkDescriptorPool p : pools) fn().vkDestroyDescriptorPool(dev, p, nullptr);
     pools.clear();
     for (GpuImage* img : {&guide, &aux, &position_guide, &level_a[0], &level_a[1], &level_b[0], &level_b[1], &level_c[0], &level_c[1],
-                          &balance[0], &balance[1], &origin, &risk_pixel, &allowance, &dummy_rgba, &dummy_r32})
+                          &balance[0], &balance[1], &origin, &risk_pixel, &allowance, &remap_value, &remap_expected,
+                          &dummy_rgba, &dummy_r32})
         destroy_image(c, *img);
     destroy_buffer(c, mask);
     destroy_pipelines(c, pipes);
@@ -127,6 +129,8 @@ Reconstructor::Reconstructor(std::shared_ptr<Context> context, std::uint32_t wid
         s.origin = create_storage_image(*s.ctx, width, height, kRgba32f);
         s.risk_pixel = create_storage_image(*s.ctx, width, height, kRgba32f);
         s.allowance = create_storage_image(*s.ctx, width, height, kRgba32f);
+        s.remap_value = create_storage_image(*s.ctx, width, height, kRgba32f);
+        s.remap_expected = create_storage_image(*s.ctx, width, height, kRgba32f);
         s.dummy_rgba = create_storage_image(*s.ctx, 1, 1, kRgba32f);
         s.dummy_r32 = create_storage_image(*s.ctx, 1, 1, kR32f);
         const auto& values = mask.values();
@@ -212,6 +216,8 @@ DescriptorPair& Reconstructor::State::descriptor_pair(const Inputs& in, const Ou
         views[kRiskPixel] = risk_pixel.view;
         views[kAllowance] = allowance.view;
         views[kDebugOut] = view_or(out.debug, dummy_rgba);
+        views[kRemapValue] = remap_value.view;
+        views[kRemapExpected] = remap_expected.view;
 
         VkDescriptorImageInfo image_infos[kBindingCount] = {};
         VkWriteDescriptorSet writes[kBindingCount] = {};
@@ -297,7 +303,8 @@ void Reconstructor::record(VkCommandBuffer cmd, const Inputs& in, const Outputs&
     // bnr's own images: their contents are rewritten every frame, so they start from UNDEFINED.
     barriers.clear();
     for (GpuImage* img : {&s.guide, &s.aux, &s.position_guide, &s.level_a[0], &s.level_a[1], &s.level_b[0], &s.level_b[1], &s.level_c[0], &s.level_c[1],
-                          &s.balance[0], &s.balance[1], &s.origin, &s.risk_pixel, &s.allowance, &s.dummy_rgba, &s.dummy_r32})
+                          &s.balance[0], &s.balance[1], &s.origin, &s.risk_pixel, &s.allowance, &s.remap_value,
+                          &s.remap_expected, &s.dummy_rgba, &s.dummy_r32})
         transition(img->image, VK_IMAGE_LAYOUT_UNDEFINED, VK_ACCESS_SHADER_WRITE_BIT,
                    VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT);  // after a previous record()'s writes
     fn.vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, 0, 0, nullptr, 0,
@@ -325,6 +332,8 @@ void Reconstructor::record(VkCommandBuffer cmd, const Inputs& in, const Outputs&
               // The third level image costs a load per tap: filter it only where something reads it.
               ((within || settings.channel_mode == ChannelMode::Matched) ? kFlagSquaredMeans : 0) |
               (balance_levels > 0 ? kFlagEmissionBalance : 0) | (risk ? kFlagRisk : 0);
+    // The noise balance needs non-negative values to scale: not with the uniform marginal.
+    const int noise_levels = settings.marginal == Marginal::Uniform ? 0 : settings.noise_balance_levels;
     p.channel_mode = settings.channel_mode == ChannelMode::Shared         ? 0
                      : settings.channel_mode == ChannelMode::Decorrelated ? 1
                                                                           : 2;
@@ -399,11 +408,28 @@ void Reconstructor::record(VkCommandBuffer cmd, const Inputs& in, const Outputs&
     }
     p.level = plan.dispatched_levels;
     p.step_px = 0;
-    fn.vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, s.pipes.remap);
-    fn.vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, s.pipes.layout, 0, 1,
-                               &sets.sets[plan.dispatched_levels % 2], 0, nullptr);
-    fn.vkCmdPushConstants(cmd, s.pipes.layout, VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof(PushParams), &p);
-    fn.vkCmdDispatch(cmd, gx, gy, 1);
+    if (noise_levels > 0) p.flags |= kFlagNoiseBalance;
+    dispatch(s.pipes.remap, sets.sets[plan.dispatched_levels % 2]);
+    // The noise balance (emission_balance.comp on the remap's values): the same block stages as the
+    // emission balance, then the colour corrected at full resolution.
+    if (noise_levels > 0) {
+        int variant = 0;
+        const std::uint32_t bx = (s.balance[0].width + kGroup - 1) / kGroup;
+        const std::uint32_t by = (s.balance[0].height + kGroup - 1) / kGroup;
+        auto balance = [&](int stage, int step) {
+            p.balance_stage = stage;
+            p.step_px = step;
+            dispatch_grid(s.pipes.emission_balance, sets.sets[variant], bx, by);
+            variant = 1 - variant;
+        };
+        balance(BNR_BALANCE_DOWNSAMPLE, 0);
+        for (int i = 0; i < noise_levels; ++i) balance(BNR_BALANCE_SPREAD_CONVERGED, 1 << (noise_levels - 1 - i));
+        balance(BNR_BALANCE_RATIO, 0);
+        for (int i = 0; i < noise_levels; ++i) balance(BNR_BALANCE_SPREAD_RATIO, 1 << i);
+        p.balance_stage = BNR_BALANCE_APPLY_NOISE;
+        p.step_px = 0;
+        dispatch(s.pipes.emission_balance, sets.sets[variant]);
+    }
 
     // Make bnr's writes visible to (and its reads finish before) any later command of the host, and
     // leave the host's images in the layouts it asked for.

@@ -323,16 +323,18 @@ void balance_spread(int step, const Plane& src, Plane& dst) {
         }
 }
 
-// The per-block gains (K Q, in-place bits) that the remap reads with Settings::emission_balance_levels
-// > 0 (bnr_math.h, balanced_emission). Mirrors the stages of shaders/emission_balance.comp.
-Plane balance_gains(const Params& p, const HostFrame& f) {
-    const int levels = p.s.emission_balance_levels;
+// The per-block gains (K Q, in-place bits) of the balance of `base` towards `frame` over `levels`
+// levels (bnr_math.h, balanced_emission): the remap reads them for the emission balance (base: the
+// converged emission, frame: the frame's), the noise balance applies them to the remap's values.
+// Mirrors the stages of shaders/emission_balance.comp.
+template <class Base, class Frame>
+Plane balance_gains(const Params& p, int levels, const Base& base, const Frame& frame_at) {
     const int block = BNR_BALANCE_BLOCK;
     const int gw = (p.width + block - 1) / block, gh = (p.height + block - 1) / block;
     Plane converged_sum(gw, gh), d_sum(gw, gh), a(gw, gh), b(gw, gh);
     for (int y = 0; y < p.height; ++y)
         for (int x = 0; x < p.width; ++x) {
-            real3 conv(load(*f.converged_emission, x, y)), frame(load(*f.emission, x, y));
+            real3 conv = base(x, y), frame = frame_at(x, y);
             if (!finite3(conv)) continue;  // adds nothing; the remap makes the pixel a hole
             converged_sum.at(x / block, y / block) += real4(conv, 0.0);
             if (finite3(frame)) d_sum.at(x / block, y / block) += real4(frame - conv, 0.0);
@@ -388,7 +390,13 @@ void remap(const Params& p, const HostFrame& f, const Mask& m, const Level& src,
            HostResult& out) {
     const float nan = std::numeric_limits<float>::quiet_NaN();
     const bool balance = p.emission_inputs == (kEmissionOfFrame | kEmissionConverged) && p.s.emission_balance_levels > 0;
-    const Plane gains = balance ? balance_gains(p, f) : Plane(1, 1);
+    const Plane gains = balance ? balance_gains(
+                                      p, p.s.emission_balance_levels,
+                                      [&](int x, int y) { return real3(load(*f.converged_emission, x, y)); },
+                                      [&](int x, int y) { return real3(load(*f.emission, x, y)); })
+                                : Plane(1, 1);
+    const bool noise_balance = p.s.marginal != Marginal::Uniform && p.s.noise_balance_levels > 0;
+    Plane values(p.width, p.height), expected(p.width, p.height);  // the noise balance's inputs (remap.comp)
     for (int y = 0; y < p.height; ++y)
         for (int x = 0; x < p.width; ++x) {
             real4 a = src.a.at(x, y), b = src.b.at(x, y), sq = src.c.at(x, y);
@@ -423,10 +431,13 @@ void remap(const Params& p, const HostFrame& f, const Mask& m, const Level& src,
             bool hole = b.w == kStateHole || !finite3(e) || !finite3(mean);
             // Independent emission estimates: the marginal applies to the whole radiance.
             const bool total = p.s.emission_semantics == EmissionSemantics::Independent && (p.emission_inputs & kEmissionOfFrame);
+            real3 value(0.0), mean_of_value(0.0);
             for (int c = 0; c < 3; ++c) {
                 double var = variance[c];
                 const double shift = total ? e[c] : 0.0;
-                double col = remap_value_marginal(a[c] + shift, var, mask_for_channel(m, p.s, x, y, c, r), marginal) + e[c] - shift;
+                value[c] = remap_value_marginal(a[c] + shift, var, mask_for_channel(m, p.s, x, y, c, r), marginal);
+                mean_of_value[c] = std::max(a[c] + shift, 0.0);
+                double col = value[c] + e[c] - shift;
                 out.color.at(x, y, c) = hole ? nan : static_cast<float>(col);
                 out.mean.at(x, y, c) = hole ? nan : static_cast<float>(mean[c]);
                 out.variance.at(x, y, c) = hole ? nan : static_cast<float>(var);
@@ -444,6 +455,25 @@ void remap(const Params& p, const HostFrame& f, const Mask& m, const Level& src,
             }
             if (b.w == kStateIsolated) layers.x = layers.y = 0.0;
             for (int c = 0; c < 4; ++c) out.debug.at(x, y, c) = static_cast<float>(layers[c]);
+            const bool usable = b.w != kStateHole && finite3(value) && finite3(mean_of_value);
+            values.at(x, y) = real4(usable ? value : real3(0.0), 0.0);
+            expected.at(x, y) = real4(usable ? mean_of_value : real3(0.0), 0.0);
+        }
+    if (!noise_balance) return;
+    // The noise balance: the remap's values carry their expected values' total (emission_balance.comp,
+    // APPLY_NOISE). The GPU adds the correction to the float colour; here it is added in double.
+    const Plane noise_gains = balance_gains(
+        p, p.s.noise_balance_levels, [&](int x, int y) { return real3(values.at(x, y)); },
+        [&](int x, int y) { return real3(expected.at(x, y)); });
+    for (int y = 0; y < p.height; ++y)
+        for (int x = 0; x < p.width; ++x) {
+            const real4 gain = noise_gains.at(x / BNR_BALANCE_BLOCK, y / BNR_BALANCE_BLOCK);
+            const int in_place = static_cast<int>(gain.w);
+            for (int c = 0; c < 3; ++c) {
+                const double v = values.at(x, y)[c], ev = expected.at(x, y)[c];
+                const double corrected = balanced_emission(v, ev - v, gain[c], (in_place & (1 << c)) != 0);
+                out.color.at(x, y, c) = static_cast<float>(out.color.at(x, y, c) + (corrected - v));
+            }
         }
 }
 

@@ -33,6 +33,7 @@ Settings Settings::poster() {
     s.firefly_ratio = 0.0f;
     s.emission_balance_levels = 0;
     s.scale_selection = ScaleSelection::Fixed;
+    s.noise_balance_levels = 0;
     return s;
 }
 
@@ -57,6 +58,8 @@ void Settings::validate() const {
             "firefly_ratio must be 0 (off) or in [1, 1e6], got " + std::to_string(firefly_ratio));
     require(emission_balance_levels >= 0 && emission_balance_levels <= 12,
             "emission_balance_levels must be in [0, 12] (0: off), got " + std::to_string(emission_balance_levels));
+    require(noise_balance_levels >= 0 && noise_balance_levels <= 12,
+            "noise_balance_levels must be in [0, 12] (0: off), got " + std::to_string(noise_balance_levels));
     require(emission_semantics == EmissionSemantics::Exact || emission_semantics == EmissionSemantics::SquaredOnly ||
                 emission_semantics == EmissionSemantics::Independent,
             "emission_semantics is not an EmissionSemantics");

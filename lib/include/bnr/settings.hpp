@@ -108,6 +108,14 @@ struct Settings {
     // against the converged image, and matching the noisy input's total re-adds the input's emission
     // noise as a shift of whole lights (docs/results.md, "Energy against the reference"); in [0, 12].
     std::int32_t emission_balance_levels = 0;
+    // With a non-negative marginal (Power, Lognormal), > 0: the remap noise sums to zero over every
+    // neighbourhood, so the image keeps its filtered energy. A heavy-tailed marginal puts a pixel's
+    // variance into a few large values, and over a frame the realised noise then sums to up to 1%
+    // of the image (measured at N = 1, docs/results.md "Energy against the reference"). Each 4x4
+    // block's noise sum is taken off the remapped values within 8 (2^levels - 1) px in proportion to
+    // them (the emission balance's cascade, bnr_math.h balanced_emission), so nothing turns
+    // negative. 0: off. In [0, 12].
+    std::int32_t noise_balance_levels = 3;
     // What the emission inputs mean; the CLI picks it from the EXR layout (Mitsuba 3's moment(aov)
     // layout: SquaredOnly) unless told otherwise.
     EmissionSemantics emission_semantics = EmissionSemantics::Exact;
