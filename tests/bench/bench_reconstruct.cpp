@@ -43,7 +43,8 @@ int main(int argc, char** argv) {
         bnr::Reconstructor rec(ctx, static_cast<std::uint32_t>(w), static_cast<std::uint32_t>(h));
         std::printf("device: %s, %dx%d, median of 5 runs\n", ctx->device_name().c_str(), w, h);
         std::printf("| N | sigma (px) | levels | run (ms) | upload+download, identity (ms) | passes (ms) | "
-                    "run, shared + pooled (ms) | passes, shared + pooled (ms) |\n|---|---|---|---|---|---|---|---|\n");
+                    "run, shared + pooled (ms) | passes, shared + pooled (ms) | run, fixed scale (ms) | run, no noise balance (ms) |\n"
+                    "|---|---|---|---|---|---|---|---|---|---|\n");
         for (int spp : spps) {
             bnr::synthetic::SceneSpec spec;
             spec.width = w;
@@ -65,8 +66,17 @@ int main(int argc, char** argv) {
             two_images.channel_mode = bnr::ChannelMode::Shared;
             two_images.variance_estimate = bnr::VarianceEstimate::Pooled;
             const double lean = median_ms(rec, f, two_images, 5);
-            std::printf("| %d | %.2f | %d | %.1f | %.1f | %.1f | %.1f | %.1f |\n", spp, std::sqrt(plan.max_kernel_variance),
-                        plan.levels, full, base, full - base, lean, lean - base);
+            // What scale selection by risk (a trial run and a 5x5 pass per level) and the noise
+            // balance cost: the same frame with each switched off.
+            bnr::Settings fixed = s;
+            fixed.scale_selection = bnr::ScaleSelection::Fixed;
+            bnr::Settings no_noise_balance = s;
+            no_noise_balance.noise_balance_levels = 0;
+            const double fixed_ms = median_ms(rec, f, fixed, 5);
+            const double no_noise_ms = median_ms(rec, f, no_noise_balance, 5);
+            std::printf("| %d | %.2f | %d | %.1f | %.1f | %.1f | %.1f | %.1f | %.1f | %.1f |\n", spp,
+                        std::sqrt(plan.max_kernel_variance), plan.levels, full, base, full - base, lean, lean - base, fixed_ms,
+                        no_noise_ms);
         }
         // The emission balance: a light covering a tenth of the frame, seen with coverage noise.
         bnr::synthetic::SceneSpec spec;
@@ -96,6 +106,7 @@ int main(int argc, char** argv) {
         f.converged_emission = &converged;
         f.spp = static_cast<float>(spps.front());
         bnr::Settings balanced, unbalanced;
+        balanced.emission_balance_levels = 3;
         unbalanced.emission_balance_levels = 0;
         const double on = median_ms(rec, f, balanced, 5);
         const double off = median_ms(rec, f, unbalanced, 5);
