@@ -284,6 +284,15 @@ BNR_FN real risk_gate(real bias2_sum, real variance_sum, real tolerance) {
 // The noise balance (Settings::noise_balance_levels) runs the same stages on (remapped value,
 // expected value) in place of (converged emission, frame emission), after the remap, then applies:
 #define BNR_BALANCE_APPLY_NOISE 4       // full resolution: colour += remapped (K Q) (or expected - remapped in place)
+// How much a remapped value takes part in the noise balance: fully from a relative deviation of 1%
+// on, in proportion to its variance below, not at all without noise (a pixel left as rendered).
+BNR_FN real noise_balance_share(real variance, real expected) {
+    real full = real(1e-4) * expected * expected;
+    if (!(variance > real(0.0))) return real(0.0);
+    if (variance >= full) return real(1.0);
+    return variance / full;
+}
+
 BNR_FN bool balance_keeps_in_place(real block_d, real spread_converged) {
     // Also where Q would not stay far from overflow in the sums of the second cascade.
     return !(spread_converged > real(0.0)) || !(abs(block_d) <= real(1e20) * spread_converged);

@@ -112,10 +112,15 @@ void main() {
         // What the noise balance (emission_balance.comp) evens out: the marginal's values and the
         // means they were drawn around (non-negative marginals send a mean <= 0 to 0). Holes and
         // non-finite values add nothing.
+        // Only values that carry noise take part, fully from a relative deviation of 1% on and less
+        // below (continuous, so that float rounding of a near-zero variance changes nearly nothing):
+        // a pixel left as rendered (variance 0) stays exact.
         vec3 expected = max(a.rgb + shift, vec3(0.0));
         bool usable = b.a != STATE_HOLE && !any(isnan(value)) && !any(isinf(value)) && !any(isnan(expected)) && !any(isinf(expected));
-        imageStore(remap_value_out, q, vec4(usable ? value : vec3(0.0), 0.0));
-        imageStore(remap_expected_out, q, vec4(usable ? expected : vec3(0.0), 0.0));
+        vec3 noisy = vec3(noise_balance_share(variance.r, expected.r), noise_balance_share(variance.g, expected.g),
+                          noise_balance_share(variance.b, expected.b));
+        imageStore(remap_value_out, q, vec4(usable ? value * noisy : vec3(0.0), 0.0));
+        imageStore(remap_expected_out, q, vec4(usable ? expected * noisy : vec3(0.0), 0.0));
     }
     if (b.a == STATE_HOLE) {
         float nan_value = uintBitsToFloat(0x7fc00000u);

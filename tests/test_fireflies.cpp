@@ -71,6 +71,9 @@ TEST_P(Fireflies, DamageStaysWithinTheKernelAndEnergyIsKept) {
     // 4 sigma, so the band from 4 sigma to the support below is not empty. The default's kernel
     // (3.8 px at N = 4) ends at 3.7 sigma; what is checked holds for any sigma.
     settings.sigma_exponent = 0.5f;
+    // What the filter reaches is checked here; the noise balance evens the remap noise out over a
+    // wider neighbourhood on purpose (tests/test_noise_balance.cpp).
+    settings.noise_balance_levels = 0;
     ASSERT_EQ(Settings{}.firefly_ratio, 0.0f) << "spreading is the default";
     Reconstructor rec(ctx, kSize, kSize);
     const HostResult a = rec.run(clean, settings);

@@ -456,8 +456,10 @@ void remap(const Params& p, const HostFrame& f, const Mask& m, const Level& src,
             if (b.w == kStateIsolated) layers.x = layers.y = 0.0;
             for (int c = 0; c < 4; ++c) out.debug.at(x, y, c) = static_cast<float>(layers[c]);
             const bool usable = b.w != kStateHole && finite3(value) && finite3(mean_of_value);
-            values.at(x, y) = real4(usable ? value : real3(0.0), 0.0);
-            expected.at(x, y) = real4(usable ? mean_of_value : real3(0.0), 0.0);
+            real3 noisy(0.0);  // only values that carry noise take part (remap.comp)
+            for (int c = 0; c < 3; ++c) noisy[c] = noise_balance_share(variance[c], mean_of_value[c]);
+            values.at(x, y) = real4(usable ? value * noisy : real3(0.0), 0.0);
+            expected.at(x, y) = real4(usable ? mean_of_value * noisy : real3(0.0), 0.0);
         }
     if (!noise_balance) return;
     // The noise balance: the remap's values carry their expected values' total (emission_balance.comp,

@@ -39,6 +39,17 @@ sampler as the first one left it: right for surfaces, wrong for the fog, where i
 free-flight distance.) --only-emission re-renders just the frames (same seeds) and the G-buffer's
 emission channels of existing scene folders; reference.exr is never touched in that mode.
 
+Scenes: cornell, fog, caustics, textures, sun (outdoors: spheres under a sky with a small bright
+sun), gap (a closed room lit through a slit), wires (thin geometry), dof (textures through a thin
+lens); see README.md. SUITE.md fixes the suite's split into a tuning and a held-out half.
+
+--stock writes the stock layout instead, under OUT/<scene>/ (default OUT /work/renders_stock):
+frames from Mitsuba's moment(aov(img = path/volpath, emission = the same with max_depth = 1)) and
+the G-buffer from aov(nn:sh_normal, dd:depth, alb:albedo, pp:position, emission = max_depth 1) at
+--spp-emission spp, both written exactly as Mitsuba's film writes them (names in README.md);
+reference.exr is hard-linked from --reference-from DIR/<scene>/ (e.g. /work/renders) or rendered
+as in the exact layout.
+
 Everything is deterministic: each (N, seed) frame, each reference chunk and the G-buffer uses its
 own fixed Mitsuba sampler seed (see mitsuba_seed()), so all outputs are statistically independent
 of one another and identical from run to run on the same variant.
@@ -77,7 +88,7 @@ _setup_llvm()
 import numpy as np  # noqa: E402
 import mitsuba as mi  # noqa: E402
 
-SCENES = ("cornell", "fog", "caustics", "textures")
+SCENES = ("cornell", "fog", "caustics", "textures", "sun", "gap", "wires", "dof")
 FRAME_SPPS = (1, 4, 16, 64)
 EXTRA_SEEDS_AT_4 = (1, 2, 3)  # seeds 0..3 at N = 4; seed 0 for every N
 EXTRA_SEEDS_ALL_N = (1, 2, 3)  # --extra-seeds-all-n: seeds 1..3 also at every other N
@@ -107,6 +118,24 @@ FOG_CUBE_HALF = 1.001  # the fog cube: Mitsuba's cube [-1, 1]^3 scaled by 1.001
 # textures: the extra diffuse sphere (on the floor at y = -1, in front of the large box)
 TEXTURES_SPHERE_RADIUS = 0.28
 TEXTURES_SPHERE_CENTER = [-0.52, -1.0 + TEXTURES_SPHERE_RADIUS, 0.5]
+
+# sun: Mitsuba's sunsky emitter (Hosek-Wilkie sky and sun, RGB), y up; direction towards the sun
+SUN_ELEVATION_DEG = 30.0
+SUN_AZIMUTH_DEG = 120.0    # from +z (towards the camera) towards +x: behind the spheres, at the right
+SUN_APERTURE_DEG = 4.0     # sun disc diameter (the real sun: 0.53 deg; see the README)
+SUN_SCALE = 1.0            # scale of the sun's radiance (1 = the model's)
+SUN_ENVMAP_WIDTH = 2048    # the baked sky: 2048 x 1024 texels (0.18 deg)
+
+# gap: light behind the back wall, entering through a vertical slit in it
+GAP_SLIT_X = (0.25, 0.31)  # 0.06 wide: 4.4 px at 256^2
+GAP_SLIT_Y = (-0.6, 0.8)
+GAP_ROOM_FRONT_Z = 4.2     # the room is closed behind the camera (at z = 3.9)
+GAP_BACK_Z = -2.4          # the compartment behind the back wall: z in [-2.4, -1]
+GAP_LIGHT_RADIANCE = [100.0, 90.0, 75.0]
+
+# dof: the textures scene through a thin lens focused on the small (front) box
+DOF_APERTURE_RADIUS = 0.2
+DOF_FOCUS_DISTANCE = 3.4   # the small box's centre is 3.52 from the camera, its front face ~3.25
 
 
 def mitsuba_seed(kind, n=0, s=0, chunk=0):
@@ -199,7 +228,9 @@ def scene_dict(name, size, for_gbuffer=False):
             "emitter": {"type": "area", "radiance": {"type": "rgb", "value": [24.0, 21.0, 16.0]}},
         }
         return d, {"type": "path", "max_depth": 12}
-    if name == "textures":
+    if name in ("sun", "gap", "wires"):
+        return {"sun": _scene_sun, "gap": _scene_gap, "wires": _scene_wires}[name](d, size)
+    if name in ("textures", "dof"):
         # The Cornell box (its ceiling light kept, directly visible) with textured surfaces, so that
         # the G-buffer albedo carries fine detail. Checks at 256^2 (camera fov 39.3 deg at z = 3.9):
         # back wall (uv = x, y; 146 px wide) 48 x 48 checks of 3.0 px; floor (uv = x, -z) 60 checks
@@ -225,8 +256,211 @@ def scene_dict(name, size, for_gbuffer=False):
                            .scale(TEXTURES_SPHERE_RADIUS),
             "bsdf": {"type": "ref", "id": "sphere-tex"},
         }
+        if name == "dof":
+            # the same scene through a thin lens (same pose, fov and film), focused on the small
+            # box; the back wall (4.9 from the camera) has a circle of confusion of
+            # 2 A (4.9 - F) / 4.9 at the focal plane, 13 px at 256^2
+            cam = d["sensor"]
+            d["sensor"] = {"type": "thinlens", "fov_axis": cam["fov_axis"], "fov": cam["fov"],
+                           "near_clip": cam["near_clip"], "far_clip": cam["far_clip"],
+                           "to_world": cam["to_world"],
+                           "aperture_radius": DOF_APERTURE_RADIUS,
+                           "focus_distance": DOF_FOCUS_DISTANCE,
+                           "sampler": cam["sampler"], "film": cam["film"]}
         return d, {"type": "path", "max_depth": 8}
     raise ValueError(f"unknown scene {name!r}")
+
+
+def _rect(center, normal_rot, half):
+    """A rectangle ([-1, 1]^2 in local xy, normal local +z) scaled by half = (hx, hy), rotated by
+    normal_rot = (axis, degrees) (None: none), centred at center."""
+    T = mi.ScalarTransform4f
+    t = T().translate(list(center))
+    if normal_rot is not None:
+        t = t.rotate(normal_rot[0], normal_rot[1])
+    return t.scale([half[0], half[1], 1.0])
+
+
+def sun_direction():
+    el, az = np.radians(SUN_ELEVATION_DEG), np.radians(SUN_AZIMUTH_DEG)
+    return [float(np.cos(el) * np.sin(az)), float(np.sin(el)), float(np.cos(el) * np.cos(az))]
+
+
+def _sunsky_dict():
+    """Mitsuba's sunsky (Hosek-Wilkie sky and sun), its z-up frame rotated to y up."""
+    return {"type": "sunsky", "sun_direction": mi.ScalarVector3f(sun_direction()),
+            "sun_aperture": SUN_APERTURE_DEG, "sun_scale": SUN_SCALE, "turbidity": 3.0,
+            "albedo": 0.3, "to_world": mi.ScalarTransform4f().rotate([1, 0, 0], -90)}
+
+
+_SUN_ENVMAP = {}
+
+
+def sun_envmap_bitmap(width=SUN_ENVMAP_WIDTH, ss=8):
+    """The sunsky emitter baked into a latitude-longitude RGB bitmap (width x width/2, y up, in
+    the envmap plugin's convention u = atan2(x, -z) / 2pi, v = acos(y) / pi), evaluated at the
+    texel centres, and the texels within 2 texels of the sun's disc averaged over ss x ss
+    sub-positions (antialiased disc). Why baked: sunsky's own direction sampling sends only 10% of
+    the light samples to a 2-deg sun, 2.9% to the 4-deg one (measured; its sky/sun split weighs
+    the radiance integrated over the sphere), so the directly sunlit ground was speckled at every
+    N; the envmap plugin samples by texel luminance x sin(theta): 65% of the light samples land on
+    the disc, its share of the power (cached per process)."""
+    key = (width, ss, SUN_ELEVATION_DEG, SUN_AZIMUTH_DEG, SUN_APERTURE_DEG, SUN_SCALE)
+    if key in _SUN_ENVMAP:
+        return _SUN_ENVMAP[key]
+    import drjit as dr
+    em = mi.load_dict(_sunsky_dict())
+    h = width // 2
+
+    def dirs(u, v):
+        th, ph = np.pi * v, 2.0 * np.pi * u
+        return np.stack([np.sin(th) * np.sin(ph), np.cos(th), -np.sin(th) * np.cos(ph)], -1)
+
+    def ev(d):
+        d = d.reshape(-1, 3)
+        out = np.zeros((len(d), 3))
+        step = 1 << 21
+        for a in range(0, len(d), step):
+            b = d[a:a + step]
+            si = dr.zeros(mi.SurfaceInteraction3f, len(b))
+            si.wi = mi.Vector3f(*[mi.Float(-b[:, k].astype(np.float32)) for k in range(3)])
+            out[a:a + len(b)] = np.array(em.eval(si)).T
+        return out
+
+    u = (np.arange(width) + 0.5) / width
+    v = (np.arange(h) + 0.5) / h
+    uu, vv = np.meshgrid(u, v)
+    img = ev(dirs(uu, vv)).reshape(h, width, 3)
+    # texels near the sun: supersampled
+    sd = np.array(sun_direction())
+    near = dirs(uu, vv) @ sd > np.cos(np.radians(0.5 * SUN_APERTURE_DEG) + 2.0 * np.pi / h)
+    jj, ii = np.nonzero(near)
+    o = (np.arange(ss) + 0.5) / ss - 0.5
+    ou, ov = np.meshgrid(o, o)
+    su = (ii[:, None] + 0.5 + ou.ravel()[None, :]) / width
+    sv = (jj[:, None] + 0.5 + ov.ravel()[None, :]) / h
+    img[jj, ii] = ev(dirs(su, sv)).reshape(len(ii), ss * ss, 3).mean(1)
+    _SUN_ENVMAP[key] = (img, int(near.sum()))
+    return _SUN_ENVMAP[key]
+
+
+def _scene_sun(d, size):
+    """Outdoors: a rough-metal, a glass and a diffuse sphere (radius 1) on a large checkered ground
+    (y = 0) under a sky with a small bright sun (Mitsuba's sunsky, baked into an envmap: see
+    sun_envmap_bitmap). The camera looks slightly down, so the top ~30% of the image is sky. The
+    sun (not in view) is behind the spheres at the right."""
+    T = mi.ScalarTransform4f
+    film = d["sensor"]["film"]
+    out = {
+        "type": "scene",
+        "sensor": {"type": "perspective", "fov_axis": "smaller", "fov": 45.0,
+                   "near_clip": 0.01, "far_clip": 10000.0,
+                   "to_world": T().look_at(origin=[0.0, 2.6, 8.5], target=[0.0, 1.2, 0.0],
+                                           up=[0.0, 1.0, 0.0]),
+                   "sampler": d["sensor"]["sampler"], "film": film},
+        "sky": {"type": "envmap", "bitmap": mi.Bitmap(
+            sun_envmap_bitmap()[0].astype(np.float32), pixel_format=mi.Bitmap.PixelFormat.RGB)},
+        # 2000 x 2000 units, so that its far edge is < 0.1 deg below the horizon; 1 x 1 checks
+        "ground": {"type": "rectangle", "to_world": T().rotate([1, 0, 0], -90).scale(1000.0),
+                   "bsdf": {"type": "diffuse", "reflectance": _checker(
+                       [0.55, 0.55, 0.52], [0.18, 0.18, 0.18], 1000.0)}},
+        "metal-sphere": {"type": "sphere", "center": [-2.6, 1.0, 0.0], "radius": 1.0,
+                         "bsdf": {"type": "roughconductor", "material": "Al",
+                                  "distribution": "ggx", "alpha": 0.1}},
+        "glass-sphere": {"type": "sphere", "center": [0.0, 1.0, 0.4], "radius": 1.0,
+                         "bsdf": {"type": "dielectric", "int_ior": 1.5, "ext_ior": 1.0}},
+        "diffuse-sphere": {"type": "sphere", "center": [2.6, 1.0, -0.3], "radius": 1.0,
+                           "bsdf": {"type": "diffuse", "reflectance": {
+                               "type": "rgb", "value": [0.70, 0.28, 0.12]}}},
+    }
+    return out, {"type": "path", "max_depth": 8}
+
+
+def _scene_gap(d, size):
+    """A closed room (the Cornell box, extended to z = 4.2 behind the camera and closed there, its
+    light removed) lit only through a vertical slit in the back wall: the light is in a closed
+    compartment behind the back wall, on the left part of its back wall, facing the room, so no
+    camera ray sees it (through the slit the camera sees the compartment's back wall right of the
+    light); its beam through the slit falls on the green (right) wall and the floor near it;
+    everything else is lit by interreflection."""
+    d.pop("light")
+    AY, AX = [0, 1, 0], [1, 0, 0]  # rotation axes
+    zf, zb = GAP_ROOM_FRONT_Z, GAP_BACK_Z
+    ze = 0.5 * (1.0 + zf)       # centre of the extension z in [1, zf]
+    he = 0.5 * (zf - 1.0)
+    w = {"type": "ref", "id": "white"}
+    d["white2"] = {"type": "twosided", "bsdf": {"type": "diffuse", "reflectance": {
+        "type": "rgb", "value": [0.885809, 0.698859, 0.666422]}}}
+    w2 = {"type": "ref", "id": "white2"}
+    # the room's extension behind the camera (out of view) and its front wall
+    d["floor-ext"] = {"type": "rectangle", "to_world": _rect([0, -1, ze], (AX, -90), (1, he)), "bsdf": w}
+    d["ceiling-ext"] = {"type": "rectangle", "to_world": _rect([0, 1, ze], (AX, 90), (1, he)), "bsdf": w}
+    d["red-ext"] = {"type": "rectangle", "to_world": _rect([-1, 0, ze], (AY, 90), (he, 1)),
+                    "bsdf": {"type": "ref", "id": "red"}}
+    d["green-ext"] = {"type": "rectangle", "to_world": _rect([1, 0, ze], (AY, -90), (he, 1)),
+                      "bsdf": {"type": "ref", "id": "green"}}
+    d["front"] = {"type": "rectangle", "to_world": _rect([0, 0, zf], (AY, 180), (1, 1)), "bsdf": w}
+    # the back wall with the slit: 4 pieces (two-sided: its back faces the compartment)
+    (x0, x1), (y0, y1) = GAP_SLIT_X, GAP_SLIT_Y
+    d.pop("back")
+    for k, (xa, xb, ya, yb) in enumerate([(-1, x0, -1, 1), (x1, 1, -1, 1),
+                                          (x0, x1, -1, y0), (x0, x1, y1, 1)]):
+        d[f"back-{k}"] = {"type": "rectangle", "to_world": _rect(
+            [0.5 * (xa + xb), 0.5 * (ya + yb), -1.0], None, (0.5 * (xb - xa), 0.5 * (yb - ya))),
+            "bsdf": w2}
+    # the compartment behind it: z in [zb, -1], its walls facing inwards
+    zc, hc = 0.5 * (zb - 1.0), 0.5 * (-1.0 - zb)
+    d["comp-back"] = {"type": "rectangle", "to_world": _rect([0, 0, zb], None, (1, 1)), "bsdf": w}
+    d["comp-floor"] = {"type": "rectangle", "to_world": _rect([0, -1, zc], (AX, -90), (1, hc)), "bsdf": w}
+    d["comp-ceiling"] = {"type": "rectangle", "to_world": _rect([0, 1, zc], (AX, 90), (1, hc)), "bsdf": w}
+    d["comp-left"] = {"type": "rectangle", "to_world": _rect([-1, 0, zc], (AY, 90), (hc, 1)), "bsdf": w}
+    d["comp-right"] = {"type": "rectangle", "to_world": _rect([1, 0, zc], (AY, -90), (hc, 1)), "bsdf": w}
+    # the light: 0.8 (x in [-1, -0.2]) x 2 (floor to ceiling), facing +z, 1 cm in front of the
+    # left part of the compartment's back wall (camera rays through the slit reach it at
+    # x in [0.32, 0.40]: they never see the light)
+    d["gap-light"] = {"type": "rectangle",
+                      "to_world": _rect([-0.6, 0.0, zb + 0.01], None, (0.4, 1.0)),
+                      "emitter": {"type": "area", "radiance": {"type": "rgb",
+                                                              "value": GAP_LIGHT_RADIANCE}}}
+    return d, {"type": "path", "max_depth": 12}
+
+
+def _scene_wires(d, size):
+    """The Cornell box (its ceiling light kept, directly visible) without its two boxes, with thin
+    geometry in front of the back wall: 24 straight wires (cylinders, radius 0.003-0.007, i.e.
+    0.5-1.3 px wide at 256^2) and 80 small leaf-like rectangles (0.09 x 0.02, two-sided diffuse,
+    random orientations), placed by a fixed random generator."""
+    for k in ("large-box", "small-box"):
+        d.pop(k)
+    rng = np.random.default_rng(20250101)
+    d["wire-light"] = {"type": "diffuse", "reflectance": {"type": "rgb", "value": [0.8, 0.8, 0.75]}}
+    d["wire-dark"] = {"type": "diffuse", "reflectance": {"type": "rgb", "value": [0.08, 0.08, 0.1]}}
+    d["wire-copper"] = {"type": "roughconductor", "material": "Cu", "distribution": "ggx",
+                        "alpha": 0.2}
+    d["leaf"] = {"type": "twosided", "bsdf": {"type": "diffuse", "reflectance": {
+        "type": "rgb", "value": [0.15, 0.5, 0.12]}}}
+    mats = ["wire-light", "wire-dark", "wire-copper"]
+    for k in range(24):
+        z = rng.uniform(-0.8, 0.4)
+        r = [0.003, 0.005, 0.007][k % 3]
+        if k < 14:   # nearly vertical, floor to ceiling
+            xa, xb = rng.uniform(-0.9, 0.9, 2)
+            p0, p1 = [xa, -1.0, z], [xb, 1.0, z + rng.uniform(-0.2, 0.2)]
+        else:        # nearly horizontal, wall to wall
+            ya, yb = rng.uniform(-0.8, 0.8, 2)
+            p0, p1 = [-1.0, ya, z], [1.0, yb, z + rng.uniform(-0.2, 0.2)]
+        d[f"wire-{k}"] = {"type": "cylinder", "p0": p0, "p1": p1, "radius": r,
+                          "bsdf": {"type": "ref", "id": mats[k % 3]}}
+    T = mi.ScalarTransform4f
+    for k in range(80):
+        c = [rng.uniform(-0.75, 0.75), rng.uniform(-0.7, 0.75), rng.uniform(-0.7, 0.4)]
+        axis = rng.normal(size=3)
+        d[f"leaf-{k}"] = {"type": "rectangle",
+                          "to_world": T().translate(c).rotate(list(axis / np.linalg.norm(axis)),
+                                                              float(rng.uniform(0, 360)))
+                                         .scale([0.045, 0.01, 1.0]),
+                          "bsdf": {"type": "ref", "id": "leaf"}}
+    return d, {"type": "path", "max_depth": 8}
 
 
 def moment_integrator(inner, emission=False):
@@ -514,6 +748,54 @@ def extra_frame_names():
     return [f"frame_n{n}_s{s}.exr" for n, s in frame_list(True)[len(frame_list()):]]
 
 
+def render_reference(name, sdir, info, info_path, args, log, get_scene):
+    """The converged reference: moment(aov(path)) (the frames' R,G,B and m2 integrator), the
+    same in both layouts."""
+    # reference (chunked, each chunk its own seed; moments averaged in float64). The running
+    # sums are checkpointed to ref_accum.npz, so an interrupted or shorter reference is resumed
+    # or extended (e.g. 4096 -> 8192 spp) with exactly the result of a direct run.
+    ref_path = os.path.join(sdir, "reference.exr")
+    acc_path = os.path.join(sdir, "ref_accum.npz")
+    chunk = min(args.ref_chunk, args.spp_ref)
+    if args.spp_ref % chunk:
+        raise SystemExit("--spp-ref must be a multiple of --ref-chunk")
+    nchunks = args.spp_ref // chunk
+    have_ref = (os.path.exists(ref_path) and info.get("spp_ref") == args.spp_ref)
+    if args.force or not have_ref:
+        s1 = np.zeros((args.size, args.size, 3))
+        s2 = np.zeros_like(s1)
+        done, t_prev = 0, 0.0
+        if os.path.exists(acc_path) and not args.force:
+            acc = np.load(acc_path)
+            if (int(acc["chunk_spp"]) == chunk and acc["s1"].shape == s1.shape
+                    and int(acc["chunks_done"]) <= nchunks):
+                s1, s2 = acc["s1"].copy(), acc["s2"].copy()
+                done, t_prev = int(acc["chunks_done"]), float(acc["time_s"])
+                log(f"  [{name}] reference: resuming from {done * chunk} spp")
+        t0 = time.time()
+        last_ckpt = t0
+        for k in range(done, nchunks):
+            _, _, m1, m2 = render_moments(get_scene(), chunk, mitsuba_seed("reference", chunk=k))
+            s1 += m1
+            s2 += m2
+            now = time.time()
+            if now - last_ckpt > 60 or k + 1 == nchunks:
+                np.savez(acc_path, s1=s1, s2=s2, chunks_done=k + 1, chunk_spp=chunk,
+                         time_s=t_prev + now - t0)
+                last_ckpt = now
+                el = now - t0
+                log(f"  [{name}] reference {(k + 1) * chunk}/{args.spp_ref} spp, {el:.0f} s"
+                    f" (eta {el / (k + 1 - done) * (nchunks - k - 1):.0f} s)")
+        dt = t_prev + time.time() - t0
+        write_exr(ref_path, np.concatenate([s1 / nchunks, s2 / nchunks], -1), FRAME_CHANNELS)
+        info["times_s"]["reference.exr"] = round(dt, 2)
+        info["spp_ref"] = args.spp_ref
+        info["seeds"]["reference.exr"] = f"{mitsuba_seed('reference', chunk=0)} + k, k = 0..{nchunks - 1}"
+        info["reference_chunk_spp"] = chunk
+        with open(info_path, "w") as fh:
+            json.dump(info, fh, indent=1)
+
+
 def render_scene(name, args, log):
     sdir = os.path.join(args.out, name)
     os.makedirs(sdir, exist_ok=True)
@@ -523,7 +805,9 @@ def render_scene(name, args, log):
         with open(info_path) as fh:
             info = json.load(fh)
     info.update({"scene": name, "size": args.size, "variant": mi.variant(),
-                 "mitsuba_version": mi.__version__})
+                 "mitsuba_version": mi.__version__,
+                 "layout": "exact: generic channels, frames from moment(bnr_emission_split)"
+                           if args.emission else "exact: generic channels, no emission"})
     info.setdefault("times_s", {})
     info.setdefault("seeds", {})
 
@@ -614,49 +898,8 @@ def render_scene(name, args, log):
                             "exact value where the emitter also reflects light)"),
             "m2_emission_mode": args.emission_m2}
 
-    # --- reference (chunked, each chunk its own seed; moments averaged in float64). The running
-    # sums are checkpointed to ref_accum.npz, so an interrupted or shorter reference is resumed
-    # or extended (e.g. 4096 -> 8192 spp) with exactly the result of a direct run.
-    ref_path = os.path.join(sdir, "reference.exr")
-    acc_path = os.path.join(sdir, "ref_accum.npz")
-    chunk = min(args.ref_chunk, args.spp_ref)
-    if args.spp_ref % chunk:
-        raise SystemExit("--spp-ref must be a multiple of --ref-chunk")
-    nchunks = args.spp_ref // chunk
-    have_ref = (os.path.exists(ref_path) and info.get("spp_ref") == args.spp_ref)
-    if not args.only_emission and (args.force or not have_ref):
-        s1 = np.zeros((args.size, args.size, 3))
-        s2 = np.zeros_like(s1)
-        done, t_prev = 0, 0.0
-        if os.path.exists(acc_path) and not args.force:
-            acc = np.load(acc_path)
-            if (int(acc["chunk_spp"]) == chunk and acc["s1"].shape == s1.shape
-                    and int(acc["chunks_done"]) <= nchunks):
-                s1, s2 = acc["s1"].copy(), acc["s2"].copy()
-                done, t_prev = int(acc["chunks_done"]), float(acc["time_s"])
-                log(f"  [{name}] reference: resuming from {done * chunk} spp")
-        t0 = time.time()
-        last_ckpt = t0
-        for k in range(done, nchunks):
-            _, _, m1, m2 = render_moments(get_scene(), chunk, mitsuba_seed("reference", chunk=k))
-            s1 += m1
-            s2 += m2
-            now = time.time()
-            if now - last_ckpt > 60 or k + 1 == nchunks:
-                np.savez(acc_path, s1=s1, s2=s2, chunks_done=k + 1, chunk_spp=chunk,
-                         time_s=t_prev + now - t0)
-                last_ckpt = now
-                el = now - t0
-                log(f"  [{name}] reference {(k + 1) * chunk}/{args.spp_ref} spp, {el:.0f} s"
-                    f" (eta {el / (k + 1 - done) * (nchunks - k - 1):.0f} s)")
-        dt = t_prev + time.time() - t0
-        write_exr(ref_path, np.concatenate([s1 / nchunks, s2 / nchunks], -1), FRAME_CHANNELS)
-        info["times_s"]["reference.exr"] = round(dt, 2)
-        info["spp_ref"] = args.spp_ref
-        info["seeds"]["reference.exr"] = f"{mitsuba_seed('reference', chunk=0)} + k, k = 0..{nchunks - 1}"
-        info["reference_chunk_spp"] = chunk
-        with open(info_path, "w") as fh:
-            json.dump(info, fh, indent=1)
+    if not args.only_emission:
+        render_reference(name, sdir, info, info_path, args, log, get_scene)
 
     # --- G-buffer (surfaces only: the fog scene's G-buffer is the box without the fog cube)
     gd, _ = scene_dict(name, args.size, for_gbuffer=True)
@@ -741,6 +984,219 @@ def render_scene(name, args, log):
     return info
 
 
+# ---------------------------------------------------------------------------------------------
+# --stock: Mitsuba's stock integrators only, files as Mitsuba's film writes them
+
+STOCK_GBUFFER_AOVS = "nn:sh_normal,dd:depth,alb:albedo,pp:position"
+
+
+def stock_frame_integrator(inner):
+    """moment(aov(img = the scene's integrator, emission = the same with max_depth = 1)): the
+    emission integrator gets the same camera ray, and the sampler as img left it."""
+    return {"type": "moment", "nested": {"type": "aov", "aovs": "", "img": inner,
+                                         "emission": {**inner, "max_depth": 1}}}
+
+
+def stock_gbuffer_integrator(inner, aovs=STOCK_GBUFFER_AOVS):
+    return {"type": "aov", "aovs": aovs, "emission": {**inner, "max_depth": 1}}
+
+
+def write_film(bm, path):
+    tmp = path[:-4] + ".tmp.exr"
+    bm.write(tmp)
+    os.replace(tmp, path)
+
+
+def stock_frame_checks(path, yref, conv):
+    """Checks of a stock frame: non-finite values (any channel), M2 >= M1^2 (nested.img), mean Y
+    vs the reference, and (for information: in a medium the emission integrator draws its own
+    free-flight distance) per-pixel e <= L and m2_e <= m2."""
+    ch = read_exr(path)
+    g = lambda pre: np.stack([ch[pre + c] for c in "RGB"], -1).astype(np.float64)  # noqa: E731
+    L, m2 = g("nested.img."), g("m2_nested.img.")
+    e, me = g("nested.emission."), g("m2_nested.emission.")
+    out = check_moments(L, m2)
+    out["nonfinite_values_any_channel"] = int(sum((~np.isfinite(v)).sum() for v in ch.values()))
+    out["rgb_equals_nested_img"] = bool(all(np.array_equal(ch[c], ch["nested.img." + c])
+                                            for c in "RGB"))
+    tol = 1e-5
+    out["emission"] = {
+        "negative_pixels": int(((e < 0) | (me < 0)).any(-1).sum()),
+        "emitting_pixels": int((e > 0).any(-1).sum()),
+        "emission_gt_rgb_pixels": int((e > L * (1 + tol) + 1e-7).any(-1).sum()),
+        "m2emission_gt_m2_pixels": int((me > m2 * (1 + tol) + 1e-7).any(-1).sum()),
+        "mean_luminance_rel_diff_vs_gbuffer": (float(lum(e).mean() / lum(conv).mean() - 1.0)
+                                               if conv is not None and lum(conv).mean() > 0
+                                               else None),
+        "emitting_where_converged_is_0_pixels": (int(((e > 0) & (conv <= 0)).any(-1).sum())
+                                                 if conv is not None else None)}
+    if yref is not None:
+        out["mean_luminance_rel_diff"] = float(lum(L).mean() / yref - 1.0)
+    return out
+
+
+def render_scene_stock(name, args, log):
+    """--stock: frames and G-buffer from Mitsuba's stock integrators, written as its film writes
+    them; the reference is the exact layout's (linked from --reference-from, or rendered)."""
+    import shutil
+    sdir = os.path.join(args.out, name)
+    os.makedirs(sdir, exist_ok=True)
+    info_path = os.path.join(sdir, "info.json")
+    info = {}
+    if os.path.exists(info_path):
+        with open(info_path) as fh:
+            info = json.load(fh)
+    sd, inner = scene_dict(name, args.size)
+    fi = stock_frame_integrator(inner)
+    info.update({"scene": name, "size": args.size, "variant": mi.variant(),
+                 "mitsuba_version": mi.__version__,
+                 "layout": "stock: Mitsuba's stock integrators, files as its film writes them",
+                 "integrator": moment_integrator(inner), "frame_integrator": fi})
+    info.setdefault("times_s", {})
+    info.setdefault("seeds", {})
+
+    def need(fname):
+        return args.force or not os.path.exists(os.path.join(sdir, fname))
+
+    scenes = {}
+
+    def get_scene(kind="frame"):
+        if kind not in scenes:
+            t = time.time()
+            integ = fi if kind == "frame" else moment_integrator(inner)
+            scenes[kind] = mi.load_dict({**sd, "integrator": integ})
+            log(f"  [{name}] scene loaded in {time.time() - t:.1f} s")
+        return scenes[kind]
+
+    # --- frames
+    frames = []
+    for n, s in frame_list(args.extra_seeds_all_n):
+        fname = f"frame_n{n}_s{s}.exr"
+        frames.append(fname)
+        if not need(fname):
+            continue
+        seed = mitsuba_seed("frame", n, s)
+        t = time.time()
+        sc = get_scene()
+        mi.render(sc, spp=n, seed=seed)
+        bm = sc.sensors()[0].film().bitmap()
+        dt = time.time() - t
+        write_film(bm, os.path.join(sdir, fname))
+        info["frame_channels"] = [f.name for f in bm.struct_()]
+        info["times_s"][fname] = round(dt, 2)
+        info["seeds"][fname] = seed
+        log(f"  [{name}] {fname}: {n} spp, seed {seed}, {dt:.1f} s (stock)")
+
+    # --- reference: the exact layout's (hard link, else copy), or rendered as there
+    ref_path = os.path.join(sdir, "reference.exr")
+    src = os.path.join(args.reference_from, name, "reference.exr") if args.reference_from else None
+    if src and os.path.exists(src):
+        same = os.path.exists(ref_path) and os.path.samefile(src, ref_path)
+        if not same:
+            if os.path.exists(ref_path):
+                os.remove(ref_path)
+            try:
+                os.link(src, ref_path)
+                how = "hard link"
+            except OSError:
+                shutil.copy2(src, ref_path)
+                how = "copy"
+        else:
+            how = "hard link"
+        src_info = os.path.join(args.reference_from, name, "info.json")
+        if os.path.exists(src_info):
+            with open(src_info) as fh:
+                si = json.load(fh)
+            for k in ("spp_ref", "reference_chunk_spp"):
+                if k in si:
+                    info[k] = si[k]
+            if "reference.exr" in si.get("seeds", {}):
+                info["seeds"]["reference.exr"] = si["seeds"]["reference.exr"]
+        info["reference_from"] = {"path": os.path.abspath(src), "how": how}
+        log(f"  [{name}] reference.exr: {how} of {src}")
+    else:
+        if src:
+            log(f"  [{name}] {src} missing: rendering the reference")
+        info.pop("reference_from", None)
+        render_reference(name, sdir, info, info_path, args,
+                         log, lambda: get_scene("reference"))
+
+    # --- G-buffer: aov(AOVs + emission = the scene's integrator at max_depth 1), one render at
+    # --spp-emission spp. Where the G-buffer's scene differs (fog: without the fog cube), the
+    # emission channels (and R,G,B, which the aov integrator copies from its first nested
+    # integrator) come from a second render of aov(emission) on the scene itself.
+    gpath = os.path.join(sdir, "gbuffer.exr")
+    if need("gbuffer.exr"):
+        gd, _ = scene_dict(name, args.size, for_gbuffer=True)
+        gi = stock_gbuffer_integrator(inner)
+        gscene = mi.load_dict({**gd, "integrator": gi})
+        t = time.time()
+        seed = mitsuba_seed("gbuffer")
+        mi.render(gscene, spp=args.spp_emission, seed=seed)
+        bm, names, a = film_channels(gscene)
+        info["seeds"]["gbuffer.exr"] = seed
+        info["gbuffer_integrator"] = gi
+        if name == "fog":
+            # the same integrator on the fog scene (aov with aovs = "" and a single nested
+            # integrator fails in Mitsuba 3.9.1: "jit_var_div(...): operands have incompatible
+            # sizes"); only its R,G,B and emission.* channels are kept
+            ei = gi
+            escene = mi.load_dict({**sd, "integrator": ei})
+            seed2 = mitsuba_seed("gbuffer_emission")
+            mi.render(escene, spp=args.spp_emission, seed=seed2)
+            _, names_f, a_f = film_channels(escene)
+            names2 = [c for c in names_f if c in ("R", "G", "B") or c.startswith("emission.")]
+            a = a.copy()
+            for c in names2:
+                a[..., names.index(c)] = a_f[..., names_f.index(c)]
+            bm = mi.Bitmap(np.ascontiguousarray(a, dtype=np.float32),
+                           pixel_format=mi.Bitmap.PixelFormat.MultiChannel,
+                           channel_names=list(names))
+            info["seeds"]["gbuffer.exr:emission"] = seed2
+            info["gbuffer_emission_integrator"] = ei
+            info["gbuffer_merge"] = (f"AOVs from the scene without the fog cube, {names2} from "
+                                     "a second render on the fog scene")
+        dt = time.time() - t
+        write_film(bm, gpath)
+        info["gbuffer_channels"] = names
+        info["spp_gbuffer"] = args.spp_emission
+        info["times_s"]["gbuffer.exr"] = round(dt, 2)
+        log(f"  [{name}] gbuffer: {args.spp_emission} spp, {dt:.1f} s (stock)")
+
+    # --- checks
+    frames += [f for f in extra_frame_names()
+               if f not in frames and os.path.exists(os.path.join(sdir, f))]
+    checks = {"files": {}}
+    g = read_exr(gpath)
+    conv = (np.stack([g["emission." + c] for c in "RGB"], -1).astype(np.float64)
+            if all("emission." + c in g for c in "RGB") else None)
+    checks["files"]["gbuffer.exr"] = {
+        "nonfinite_pixels": int(sum((~np.isfinite(v)).sum() for v in g.values())),
+        "channels": sorted(g.keys())}
+    if conv is not None:
+        checks["files"]["gbuffer.exr"]["emission"] = {
+            "negative_pixels": int((conv < 0).any(-1).sum()),
+            "emitting_pixels": int((conv > 0).any(-1).sum()),
+            "mean_luminance": float(lum(conv).mean())}
+    yref = None
+    if os.path.exists(ref_path):
+        checks["files"]["reference.exr"] = check_moments(*load_moments(ref_path))
+        yref = float(lum(load_moments(ref_path)[0]).mean())
+        checks["reference_mean_luminance"] = yref
+    checks["frame_mean_luminance_rel_diff"] = {}
+    checks["emission_stock"] = {}
+    for f in frames:
+        c = stock_frame_checks(os.path.join(sdir, f), yref, conv)
+        checks["emission_stock"][f] = c.pop("emission")
+        if "mean_luminance_rel_diff" in c:
+            checks["frame_mean_luminance_rel_diff"][f] = c.pop("mean_luminance_rel_diff")
+        checks["files"][f] = c
+    info["checks"] = checks
+    with open(info_path, "w") as fh:
+        json.dump(info, fh, indent=1)
+    return info
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -751,7 +1207,8 @@ def main():
     ap.add_argument("--ref-chunk", type=int, default=32,
                     help="spp per reference render pass (default 32: the fastest of 8/16/32/64)")
     ap.add_argument("--spp-gbuffer", type=int, default=16, help="G-buffer spp (default 16)")
-    ap.add_argument("--out", default="/work/renders", help="output folder (default /work/renders)")
+    ap.add_argument("--out", default=None,
+                    help="output folder (default /work/renders; with --stock /work/renders_stock)")
     ap.add_argument("--variant", default="llvm_ad_rgb",
                     help="Mitsuba variant (default llvm_ad_rgb; scalar_rgb is ~10x slower)")
     ap.add_argument("--force", action="store_true", help="re-render existing outputs")
@@ -771,9 +1228,22 @@ def main():
     ap.add_argument("--extra-seeds-all-n", action="store_true",
                     help="also render seeds 1..3 at N = 1, 16 and 64 (default: seeds 1..3 at N = 4 "
                          "only)")
+    ap.add_argument("--stock", action="store_true",
+                    help="Mitsuba's stock integrators only: frames from moment(aov(img, emission)), "
+                         "the G-buffer from aov(AOVs, emission) at --spp-emission spp, written as "
+                         "the film writes them (see README.md)")
+    ap.add_argument("--reference-from", default=None, metavar="DIR",
+                    help="with --stock: hard-link (else copy) DIR/<scene>/reference.exr (e.g. "
+                         "/work/renders) instead of rendering it; rendered where it is missing")
     args = ap.parse_args()
     if args.only_emission and not args.emission:
         raise SystemExit("--only-emission and --no-emission exclude each other")
+    if args.stock and (args.only_emission or not args.emission):
+        raise SystemExit("--stock excludes --only-emission and --no-emission")
+    if args.reference_from and not args.stock:
+        raise SystemExit("--reference-from needs --stock")
+    if args.out is None:
+        args.out = "/work/renders_stock" if args.stock else "/work/renders"
 
     try:
         mi.set_variant(args.variant)
@@ -792,7 +1262,7 @@ def main():
     summary = {}
     for name in [s.strip() for s in args.scenes.split(",") if s.strip()]:
         t = time.time()
-        info = render_scene(name, args, log)
+        info = (render_scene_stock if args.stock else render_scene)(name, args, log)
         summary[name] = info
         log(f"[{name}] done in {time.time() - t:.1f} s")
 
@@ -825,6 +1295,16 @@ def main():
             + ", ".join(f"{k} {v}" for k, v in bad.items())
             + (f"; z of the frames' mean G emission vs the G-buffer's: "
                f"{min(zs):+.2f} .. {max(zs):+.2f}" if zs else ""))
+    for name, info in summary.items():
+        em = info["checks"].get("emission_stock")
+        if not em:
+            continue
+        bad = {k: sum(v[k] for v in em.values()) for k in (
+            "negative_pixels", "emission_gt_rgb_pixels", "m2emission_gt_m2_pixels")}
+        nonfin = sum(info["checks"]["files"][f]["nonfinite_values_any_channel"] for f in em)
+        log(f"{name} (stock): over {len(em)} frames: non-finite values {nonfin}, "
+            + ", ".join(f"{k} {v}" for k, v in bad.items())
+            + " (e > L is expected in a medium: an independent free-flight estimate)")
     for name, info in summary.items():
         d = info["checks"].get("frame_mean_luminance_rel_diff")
         if d is None:
