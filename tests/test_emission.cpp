@@ -337,6 +337,19 @@ StockScene render_stock_scene(std::uint64_t seed) {
     return s;
 }
 
+// The stock scene's frame with the given emission images and the converged emission.
+HostFrame stock_frame(const StockScene& s, const ImageF& emission, const ImageF& emission_m2) {
+    HostFrame f;
+    f.mean = &s.mean;
+    f.second_moment = &s.m2;
+    f.normal_depth = &s.normal_depth;
+    f.spp = static_cast<float>(kSpp);
+    f.emission = &emission;
+    f.emission_second_moment = &emission_m2;
+    f.converged_emission = &s.converged;
+    return f;
+}
+
 double remap_variance_on_emitter(const HostResult& r) {
     double sum = 0.0;
     int count = 0;
@@ -351,14 +364,7 @@ double remap_variance_on_emitter(const HostResult& r) {
 TEST_F(Emission, SquaredOnlyRestoresTheCrossTerm) {
     const StockScene s = render_stock_scene(31);
     Reconstructor rec(ctx, kSize, kSize);
-    HostFrame f;
-    f.mean = &s.mean;
-    f.second_moment = &s.m2;
-    f.normal_depth = &s.normal_depth;
-    f.spp = static_cast<float>(kSpp);
-    f.emission = &s.e_own;
-    f.converged_emission = &s.converged;
-    f.emission_second_moment = &s.m2_exact;
+    HostFrame f = stock_frame(s, s.e_own, s.m2_exact);
     const HostResult exact = rec.run(f, Settings{});
     f.emission_second_moment = &s.m2_squared;
     const HostResult naive = rec.run(f, Settings{});
@@ -380,14 +386,7 @@ TEST_F(Emission, SquaredOnlyRestoresTheCrossTerm) {
 TEST_F(Emission, IndependentEstimateKeepsTheEnergy) {
     const StockScene s = render_stock_scene(37);
     Reconstructor rec(ctx, kSize, kSize);
-    HostFrame f;
-    f.mean = &s.mean;
-    f.second_moment = &s.m2;
-    f.normal_depth = &s.normal_depth;
-    f.spp = static_cast<float>(kSpp);
-    f.emission = &s.e_independent;
-    f.emission_second_moment = &s.m2_independent;
-    f.converged_emission = &s.converged;
+    const HostFrame f = stock_frame(s, s.e_independent, s.m2_independent);
     auto total = [](const ImageF& img) {
         double t = 0.0;
         for (int y = 0; y < kSize; ++y)

@@ -369,24 +369,28 @@ void Reconstructor::record(VkCommandBuffer cmd, const Inputs& in, const Outputs&
     };
     auto dispatch = [&](VkPipeline pipeline, VkDescriptorSet set) { dispatch_grid(pipeline, set, gx, gy); };
 
-    // The emission balance runs on the block grid (shaders/emission_balance.comp): P e_conv, K^T at
-    // steps 2^(L-1) ... 1, the ratio, K at steps 1 ... 2^(L-1). 2L + 2 dispatches, starting on the
-    // descriptor variant that leaves the result in the block image the remap's variant reads.
-    if (balance_levels > 0) {
-        int variant = plan.dispatched_levels % 2;
+    // A balance's cascade on the block grid (shaders/emission_balance.comp): P base, K^T at steps
+    // 2^(L-1) ... 1, the ratio, K at steps 1 ... 2^(L-1): 2L + 2 dispatches from descriptor variant
+    // `variant`, which is left at the variant that reads the result.
+    auto balance_cascade = [&](int levels, int& variant) {
         const std::uint32_t bx = (s.balance[0].width + kGroup - 1) / kGroup;
         const std::uint32_t by = (s.balance[0].height + kGroup - 1) / kGroup;
-        auto balance = [&](int stage, int step) {
-            p.balance_stage = stage;
+        auto stage = [&](int which, int step) {
+            p.balance_stage = which;
             p.step_px = step;
             dispatch_grid(s.pipes.emission_balance, sets.sets[variant], bx, by);
             variant = 1 - variant;
         };
-        balance(BNR_BALANCE_DOWNSAMPLE, 0);
-        for (int i = 0; i < balance_levels; ++i) balance(BNR_BALANCE_SPREAD_CONVERGED, 1 << (balance_levels - 1 - i));
-        balance(BNR_BALANCE_RATIO, 0);
-        for (int i = 0; i < balance_levels; ++i) balance(BNR_BALANCE_SPREAD_RATIO, 1 << i);
+        stage(BNR_BALANCE_DOWNSAMPLE, 0);
+        for (int i = 0; i < levels; ++i) stage(BNR_BALANCE_SPREAD_CONVERGED, 1 << (levels - 1 - i));
+        stage(BNR_BALANCE_RATIO, 0);
+        for (int i = 0; i < levels; ++i) stage(BNR_BALANCE_SPREAD_RATIO, 1 << i);
         p.balance_stage = 0;
+    };
+    // The emission balance, starting on the variant that leaves its gains where the remap reads.
+    if (balance_levels > 0) {
+        int variant = plan.dispatched_levels % 2;
+        balance_cascade(balance_levels, variant);
     }
     p.level = 0;
     p.step_px = 0;
@@ -414,18 +418,7 @@ void Reconstructor::record(VkCommandBuffer cmd, const Inputs& in, const Outputs&
     // emission balance, then the colour corrected at full resolution.
     if (noise_levels > 0) {
         int variant = 0;
-        const std::uint32_t bx = (s.balance[0].width + kGroup - 1) / kGroup;
-        const std::uint32_t by = (s.balance[0].height + kGroup - 1) / kGroup;
-        auto balance = [&](int stage, int step) {
-            p.balance_stage = stage;
-            p.step_px = step;
-            dispatch_grid(s.pipes.emission_balance, sets.sets[variant], bx, by);
-            variant = 1 - variant;
-        };
-        balance(BNR_BALANCE_DOWNSAMPLE, 0);
-        for (int i = 0; i < noise_levels; ++i) balance(BNR_BALANCE_SPREAD_CONVERGED, 1 << (noise_levels - 1 - i));
-        balance(BNR_BALANCE_RATIO, 0);
-        for (int i = 0; i < noise_levels; ++i) balance(BNR_BALANCE_SPREAD_RATIO, 1 << i);
+        balance_cascade(noise_levels, variant);
         p.balance_stage = BNR_BALANCE_APPLY_NOISE;
         p.step_px = 0;
         dispatch(s.pipes.emission_balance, sets.sets[variant]);
