@@ -73,9 +73,11 @@ void check_match(const ImageF& a, const std::string& pa, const ImageF& b, const 
 }
 
 // The ratios image / input; "energy" is the signed relative change of the mean luminance,
-// mean_luminance(image) / mean_luminance(input) - 1, not a ratio.
+// mean_luminance(image) / mean_luminance(input) - 1, not a ratio; "energy_vs_ref_excess" how much
+// farther the image's mean luminance is from the reference's than the input's, over the reference's
+// (the quality bar: <= 0.003).
 std::string ratio_json(const analysis::ErrorMetrics& a, const analysis::ErrorMetrics& b, const analysis::ImageStats& sa,
-                       const analysis::ImageStats& sb) {
+                       const analysis::ImageStats& sb, const analysis::ImageStats& sr) {
     std::ostringstream s;
     s << "{\"mse\": " << json_number(ratio(a.mse, b.mse)) << ", \"pmse_s1\": " << json_number(ratio(a.pmse_s1, b.pmse_s1))
       << ", \"pmse_s1_48\": " << json_number(ratio(a.pmse_s1_48, b.pmse_s1_48))
@@ -83,7 +85,11 @@ std::string ratio_json(const analysis::ErrorMetrics& a, const analysis::ErrorMet
       << ", \"lf_010\": " << json_number(ratio(a.lf_010, b.lf_010))
       << ", \"lf_025\": " << json_number(ratio(a.lf_025, b.lf_025))
       << ", \"hf_lf_db\": " << json_number(a.hf_lf_db - b.hf_lf_db)
-      << ", \"energy\": " << json_number(ratio(sa.mean_luminance, sb.mean_luminance) - 1.0) << "}";
+      << ", \"energy\": " << json_number(ratio(sa.mean_luminance, sb.mean_luminance) - 1.0)
+      << ", \"energy_vs_ref_excess\": "
+      << json_number(ratio(std::abs(sa.mean_luminance - sr.mean_luminance) - std::abs(sb.mean_luminance - sr.mean_luminance),
+                           sr.mean_luminance))
+      << "}";
     return s.str();
 }
 
@@ -291,7 +297,7 @@ void run(const Options& o) {
             rows.back().pmse_ratio = ratio(mi.pmse_s1, mc.pmse_s1);
             const analysis::ImageStats sc = analysis::image_stats(input, region);
             js << ",\n    \"input\": " << metrics_with_wlf(mc, sc, wlf_input, have_wlf) << ",\n    \"ratio\": ";
-            std::string r = ratio_json(mi, mc, si, sc);
+            std::string r = ratio_json(mi, mc, si, sc, analysis::image_stats(reference, region));
             if (have_wlf) {
                 r.pop_back();
                 r += ", \"wlf\": " + json_number(ratio(wlf_image, wlf_input)) + "}";
