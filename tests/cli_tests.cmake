@@ -149,7 +149,7 @@ set_tests_properties(cli.make_analyze_emitters PROPERTIES
 bnr_cli_test(analyze_outside_emitters RC 0 REQUIRES cli_analyze_emitters
   ARGS analyze --image ${BNR_CLI_EMIT}/image.exr --reference ${BNR_CLI_EMIT}/reference.exr
        --input ${BNR_CLI_EMIT}/input.exr --gbuffer ${BNR_CLI_EMIT}/gbuffer.exr
-  REGEX "\"all\": {\n    \"image\": {\"mse\": 0.6091601[0-9]*, [^}]*\"pixels\": 256, \"mean_luminance\": 1.640373[0-9]*, \"negative_fraction\": 0.015625}.*\"input\": {[^}]*\"mean_luminance\": 1.25, \"negative_fraction\": 0}.*\"energy\": 0.3122987[0-9]*}.*\"flat\".*\"outside_emitters\": {\n    \"image\": {\"mse\": 0.2468259[0-9]*, [^}]*\"pixels\": 231, \"mean_luminance\": 1.494477[0-9]*, \"negative_fraction\": 0.01298701[0-9]*}.*\"energy\": 0.1955823[0-9]*}")
+  REGEX "\"all\": {\n    \"image\": {\"mse\": 0.6091601[0-9]*, [^}]*\"pixels\": 256, \"mean_luminance\": 1.640373[0-9]*, \"negative_fraction\": 0.015625}.*\"input\": {[^}]*\"mean_luminance\": 1.25, \"negative_fraction\": 0}.*\"energy\": 0.3122987[0-9]*, \"energy_vs_ref_excess\": -?[0-9][0-9.e+-]*}.*\"flat\".*\"outside_emitters\": {\n    \"image\": {\"mse\": 0.2468259[0-9]*, [^}]*\"pixels\": 231, \"mean_luminance\": 1.494477[0-9]*, \"negative_fraction\": 0.01298701[0-9]*}.*\"energy\": 0.1955823[0-9]*, \"energy_vs_ref_excess\": -?[0-9][0-9.e+-]*}")
 bnr_cli_test(analyze_outside_emitters_radius RC 0 REQUIRES cli_analyze_emitters
   ARGS analyze --image ${BNR_CLI_EMIT}/image.exr --reference ${BNR_CLI_EMIT}/reference.exr
        --gbuffer ${BNR_CLI_EMIT}/gbuffer.exr --emitter-radius 0
@@ -158,7 +158,7 @@ bnr_cli_test(analyze_outside_emitters_radius RC 0 REQUIRES cli_analyze_emitters
 bnr_cli_test(analyze_outside_emitters_seeds RC 0 REQUIRES cli_analyze_emitters
   ARGS analyze --image ${BNR_CLI_EMIT}/image.exr --image ${BNR_CLI_EMIT}/input.exr
        --reference ${BNR_CLI_EMIT}/reference.exr --input ${BNR_CLI_EMIT}/input.exr
-  REGEX "\"all\": {\n    \"image\": {[^}]*\"mean_luminance\": 1.445186[0-9]*, \"negative_fraction\": 0.0078125}.*\"energy\": 0.1561493[0-9]*}")
+  REGEX "\"all\": {\n    \"image\": {[^}]*\"mean_luminance\": 1.445186[0-9]*, \"negative_fraction\": 0.0078125}.*\"energy\": 0.1561493[0-9]*, \"energy_vs_ref_excess\": -?[0-9][0-9.e+-]*}")
 bnr_cli_test(analyze_emission_without_normal_depth RC 0 REQUIRES cli_analyze_emitters
   ARGS analyze --image ${BNR_CLI_EMIT}/image.exr --reference ${BNR_CLI_EMIT}/reference.exr
        --gbuffer ${BNR_CLI_EMIT}/gbuffer_emission_only.exr
