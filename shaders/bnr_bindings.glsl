@@ -33,11 +33,11 @@ layout(push_constant) uniform Params {
     int balance_stage;      // emission_balance.comp: BNR_BALANCE_* of bnr_math.h
     int emission_semantics; // BNR_EMISSION_* of bnr_math.h
     float risk_tolerance;   // Settings::risk_tolerance
-    int reserved4;
-    int reserved0;
+    int reserved0;          // unused: the block stays 128 bytes, the guaranteed push-constant size
     int reserved1;
     int reserved2;
     int reserved3;
+    int reserved4;
 } params;
 
 const int FLAG_SPP_IMAGE = 1;            // a per-pixel N image is given
