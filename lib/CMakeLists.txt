@@ -7,6 +7,7 @@ add_library(bnr STATIC
   src/error.cpp
   src/gpu_resources.cpp
   src/mask.cpp
+  src/pass_timer.cpp
   src/pipelines.cpp
   src/reconstructor.cpp
   src/reference.cpp

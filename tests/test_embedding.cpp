@@ -9,6 +9,7 @@
 
 #include <vulkan/vulkan.h>
 
+#include "bnr/pass_plan.hpp"
 #include "bnr/reconstructor.hpp"
 #include "bnr/reference.hpp"
 
@@ -151,6 +152,8 @@ TEST(Embedding, HostCommandBufferIsCleanUnderSynchronizationValidation) {
         auto ctx = bnr::Context::borrow(ext);
         EXPECT_FALSE(ctx->owns_device());
         bnr::Reconstructor rec(ctx, w, hgt);
+        rec.set_pass_timing(true);  // timestamps in the host's command buffer must be clean too
+        EXPECT_FALSE(rec.pass_timings().available);
 
         HostImage mean = make_image(h, w, hgt), m2 = make_image(h, w, hgt), nd = make_image(h, w, hgt),
                   out = make_image(h, w, hgt);
@@ -226,6 +229,16 @@ TEST(Embedding, HostCommandBufferIsCleanUnderSynchronizationValidation) {
         si.pCommandBuffers = &cmd;
         VK_OK(vkQueueSubmit(h.queue, 1, &si, VK_NULL_HANDLE));
         VK_OK(vkQueueWaitIdle(h.queue));
+
+        // The timings are those of the last record(): its passes only, no upload or download.
+        const bnr::PassTimings timings = rec.pass_timings();
+        ASSERT_TRUE(timings.available);
+        ASSERT_FALSE(timings.passes.empty());
+        EXPECT_EQ(timings.passes.front().name, "prepare");
+        const bnr::PassPlan plan = bnr::plan_passes(settings, in.spp);
+        EXPECT_EQ(timings.passes.size(), 1 + 3 * static_cast<std::size_t>(plan.dispatched_levels) + 2);  // + remap, noise balance
+        EXPECT_EQ(timings.passes.back().name, "noise balance");
+        for (const bnr::PassTime& p : timings.passes) EXPECT_GE(p.ms, 0.0) << p.name;
 
         // Against the CPU reference on the same constant inputs.
         bnr::ImageF hm(w, hgt, 4), hm2(w, hgt, 4), hnd(w, hgt, 4);

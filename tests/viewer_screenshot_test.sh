@@ -14,7 +14,10 @@ run_viewer() {
   xvfb-run -a -s '-screen 0 1280x720x24' "$viewer" --validation --window 320x160 --hide-ui --exit "$@"
 }
 common=(--scene cornell --size 128 --frames 16 --sigma0 10)
-run_viewer "${common[@]}" --view split:mc,ours --screenshot "$out/mc_ours.png" --export-exr "$out/live_ours.exr"
+run_viewer "${common[@]}" --view split:mc,ours --screenshot "$out/mc_ours.png" --export-exr "$out/live_ours.exr" | tee "$out/log.txt"
+# The per-pass GPU times of the last reconstruction are printed (and shown in the overlay).
+grep -Eq '^bnr passes \(GPU ms\): prepare [0-9.]+; level 0 trial [0-9.]+;.* remap [0-9.]+;' "$out/log.txt" ||
+  { echo "FAIL: the viewer did not print each pass's GPU time"; exit 1; }
 run_viewer "${common[@]}" --view split:mc,mc --screenshot "$out/mc_mc.png"
 run_viewer "${common[@]}" --view split:ours,ours --screenshot "$out/ours_ours.png"
 "$tool" check-split "$out/mc_ours.png" "$out/mc_mc.png" "$out/ours_ours.png"

@@ -259,6 +259,12 @@ void Engine::run_batch(std::unique_lock<std::mutex>& lock) {
     if (reconstructed) {
         ++stats.reconstructions;
         stats.passes = recon_->passes();
+        const bnr::PassTimings passes = recon_->pass_timings();
+        stats.pass_times = passes.available ? passes.passes : std::vector<bnr::PassTime>{};
+        if (passes.available) {
+            stats.passes = 0;
+            for (const bnr::PassTime& p : passes.passes) stats.passes += p.dispatches;
+        }
     }
     stats.error = error;
     if (out) {

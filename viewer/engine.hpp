@@ -51,6 +51,7 @@ struct EngineStats {
     double batch_ms = 0;              // wall clock of the last batch
     int traced_frames = 0;            // samples per pixel traced in the last batch
     int passes = 0;                   // bnr dispatches in the last reconstruction
+    std::vector<bnr::PassTime> pass_times;  // GPU time of each of its passes (empty without timestamps)
     unsigned long long reconstructions = 0, batches = 0;
     std::string error;                // the last failure (settings, mask, file), empty if none
 };

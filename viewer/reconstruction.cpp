@@ -40,6 +40,11 @@ void Reconstruction::configure(std::uint32_t width, std::uint32_t height, const 
     }
     reconstructor_.reset();
     reconstructor_ = std::make_unique<bnr::Reconstructor>(context_, width, height, mask.builtin() ? bnr::Mask::builtin() : *generated);
+    try {
+        reconstructor_->set_pass_timing(true);  // the overlay shows each pass's GPU time
+    } catch (const bnr::Error&) {
+        // no timestamps on this queue: only the total (the engine's own timer) is shown
+    }
     mask_ = mask;
     if (width != width_ || height != height_ || !color_.image) {
         release_images();

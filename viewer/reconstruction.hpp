@@ -41,7 +41,10 @@ public:
                 bool emission);
     std::uint64_t version() const { return version_; }  // number of reconstructions recorded
     bool valid() const { return version_ > 0; }
-    int passes() const { return passes_; }  // dispatches in the last reconstruction (1 + L + 1)
+    int passes() const { return passes_; }  // dispatches in the last reconstruction
+    // The GPU time of each pass of the last reconstruction, once it has executed (empty where the
+    // device has no timestamps).
+    bnr::PassTimings pass_timings() const { return reconstructor_ ? reconstructor_->pass_timings() : bnr::PassTimings{}; }
 
     const bnr::pt::GpuImage& color() const { return color_; }
     const bnr::pt::GpuImage& mean() const { return mean_; }

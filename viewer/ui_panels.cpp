@@ -232,6 +232,19 @@ void draw_overlay(const UiState& ui, const std::string& description, const UiTim
                 t.frame_ms, t.upload_ms, t.composite_ms);
     ImGui::Text("engine: %d spp in %.0f ms: trace %.1f ms, bnr %.1f ms (%d passes)", engine.traced_frames, engine.batch_ms,
                 engine.trace_ms, engine.bnr_ms, engine.passes);
+    if (!engine.pass_times.empty() && ImGui::TreeNode("bnr passes", "bnr passes (GPU ms)")) {
+        if (ImGui::BeginTable("passes", 2, ImGuiTableFlags_SizingFixedFit)) {
+            for (const bnr::PassTime& p : engine.pass_times) {
+                ImGui::TableNextRow();
+                ImGui::TableNextColumn();
+                ImGui::Text("%s", p.name.c_str());
+                ImGui::TableNextColumn();
+                ImGui::Text("%7.2f", p.ms);
+            }
+            ImGui::EndTable();
+        }
+        ImGui::TreePop();
+    }
     ImGui::Text("reconstructions: %llu", engine.reconstructions);
     if (!engine.error.empty()) ImGui::TextColored(ImVec4(1, 0.4f, 0.4f, 1), "%s", engine.error.c_str());
     if (validation) ImGui::Text("validation messages: %d", validation_messages);

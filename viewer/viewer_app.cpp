@@ -43,6 +43,14 @@ namespace {
 
 double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
+// One line with the GPU time of each of bnr's passes in the last reconstruction (if measured).
+void print_pass_times(const EngineStats& stats) {
+    if (stats.pass_times.empty()) return;
+    std::printf("bnr passes (GPU ms):");
+    for (const bnr::PassTime& p : stats.pass_times) std::printf(" %s %.2f;", p.name.c_str(), p.ms);
+    std::printf("\n");
+}
+
 void check_imgui_vk(VkResult r) {
     if (r != VK_SUCCESS) std::fprintf(stderr, "imgui vulkan backend: VkResult %d\n", static_cast<int>(r));
 }
@@ -442,6 +450,7 @@ void ViewerApp::Impl::finish_automation() {
         std::printf("exported: %s\n", opt.export_exr.c_str());
     }
     if (shown) std::printf("automation: %s, %s\n", shown->description.c_str(), ui.view.split ? "split" : view_name(ui.view.left));
+    print_pass_times(engine->stats());
     if (opt.exit_after) quit = true;
 }
 
@@ -584,6 +593,7 @@ void ViewerApp::Impl::frame() {
                     1000.0 * fps_frames / fps_accum_ms, fps_accum_ms / fps_frames, work, work > 0 ? 1000.0 / work : 0.0, draw,
                     shown ? shown->spp : 0.0f, engine_stats.traced_frames, engine_stats.batch_ms, engine_stats.trace_ms,
                     engine_stats.bnr_ms, engine_stats.reconstructions, engine->settled() ? ", idle" : "");
+        print_pass_times(engine_stats);
         std::fflush(stdout);
         fps_frames = 0;
         fps_accum_ms = 0;

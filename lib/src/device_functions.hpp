@@ -55,7 +55,12 @@
     X(vkCmdPushConstants)              \
     X(vkCmdDispatch)                   \
     X(vkCmdCopyBufferToImage)          \
-    X(vkCmdCopyImageToBuffer)
+    X(vkCmdCopyImageToBuffer)          \
+    X(vkCreateQueryPool)               \
+    X(vkDestroyQueryPool)              \
+    X(vkGetQueryPoolResults)           \
+    X(vkCmdResetQueryPool)             \
+    X(vkCmdWriteTimestamp)
 
 namespace bnr {
 

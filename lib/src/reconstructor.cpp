@@ -13,6 +13,7 @@
 #include "device_functions.hpp"
 #include "emission_inputs.hpp"
 #include "gpu_resources.hpp"
+#include "pass_timer.hpp"
 #include "bnr_math.h"
 #include "pipelines.hpp"
 
@@ -61,6 +62,9 @@ struct Reconstructor::State {
     std::vector<VkDescriptorPool> pools;
     std::uint32_t sets_left_in_pool = 0;
     std::map<ViewKey, DescriptorPair> descriptors;
+    PassTimer timer;
+    bool timing = false;
+    bool run_is_recording = false;  // run() has begun the timed frame (its upload is timed too)
 
     // Convenience path (run): device images for host data, staging, one command buffer.
     struct Convenience {
@@ -98,6 +102,7 @@ void Reconstructor::State::destroy() {
                           &dummy_rgba, &dummy_r32})
         destroy_image(c, *img);
     destroy_buffer(c, mask);
+    timer.destroy(c);
     destroy_pipelines(c, pipes);
 }
 
@@ -278,6 +283,8 @@ void Reconstructor::record(VkCommandBuffer cmd, const Inputs& in, const Outputs&
     const PassPlan plan = plan_passes(settings, per_pixel_spp ? in.spp_lower_bound : in.spp);
     DescriptorPair& sets = s.descriptor_pair(in, out);
     const DeviceFunctions& fn = s.fn();
+    const bool own_timing = s.timing && !s.run_is_recording;
+    if (own_timing) s.timer.begin(*s.ctx, cmd);
 
     // Host images -> GENERAL, after whatever the host did with them before.
     std::vector<VkImageMemoryBarrier> barriers;
@@ -359,6 +366,7 @@ void Reconstructor::record(VkCommandBuffer cmd, const Inputs& in, const Outputs&
     VkMemoryBarrier between{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
     between.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT;
     between.dstAccessMask = VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT;
+    const char* pass_name = "";  // what the next dispatches are timed as
     auto dispatch_grid = [&](VkPipeline pipeline, VkDescriptorSet set, std::uint32_t x, std::uint32_t y) {
         fn.vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline);
         fn.vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, s.pipes.layout, 0, 1, &set, 0, nullptr);
@@ -366,6 +374,7 @@ void Reconstructor::record(VkCommandBuffer cmd, const Inputs& in, const Outputs&
         fn.vkCmdDispatch(cmd, x, y, 1);
         fn.vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, 0, 1, &between,
                                 0, nullptr, 0, nullptr);
+        if (s.timing) s.timer.mark(*s.ctx, cmd, pass_name);
     };
     auto dispatch = [&](VkPipeline pipeline, VkDescriptorSet set) { dispatch_grid(pipeline, set, gx, gy); };
 
@@ -389,13 +398,23 @@ void Reconstructor::record(VkCommandBuffer cmd, const Inputs& in, const Outputs&
     };
     // The emission balance, starting on the variant that leaves its gains where the remap reads.
     if (balance_levels > 0) {
+        pass_name = "emission balance";
         int variant = plan.dispatched_levels % 2;
         balance_cascade(balance_levels, variant);
     }
     p.level = 0;
     p.step_px = 0;
+    pass_name = "prepare";
     dispatch(s.pipes.prepare, sets.sets[1]);  // variant 1 writes ping 0
+    static const char* const kLevelNames[16][3] = {
+#define BNR_LEVEL_NAMES(i) {"level " #i, "level " #i " trial", "level " #i " risk"}
+        BNR_LEVEL_NAMES(0),  BNR_LEVEL_NAMES(1),  BNR_LEVEL_NAMES(2),  BNR_LEVEL_NAMES(3),
+        BNR_LEVEL_NAMES(4),  BNR_LEVEL_NAMES(5),  BNR_LEVEL_NAMES(6),  BNR_LEVEL_NAMES(7),
+        BNR_LEVEL_NAMES(8),  BNR_LEVEL_NAMES(9),  BNR_LEVEL_NAMES(10), BNR_LEVEL_NAMES(11),
+        BNR_LEVEL_NAMES(12), BNR_LEVEL_NAMES(13), BNR_LEVEL_NAMES(14), BNR_LEVEL_NAMES(15)};
+#undef BNR_LEVEL_NAMES
     auto level_pass = [&](int level, bool trial) {
+        pass_name = kLevelNames[std::min(level, 15)][trial ? 1 : 0];
         p.level = level;
         p.step_px = 1 << level;
         p.flags = trial ? (p.flags | kFlagTrial) : (p.flags & ~kFlagTrial);
@@ -406,6 +425,7 @@ void Reconstructor::record(VkCommandBuffer cmd, const Inputs& in, const Outputs&
             // Every level checks itself: a trial run for its risk, the allowances that risk gives
             // (risk.comp), then the level again with them.
             level_pass(level, true);
+            pass_name = kLevelNames[std::min(level, 15)][2];
             dispatch(s.pipes.risk, sets.sets[0]);
         }
         level_pass(level, false);
@@ -413,10 +433,12 @@ void Reconstructor::record(VkCommandBuffer cmd, const Inputs& in, const Outputs&
     p.level = plan.dispatched_levels;
     p.step_px = 0;
     if (noise_levels > 0) p.flags |= kFlagNoiseBalance;
+    pass_name = "remap";
     dispatch(s.pipes.remap, sets.sets[plan.dispatched_levels % 2]);
     // The noise balance (emission_balance.comp on the remap's values): the same block stages as the
     // emission balance, then the colour corrected at full resolution.
     if (noise_levels > 0) {
+        pass_name = "noise balance";
         int variant = 0;
         balance_cascade(noise_levels, variant);
         p.balance_stage = BNR_BALANCE_APPLY_NOISE;
@@ -448,6 +470,20 @@ void Reconstructor::record(VkCommandBuffer cmd, const Inputs& in, const Outputs&
     done.dstAccessMask = VK_ACCESS_MEMORY_READ_BIT | VK_ACCESS_MEMORY_WRITE_BIT;
     fn.vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_ALL_COMMANDS_BIT, 0, 1, &done, 0,
                             nullptr, static_cast<std::uint32_t>(barriers.size()), barriers.data());
+    if (own_timing) s.timer.close();
+}
+
+void Reconstructor::set_pass_timing(bool enabled) {
+    State& s = *state_;
+    if (enabled) s.timer.create(*s.ctx);
+    s.timing = enabled;
+}
+
+bool Reconstructor::pass_timing() const { return state_->timing; }
+
+PassTimings Reconstructor::pass_timings() const {
+    const State& s = *state_;
+    return s.timing ? s.timer.read(*s.ctx) : PassTimings{};
 }
 
 void Reconstructor::State::prepare_convenience() {
@@ -559,6 +595,7 @@ HostResult Reconstructor::run(const HostFrame& frame, const Settings& settings) 
     begin.flags = VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT;
     check_vk(fn.vkBeginCommandBuffer(s.conv.cmd, &begin), "vkBeginCommandBuffer");
     VkCommandBuffer cmd = s.conv.cmd;
+    if (s.timing) s.timer.begin(*s.ctx, cmd);
 
     struct Upload {
         GpuImage* image;
@@ -600,6 +637,7 @@ HostResult Reconstructor::run(const HostFrame& frame, const Settings& settings) 
         region.imageExtent = {s.width, s.height, 1};
         fn.vkCmdCopyBufferToImage(cmd, s.conv.upload.buffer, u.image->image, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, 1, &region);
     }
+    if (s.timing) s.timer.mark(*s.ctx, cmd, "upload");
 
     auto ref = [](const GpuImage& img, VkImageLayout layout) { return ImageRef{img.image, img.view, img.format, layout}; };
     Inputs in;
@@ -626,7 +664,15 @@ HostResult Reconstructor::run(const HostFrame& frame, const Settings& settings) 
     out.variance = ref(s.conv.out_variance, VK_IMAGE_LAYOUT_UNDEFINED);
     out.debug = ref(s.conv.out_debug, VK_IMAGE_LAYOUT_UNDEFINED);
     out.final_layout = VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL;
-    record(cmd, in, out, settings);
+    struct RunRecording {  // record() times its passes into the frame run() began
+        State& s;
+        explicit RunRecording(State& st) : s(st) { s.run_is_recording = true; }
+        ~RunRecording() { s.run_is_recording = false; }
+    };
+    {
+        RunRecording recording(s);
+        record(cmd, in, out, settings);
+    }
 
     const GpuImage* results[4] = {&s.conv.color, &s.conv.out_mean, &s.conv.out_variance, &s.conv.out_debug};
     for (int i = 0; i < 4; ++i) {
@@ -640,6 +686,10 @@ HostResult Reconstructor::run(const HostFrame& frame, const Settings& settings) 
     to_host.srcAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT;
     to_host.dstAccessMask = VK_ACCESS_HOST_READ_BIT;
     fn.vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_HOST_BIT, 0, 1, &to_host, 0, nullptr, 0, nullptr);
+    if (s.timing) {
+        s.timer.mark(*s.ctx, cmd, "download");
+        s.timer.close();
+    }
     check_vk(fn.vkEndCommandBuffer(cmd), "vkEndCommandBuffer");
 
     VkSubmitInfo si{VK_STRUCTURE_TYPE_SUBMIT_INFO};

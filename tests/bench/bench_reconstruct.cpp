@@ -1,120 +1,308 @@
-// Benchmark (not a test): one reconstruction of a synthetic frame, median of several runs.
-//   bnr_bench_reconstruct [width height [spp...]]     default 1920 1080, N = 1 4 16 64
-// Reports the median wall time of Reconstructor::run (upload + all passes + download) and of the
-// upload/download alone (a run with sigma0 = 0: one identity level), so the passes' share shows,
-// and the run without the third level image (Shared channels + Pooled variance, which read none).
-// Then, at the first N, the cost of the emission balance: the same frame with emission inputs (a
-// visible light), emission_balance_levels 5 (the default) against 0. Its passes do not depend on N
-// or on the content.
+// Benchmark (not a test): the GPU time of every pass of a reconstruction, its wall time, and two
+// yardsticks measured in the same run (docs/benchmarks.md).
+//   bnr_bench_reconstruct [--sizes 256x256,1920x1080,2560x1440] [--spp 1,4,16,64] [--runs 10]
+//                         [--inputs plain,full] [--variants] [--json FILE]
+// For each size, N and input set (plain: M1, M2, normal+depth; full: also world positions and the
+// directly visible emission, its second moment and a converged emission), after one warm-up run it
+// takes the median over `runs` runs of Reconstructor::run: its wall time, and the GPU time of each
+// pass from timestamp queries (Reconstructor::set_pass_timing). The yardsticks, per size:
+//   floor        a host copy (memcpy) of four RGBA32F images of that size: M1, M2, normal+depth in,
+//                the result out (133 MB at 1920x1080);
+//   trivial pass one compute pass on the same device that reads M1, M2 and normal+depth once and
+//                writes one image (trivial_pass.comp), GPU time.
+// --variants adds, per configuration, the passes with scale selection Fixed and without the noise
+// balance. Everything is printed as a markdown table; --json writes all medians.
 #include <algorithm>
-#include <cmath>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
+#include <ctime>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <string>
 #include <vector>
 
 #include "bnr/bnr.hpp"
 #include "bnr/synthetic/scene.hpp"
+#include "trivial_pass.hpp"
 
 namespace {
 
-double median_ms(bnr::Reconstructor& rec, const bnr::HostFrame& f, const bnr::Settings& s, int runs) {
-    std::vector<double> t;
-    rec.run(f, s);  // warm-up: pipelines are compiled at their first dispatch
-    for (int i = 0; i < runs; ++i) {
-        auto t0 = std::chrono::steady_clock::now();
-        rec.run(f, s);
-        t.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+struct Options {
+    std::vector<std::pair<int, int>> sizes{{256, 256}, {1920, 1080}, {2560, 1440}};
+    std::vector<int> spps{1, 4, 16, 64};
+    std::vector<std::string> inputs{"plain", "full"};
+    int runs = 10;
+    bool variants = false;
+    std::string json;
+};
+
+std::vector<std::string> split(const std::string& s) {
+    std::vector<std::string> out;
+    std::stringstream ss(s);
+    for (std::string item; std::getline(ss, item, ',');)
+        if (!item.empty()) out.push_back(item);
+    return out;
+}
+
+[[noreturn]] void usage(const std::string& problem) {
+    std::fprintf(stderr,
+                 "bnr_bench_reconstruct: %s\nusage: bnr_bench_reconstruct [--sizes WxH,...] [--spp N,...] [--runs R >= 1] "
+                 "[--inputs plain,full] [--variants] [--json FILE]\n",
+                 problem.c_str());
+    std::exit(2);
+}
+
+Options parse(int argc, char** argv) {
+    Options o;
+    for (int i = 1; i < argc; ++i) {
+        const std::string a = argv[i];
+        auto value = [&]() -> std::string {
+            if (i + 1 >= argc) usage(a + " needs a value");
+            return argv[++i];
+        };
+        if (a == "--sizes") {
+            o.sizes.clear();
+            for (const std::string& s : split(value())) {
+                int w = 0, h = 0;
+                if (std::sscanf(s.c_str(), "%dx%d", &w, &h) != 2 || w < 1 || h < 1 || w > 16384 || h > 16384)
+                    usage("bad size '" + s + "' (WxH, 1..16384)");
+                o.sizes.push_back({w, h});
+            }
+        } else if (a == "--spp") {
+            o.spps.clear();
+            for (const std::string& s : split(value())) {
+                const int n = std::atoi(s.c_str());
+                if (n < 1 || n > 1 << 20) usage("bad N '" + s + "'");
+                o.spps.push_back(n);
+            }
+        } else if (a == "--runs") {
+            o.runs = std::atoi(value().c_str());
+            if (o.runs < 1) usage("--runs must be >= 1");
+        } else if (a == "--inputs") {
+            o.inputs = split(value());
+            for (const std::string& s : o.inputs)
+                if (s != "plain" && s != "full") usage("bad input set '" + s + "' (plain or full)");
+        } else if (a == "--variants") {
+            o.variants = true;
+        } else if (a == "--json") {
+            o.json = value();
+        } else {
+            usage("unknown argument '" + a + "'");
+        }
     }
-    std::sort(t.begin(), t.end());
-    return t[t.size() / 2];
+    if (o.sizes.empty() || o.spps.empty() || o.inputs.empty()) usage("empty list");
+    return o;
+}
+
+double median(std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    const std::size_t n = v.size();
+    return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+double ms_since(std::chrono::steady_clock::time_point t0) {
+    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// The floor: a host copy of four RGBA32F images of w x h.
+double floor_ms(int w, int h, int runs) {
+    const std::size_t n = static_cast<std::size_t>(w) * h * 4 * 4;
+    std::vector<float> src(n, 1.0f), dst(n, 0.0f);
+    std::vector<double> t;
+    for (int i = 0; i <= runs; ++i) {
+        src[static_cast<std::size_t>(i) % n] = static_cast<float>(i);
+        const auto t0 = std::chrono::steady_clock::now();
+        std::memcpy(dst.data(), src.data(), n * sizeof(float));
+        const double ms = ms_since(t0);
+        if (dst[static_cast<std::size_t>(i) % n] != static_cast<float>(i)) std::abort();  // keeps the copy
+        if (i > 0) t.push_back(ms);
+    }
+    return median(t);
+}
+
+// The synthetic scene, and for "full" positions and a visible light's emission.
+struct Frame {
+    bnr::synthetic::Scene scene;
+    bnr::ImageF position, emission, emission_m2, converged_emission;
+    bnr::HostFrame host;
+};
+
+void make_frame(Frame& f, int w, int h, int spp, bool full) {
+    bnr::synthetic::SceneSpec spec;
+    spec.width = w;
+    spec.height = h;
+    spec.spp = spp;
+    f.scene = bnr::synthetic::render(spec);
+    f.host = {};
+    f.host.mean = &f.scene.mean;
+    f.host.second_moment = &f.scene.second_moment;
+    f.host.normal_depth = &f.scene.normal_depth;
+    f.host.spp = static_cast<float>(spp);
+    if (!full) return;
+    f.position = bnr::ImageF(w, h, 4);
+    f.emission = bnr::ImageF(w, h, 4);
+    f.emission_m2 = bnr::ImageF(w, h, 4);
+    f.converged_emission = bnr::ImageF(w, h, 4);
+    const float fw = static_cast<float>(w), fh = static_cast<float>(h);
+    const float cx = 0.7f * fw, cy = 0.2f * fh, r = 0.05f * std::min(fw, fh);
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            const float fx = static_cast<float>(x), fy = static_cast<float>(y);
+            const std::size_t i = (static_cast<std::size_t>(y) * w + x) * 4;
+            const float depth = f.scene.normal_depth.data[i + 3];
+            const float px = (fx + 0.5f) / fw - 0.5f, py = (fy + 0.5f) / fh - 0.5f;
+            f.position.data[i + 0] = px * depth;
+            f.position.data[i + 1] = py * depth;
+            f.position.data[i + 2] = depth;
+            f.position.data[i + 3] = 1.0f;
+            const bool light = std::hypot(fx - cx, fy - cy) < r;
+            for (int c = 0; c < 3; ++c) {
+                const float e = light ? 20.0f : 0.0f;
+                f.emission.data[i + c] = e;
+                f.emission_m2.data[i + c] = e * e;
+                f.converged_emission.data[i + c] = e;
+                if (light) {  // the light's pixels carry its emission in M1 and M2 too
+                    const float m1 = f.scene.mean.data[i + c];
+                    f.scene.mean.data[i + c] = m1 + e;
+                    f.scene.second_moment.data[i + c] += e * e + 2.0f * e * m1;
+                }
+            }
+            for (bnr::ImageF* img : {&f.emission, &f.emission_m2, &f.converged_emission}) img->data[i + 3] = 1.0f;
+        }
+    f.host.position = &f.position;
+    f.host.emission = &f.emission;
+    f.host.emission_second_moment = &f.emission_m2;
+    f.host.converged_emission = &f.converged_emission;
+}
+
+struct Measured {
+    double wall_ms = 0.0;       // Reconstructor::run, host wall time
+    double gpu_total_ms = 0.0;  // every timed pass, upload and download included
+    double passes_ms = 0.0;     // every pass but upload and download: what record() records
+    std::vector<std::string> order;
+    std::map<std::string, double> per_pass;  // medians
+};
+
+Measured measure(bnr::Reconstructor& rec, const bnr::HostFrame& f, const bnr::Settings& s, int runs) {
+    rec.run(f, s);  // warm-up: pipelines and descriptor sets are made at the first use
+    std::vector<double> wall, total, passes;
+    std::map<std::string, std::vector<double>> per;
+    Measured m;
+    for (int i = 0; i < runs; ++i) {
+        const auto t0 = std::chrono::steady_clock::now();
+        rec.run(f, s);
+        wall.push_back(ms_since(t0));
+        const bnr::PassTimings t = rec.pass_timings();
+        if (!t.available) throw std::runtime_error("pass timings not available after run()");
+        total.push_back(t.total_ms);
+        passes.push_back(t.total_ms - t.sum("upload") - t.sum("download"));
+        for (const bnr::PassTime& p : t.passes) {
+            if (i == 0) m.order.push_back(p.name);
+            per[p.name].push_back(p.ms);
+        }
+    }
+    m.wall_ms = median(wall);
+    m.gpu_total_ms = median(total);
+    m.passes_ms = median(passes);
+    for (auto& [name, v] : per) m.per_pass[name] = median(v);
+    return m;
+}
+
+std::string json_escape(const std::string& s) {
+    std::string o;
+    for (char c : s) o += (c == '"' || c == '\\') ? std::string("\\") + c : std::string(1, c);
+    return o;
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
-    int w = argc > 2 ? std::atoi(argv[1]) : 1920;
-    int h = argc > 2 ? std::atoi(argv[2]) : 1080;
-    std::vector<int> spps;
-    for (int i = 3; i < argc; ++i) spps.push_back(std::atoi(argv[i]));
-    if (spps.empty()) spps = {1, 4, 16, 64};
+    const Options o = parse(argc, argv);
     try {
         auto ctx = bnr::Context::create();
-        bnr::Reconstructor rec(ctx, static_cast<std::uint32_t>(w), static_cast<std::uint32_t>(h));
-        std::printf("device: %s, %dx%d, median of 5 runs\n", ctx->device_name().c_str(), w, h);
-        std::printf("| N | sigma (px) | levels | run (ms) | upload+download, identity (ms) | passes (ms) | "
-                    "run, shared + pooled (ms) | passes, shared + pooled (ms) | run, fixed scale (ms) | run, no noise balance (ms) |\n"
-                    "|---|---|---|---|---|---|---|---|---|---|\n");
-        for (int spp : spps) {
-            bnr::synthetic::SceneSpec spec;
-            spec.width = w;
-            spec.height = h;
-            spec.spp = spp;
-            bnr::synthetic::Scene sc = bnr::synthetic::render(spec);
-            bnr::HostFrame f;
-            f.mean = &sc.mean;
-            f.second_moment = &sc.second_moment;
-            f.normal_depth = &sc.normal_depth;
-            f.spp = static_cast<float>(spp);
-            bnr::Settings s;
-            bnr::Settings identity;
-            identity.sigma0 = 0.0f;
-            const bnr::PassPlan plan = bnr::plan_passes(s, spp);
-            const double full = median_ms(rec, f, s, 5);
-            const double base = median_ms(rec, f, identity, 5);
-            bnr::Settings two_images = s;
-            two_images.channel_mode = bnr::ChannelMode::Shared;
-            two_images.variance_estimate = bnr::VarianceEstimate::Pooled;
-            const double lean = median_ms(rec, f, two_images, 5);
-            // What scale selection by risk (a trial run and a 5x5 pass per level) and the noise
-            // balance cost: the same frame with each switched off.
-            bnr::Settings fixed = s;
-            fixed.scale_selection = bnr::ScaleSelection::Fixed;
-            bnr::Settings no_noise_balance = s;
-            no_noise_balance.noise_balance_levels = 0;
-            const double fixed_ms = median_ms(rec, f, fixed, 5);
-            const double no_noise_ms = median_ms(rec, f, no_noise_balance, 5);
-            std::printf("| %d | %.2f | %d | %.1f | %.1f | %.1f | %.1f | %.1f | %.1f | %.1f |\n", spp,
-                        std::sqrt(plan.max_kernel_variance), plan.levels, full, base, full - base, lean, lean - base, fixed_ms,
-                        no_noise_ms);
-        }
-        // The emission balance: a light covering a tenth of the frame, seen with coverage noise.
-        bnr::synthetic::SceneSpec spec;
-        spec.width = w;
-        spec.height = h;
-        spec.spp = spps.front();
-        bnr::synthetic::Scene sc = bnr::synthetic::render(spec);
-        bnr::ImageF emission(w, h, 4), emission_m2(w, h, 4), converged(w, h, 4), mean = sc.mean, m2 = sc.second_moment;
-        for (int y = 0; y < h; ++y)
-            for (int x = 0; x < w; ++x) {
-                const bool light = x > w / 3 && x < 2 * w / 3 && y < h / 3;
-                const float e = light ? ((x * 7 + y * 13) % 5 == 0 ? 0.0f : 10.0f) : 0.0f;
-                for (int c = 0; c < 3; ++c) {
-                    emission.at(x, y, c) = e;
-                    emission_m2.at(x, y, c) = e * e;
-                    converged.at(x, y, c) = light ? 8.0f : 0.0f;
-                    mean.at(x, y, c) += e;
-                    m2.at(x, y, c) += e * e;
+        std::time_t now = std::time(nullptr);
+        char date[32];
+        std::strftime(date, sizeof date, "%Y-%m-%d", std::gmtime(&now));
+        std::printf("device: %s; medians of %d runs after a warm-up; %s\n\n", ctx->device_name().c_str(), o.runs, date);
+        std::printf("| size | N | inputs | sigma (px) | levels | floor (ms) | trivial pass (ms) | passes (ms) | passes / floor | "
+                    "levels (ms) | remap (ms) | upload + download (ms) | run, wall (ms) | (run - passes) / floor |%s\n",
+                    o.variants ? " passes, fixed scale (ms) | passes, no noise balance (ms) |" : "");
+        std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|%s\n", o.variants ? "---|---|" : "");
+        std::ostringstream js;
+        js << "{\n  \"device\": \"" << json_escape(ctx->device_name()) << "\",\n  \"date\": \"" << date
+           << "\",\n  \"runs\": " << o.runs << ",\n  \"configs\": [";
+        bool first_config = true;
+        for (auto [w, h] : o.sizes) {
+            const double floor = floor_ms(w, h, std::max(o.runs, 10));
+            bnr_bench::TrivialPass trivial(ctx, static_cast<std::uint32_t>(w), static_cast<std::uint32_t>(h));
+            trivial.run_ms();
+            std::vector<double> tt;
+            for (int i = 0; i < std::max(o.runs, 10); ++i) tt.push_back(trivial.run_ms());
+            const double trivial_ms = median(tt);
+            bnr::Reconstructor rec(ctx, static_cast<std::uint32_t>(w), static_cast<std::uint32_t>(h));
+            rec.set_pass_timing(true);
+            for (const std::string& inputs : o.inputs) {
+                for (int spp : o.spps) {
+                    Frame f;
+                    make_frame(f, w, h, spp, inputs == "full");
+                    const bnr::Settings s;
+                    const bnr::PassPlan plan = bnr::plan_passes(s, static_cast<float>(spp));
+                    const Measured m = measure(rec, f.host, s, o.runs);
+                    double levels = 0.0;
+                    for (auto& [name, ms] : m.per_pass)
+                        if (name.rfind("level", 0) == 0) levels += ms;
+                    const double remap = m.per_pass.count("remap") ? m.per_pass.at("remap") : 0.0;
+                    const double transfer = m.per_pass.at("upload") + m.per_pass.at("download");
+                    Measured fixed, no_noise;
+                    if (o.variants) {
+                        bnr::Settings sf = s;
+                        sf.scale_selection = bnr::ScaleSelection::Fixed;
+                        fixed = measure(rec, f.host, sf, o.runs);
+                        bnr::Settings sn = s;
+                        sn.noise_balance_levels = 0;
+                        no_noise = measure(rec, f.host, sn, o.runs);
+                    }
+                    std::printf("| %dx%d | %d | %s | %.2f | %d | %.1f | %.1f | %.1f | %.0f | %.1f | %.1f | %.1f | %.1f | %.1f |", w, h,
+                                spp, inputs.c_str(), std::sqrt(plan.max_kernel_variance), plan.levels, floor, trivial_ms,
+                                m.passes_ms, m.passes_ms / floor, levels, remap, transfer, m.wall_ms,
+                                (m.wall_ms - m.passes_ms) / floor);
+                    if (o.variants) std::printf(" %.1f | %.1f |", fixed.passes_ms, no_noise.passes_ms);
+                    std::printf("\n");
+                    std::fflush(stdout);
+                    js << (first_config ? "\n" : ",\n") << "    {\"width\": " << w << ", \"height\": " << h << ", \"spp\": " << spp
+                       << ", \"inputs\": \"" << inputs << "\", \"sigma_px\": " << std::sqrt(plan.max_kernel_variance)
+                       << ", \"levels\": " << plan.levels << ", \"floor_ms\": " << floor << ", \"trivial_pass_ms\": " << trivial_ms
+                       << ", \"passes_ms\": " << m.passes_ms << ", \"gpu_total_ms\": " << m.gpu_total_ms
+                       << ", \"run_wall_ms\": " << m.wall_ms << ", \"levels_ms\": " << levels << ", \"remap_ms\": " << remap
+                       << ", \"transfer_ms\": " << transfer;
+                    if (o.variants)
+                        js << ", \"passes_fixed_scale_ms\": " << fixed.passes_ms
+                           << ", \"passes_no_noise_balance_ms\": " << no_noise.passes_ms;
+                    js << ",\n     \"per_pass_ms\": {";
+                    for (std::size_t i = 0; i < m.order.size(); ++i)
+                        js << (i ? ", " : "") << "\"" << json_escape(m.order[i]) << "\": " << m.per_pass.at(m.order[i]);
+                    js << "}}";
+                    first_config = false;
                 }
             }
-        bnr::HostFrame f;
-        f.mean = &mean;
-        f.second_moment = &m2;
-        f.normal_depth = &sc.normal_depth;
-        f.emission = &emission;
-        f.emission_second_moment = &emission_m2;
-        f.converged_emission = &converged;
-        f.spp = static_cast<float>(spps.front());
-        bnr::Settings balanced, unbalanced;
-        balanced.emission_balance_levels = 3;
-        unbalanced.emission_balance_levels = 0;
-        const double on = median_ms(rec, f, balanced, 5);
-        const double off = median_ms(rec, f, unbalanced, 5);
-        std::printf("\nemission inputs, N = %d: run %.1f ms with the emission balance (%d levels), %.1f ms without: "
-                    "the balance costs %.1f ms (%.2fx the run)\n",
-                    spps.front(), on, balanced.emission_balance_levels, off, on - off, on / off);
-    } catch (const bnr::Error& e) {
-        std::fprintf(stderr, "bnr: error: %s\n", e.what());
+        }
+        js << "\n  ]\n}\n";
+        if (!o.json.empty()) {
+            const std::string tmp = o.json + ".tmp";
+            {
+                std::ofstream out(tmp);
+                out << js.str();
+                if (!out) throw std::runtime_error("cannot write " + tmp);
+            }
+            if (std::rename(tmp.c_str(), o.json.c_str()) != 0) throw std::runtime_error("cannot rename " + tmp + " to " + o.json);
+            std::printf("\nwrote %s\n", o.json.c_str());
+        }
+    } catch (const std::exception& e) {
+        std::fprintf(stderr, "bnr_bench_reconstruct: %s\n", e.what());
         return 1;
     }
     return 0;

@@ -3,6 +3,7 @@
 #include "bnr/context.hpp"
 #include "bnr/error.hpp"
 #include "bnr/image.hpp"
+#include "bnr/pass_timings.hpp"
 #include "bnr/mask.hpp"
 #include "bnr/pass_plan.hpp"
 #include "bnr/reconstructor.hpp"

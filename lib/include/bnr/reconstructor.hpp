@@ -10,6 +10,7 @@
 #include "bnr/error.hpp"
 #include "bnr/image.hpp"
 #include "bnr/mask.hpp"
+#include "bnr/pass_timings.hpp"
 #include "bnr/settings.hpp"
 
 namespace bnr {
@@ -123,6 +124,15 @@ public:
 
     // Uploads, runs on the context's queue, waits, downloads. Needs a context with a queue.
     HostResult run(const HostFrame& frame, const Settings& settings);
+
+    // Pass timing (off by default): every later record() (and run(), with its upload and download)
+    // also writes GPU timestamps between its passes into a query pool of this reconstructor. Throws
+    // Error(Unsupported) if the queue family has no timestamps.
+    void set_pass_timing(bool enabled);
+    bool pass_timing() const;
+    // The passes' GPU times of the last frame recorded with timing, once its command buffer has
+    // executed (`available` false before that, and with timing off). Never waits.
+    PassTimings pass_timings() const;
 
     struct State;
 
