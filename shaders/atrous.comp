@@ -34,10 +34,14 @@ float luminance_variance(vec4 a, vec4 b, float n) {
 }
 
 // Writes the level's result for q, and with FLAG_RISK its risk entry; fc is the weight q kept.
+// A trial run writes only the risk entry (which needs neither C nor the level's images): the
+// gated run rewrites every pixel's result.
 void store(ivec2 q, vec4 a, vec4 b, vec4 c, float fc, float n) {
-    imageStore(level_a_out, q, a);
-    imageStore(level_b_out, q, b);
-    if (has(FLAG_SQUARED_MEANS)) imageStore(level_c_out, q, c);
+    if (!has(FLAG_TRIAL)) {
+        imageStore(level_a_out, q, a);
+        imageStore(level_b_out, q, b);
+        if (has(FLAG_SQUARED_MEANS)) imageStore(level_c_out, q, c);
+    }
     if (!has(FLAG_RISK)) return;
     vec4 origin = imageLoad(origin_in, q);
     float w_before = params.level == 0 ? 1.0 : imageLoad(risk_pixel, q).w;  // the levels before this one
@@ -115,7 +119,7 @@ void main() {
             float f = h[abs(dx)] * h[abs(dy)] * w * gate;
             sum_mean += f * ap.rgb;
             sum_m2 += f * bp.rgb;
-            if (has(FLAG_SQUARED_MEANS)) sum_c += f * imageLoad(level_c_in, p);
+            if (has(FLAG_SQUARED_MEANS) && !has(FLAG_TRIAL)) sum_c += f * imageLoad(level_c_in, p);
             sum_w += f;
             sum_kappa += f * f * ap.a;
         }

@@ -3,7 +3,7 @@
 #ifndef BNR_BINDINGS_GLSL
 #define BNR_BINDINGS_GLSL
 
-layout(local_size_x = 8, local_size_y = 8, local_size_z = 1) in;
+layout(local_size_x = 32, local_size_y = 8, local_size_z = 1) in;
 
 layout(push_constant) uniform Params {
     int width;

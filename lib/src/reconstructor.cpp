@@ -23,7 +23,8 @@ namespace {
 
 constexpr VkFormat kRgba32f = VK_FORMAT_R32G32B32A32_SFLOAT;
 constexpr VkFormat kR32f = VK_FORMAT_R32_SFLOAT;
-constexpr std::uint32_t kGroup = 8;  // local_size_x/y of every pass
+constexpr std::uint32_t kGroupX = 32;  // local_size_x of every pass
+constexpr std::uint32_t kGroupY = 8;  // local_size_y
 constexpr std::uint32_t kSetsPerPool = 32;
 
 // The host views a pair of descriptor sets is written for.
@@ -361,8 +362,8 @@ void Reconstructor::record(VkCommandBuffer cmd, const Inputs& in, const Outputs&
                                                                                            : BNR_EMISSION_INDEPENDENT;
     p.risk_tolerance = settings.risk_tolerance;
 
-    const std::uint32_t gx = (s.width + kGroup - 1) / kGroup;
-    const std::uint32_t gy = (s.height + kGroup - 1) / kGroup;
+    const std::uint32_t gx = (s.width + kGroupX - 1) / kGroupX;
+    const std::uint32_t gy = (s.height + kGroupY - 1) / kGroupY;
     VkMemoryBarrier between{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
     between.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT;
     between.dstAccessMask = VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT;
@@ -382,8 +383,8 @@ void Reconstructor::record(VkCommandBuffer cmd, const Inputs& in, const Outputs&
     // 2^(L-1) ... 1, the ratio, K at steps 1 ... 2^(L-1): 2L + 2 dispatches from descriptor variant
     // `variant`, which is left at the variant that reads the result.
     auto balance_cascade = [&](int levels, int& variant) {
-        const std::uint32_t bx = (s.balance[0].width + kGroup - 1) / kGroup;
-        const std::uint32_t by = (s.balance[0].height + kGroup - 1) / kGroup;
+        const std::uint32_t bx = (s.balance[0].width + kGroupX - 1) / kGroupX;
+        const std::uint32_t by = (s.balance[0].height + kGroupY - 1) / kGroupY;
         auto stage = [&](int which, int step) {
             p.balance_stage = which;
             p.step_px = step;
