@@ -21,6 +21,10 @@ grep -Eq '^bnr passes \(GPU ms\): prepare [0-9.]+; level 0 trial [0-9.]+;.* rema
 run_viewer "${common[@]}" --view split:mc,mc --screenshot "$out/mc_mc.png"
 run_viewer "${common[@]}" --view split:ours,ours --screenshot "$out/ours_ours.png"
 "$tool" check-split "$out/mc_ours.png" "$out/mc_mc.png" "$out/ours_ours.png"
+# The latency of a sigma0 change (live tuning): measured and printed, then the new reconstruction.
+run_viewer --scene cornell --size 64 --frames 4 --sigma0 10 --sigma0-change 20 | tee "$out/sigma_change.txt"
+grep -Eq '^sigma0 change on screen after [0-9]+ ms \(64x64, N = 4' "$out/sigma_change.txt" ||
+  { echo "FAIL: the viewer did not report when the sigma0 change was on screen"; exit 1; }
 run_viewer "${common[@]}" --no-emission --export-exr "$out/live_ours_no_emission.exr"
 "$tool" exr-differ "$out/live_ours.exr" "$out/live_ours_no_emission.exr"
 

@@ -47,6 +47,8 @@ automation:
   --frames K              run until the source has K frames (EXR: K displayed frames)
   --screenshot FILE.png   then write the window (the canvas only with --hide-ui)
   --export-exr FILE.exr   then write the reconstruction (R,G,B)
+  --sigma0-change S       then set sigma0 to S and print how long until its reconstruction is on
+                          screen (the latency of tuning sigma0 live; before --exit)
   --exit                  then exit (non-zero if --validation saw any message)
   --hide-ui  --no-spectrum (panel closed at start)  --export-dir DIR (where P and E write)  --print-fps
 )";
@@ -171,6 +173,7 @@ Options parse_options(int argc, char** argv) {
         else if (a == "--screenshot") o.screenshot = value();
         else if (a == "--export-exr") o.export_exr = value();
         else if (a == "--exit") o.exit_after = true;
+        else if (a == "--sigma0-change") o.sigma0_change = static_cast<float>(number(0.25, 4096));
         else if (a == "--hide-ui") o.hide_ui = true;
         else if (a == "--no-spectrum") o.show_spectrum = false;
         else if (a == "--export-dir") o.export_dir = value();
@@ -180,6 +183,7 @@ Options parse_options(int argc, char** argv) {
     if (!o.input.empty() && o.frames > 0 && o.target_frames > 0)
         throw std::runtime_error("--target applies to live rendering only, not to --input");
     if (o.exit_after && o.frames == 0) throw std::runtime_error("--exit needs --frames K (what to run before exiting)");
+    if (o.sigma0_change > 0 && o.frames == 0) throw std::runtime_error("--sigma0-change needs --frames K (what to run before the change)");
     o.settings.validate();
     return o;
 }

@@ -52,6 +52,7 @@ struct Options {
     std::string screenshot;   // write the window (or the canvas with --hide-ui) as PNG
     std::string export_exr;   // write the reconstruction as EXR
     bool exit_after = false;  // --exit: quit after the automation step
+    float sigma0_change = 0;  // --sigma0-change S: then set sigma0 to S and print when that is on screen
     bool hide_ui = false;
     bool show_spectrum = true;  // the spectrum panel at start
     std::string export_dir = ".";  // where the P and E keys write

@@ -159,6 +159,9 @@ struct ViewerApp::Impl {
     bool automation = false;
     int settle = 0;
     bool automation_shot_recorded = false;
+    // --sigma0-change: when the change was made, and whether its reconstruction has been shown.
+    bool sigma_change_started = false, sigma_change_shown = false;
+    Clock::time_point sigma_change_time;
 
     Clock::time_point last_frame = Clock::now(), fps_print_time = Clock::now();
     int fps_frames = 0;
@@ -423,6 +426,14 @@ void ViewerApp::Impl::after_fence() {
     timings.composite_ms = timer->duration_ms(1);
     timings.present_ms = timer->duration_ms(2);
     if (uploading) shown = std::move(uploading);
+    if (sigma_change_started && !sigma_change_shown && shown && shown->settings.sigma0 == opt.sigma0_change) {
+        sigma_change_shown = true;
+        std::printf("sigma0 change on screen after %.0f ms (%ux%u, N = %g, bnr %.1f ms on the GPU)\n",
+                    std::chrono::duration<double, std::milli>(Clock::now() - sigma_change_time).count(), engine->width(),
+                    engine->height(), shown->spp, engine->stats().bnr_ms);
+        print_pass_times(engine->stats());
+        if (opt.exit_after) quit = true;
+    }
     if (view_png_in_flight) {
         // The view without the UI (that frame was drawn without it).
         view_png_in_flight = false;
@@ -451,6 +462,17 @@ void ViewerApp::Impl::finish_automation() {
     }
     if (shown) std::printf("automation: %s, %s\n", shown->description.c_str(), ui.view.split ? "split" : view_name(ui.view.left));
     print_pass_times(engine->stats());
+    if (opt.sigma0_change > 0 && !sigma_change_started) {
+        // The latency of live tuning: from the change (as a slider would make it) to the frame that
+        // shows its reconstruction having been presented (after_fence).
+        std::printf("sigma0 change: %g -> %g\n", ui.settings.sigma0, opt.sigma0_change);
+        ui.settings.sigma0 = opt.sigma0_change;
+        sigma_change_started = true;
+        sigma_change_time = Clock::now();
+        engine->set_settings(engine_settings());
+        engine->wake();
+        return;
+    }
     if (opt.exit_after) quit = true;
 }
 
