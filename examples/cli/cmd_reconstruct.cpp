@@ -333,7 +333,8 @@ void run(const Options& o) {
     frame.emission_second_moment = emission.separate ? &frame_emission_m2 : nullptr;
     frame.converged_emission = emission.converged ? &converged_emission : nullptr;
     frame.host_mean = host_mean.empty() ? nullptr : &host_mean;
-    const HostResult result = rec.run(frame, settings);
+    // The debug layers' images are downloaded only when they are written.
+    const HostResult result = rec.run(frame, settings, o.debug_layers ? HostOutputs{} : HostOutputs::color_only());
     const auto t2 = std::chrono::steady_clock::now();
     const double ms_setup = std::chrono::duration<double, std::milli>(t1 - t0).count();
     const double ms_run = std::chrono::duration<double, std::milli>(t2 - t1).count();

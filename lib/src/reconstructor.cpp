@@ -536,6 +536,10 @@ void check_host_image(const ImageF* img, const char* role, std::uint32_t w, std:
 // Writes `img` as RGBA32F into `dst` (alpha 1 when the image has 3 channels).
 void pack_rgba(const ImageF& img, float* dst) {
     const std::size_t n = img.pixel_count();
+    if (img.channels == 4) {
+        std::memcpy(dst, img.data.data(), n * 4 * sizeof(float));
+        return;
+    }
     for (std::size_t i = 0; i < n; ++i) {
         for (int c = 0; c < 4; ++c) dst[i * 4 + c] = c < img.channels ? img.data[i * img.channels + c] : 1.0f;
     }
@@ -543,7 +547,7 @@ void pack_rgba(const ImageF& img, float* dst) {
 
 }  // namespace
 
-HostResult Reconstructor::run(const HostFrame& frame, const Settings& settings) {
+HostResult Reconstructor::run(const HostFrame& frame, const Settings& settings, const HostOutputs& wanted) {
     State& s = *state_;
     settings.validate();
     check_host_image(frame.mean, "HostFrame::mean", s.width, s.height, true);
@@ -661,9 +665,9 @@ HostResult Reconstructor::run(const HostFrame& frame, const Settings& settings) 
     }
     Outputs out;
     out.color = ref(s.conv.color, VK_IMAGE_LAYOUT_UNDEFINED);
-    out.mean = ref(s.conv.out_mean, VK_IMAGE_LAYOUT_UNDEFINED);
-    out.variance = ref(s.conv.out_variance, VK_IMAGE_LAYOUT_UNDEFINED);
-    out.debug = ref(s.conv.out_debug, VK_IMAGE_LAYOUT_UNDEFINED);
+    if (wanted.mean) out.mean = ref(s.conv.out_mean, VK_IMAGE_LAYOUT_UNDEFINED);
+    if (wanted.variance) out.variance = ref(s.conv.out_variance, VK_IMAGE_LAYOUT_UNDEFINED);
+    if (wanted.debug) out.debug = ref(s.conv.out_debug, VK_IMAGE_LAYOUT_UNDEFINED);
     out.final_layout = VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL;
     struct RunRecording {  // record() times its passes into the frame run() began
         State& s;
@@ -676,7 +680,9 @@ HostResult Reconstructor::run(const HostFrame& frame, const Settings& settings) 
     }
 
     const GpuImage* results[4] = {&s.conv.color, &s.conv.out_mean, &s.conv.out_variance, &s.conv.out_debug};
+    const bool download[4] = {true, wanted.mean, wanted.variance, wanted.debug};
     for (int i = 0; i < 4; ++i) {
+        if (!download[i]) continue;
         VkBufferImageCopy region{};
         region.bufferOffset = pb * 4 * static_cast<VkDeviceSize>(i);
         region.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
@@ -703,6 +709,7 @@ HostResult Reconstructor::run(const HostFrame& frame, const Settings& settings) 
     const float* down = static_cast<const float*>(s.conv.readback.mapped);
     ImageF* dst[4] = {&result.color, &result.mean, &result.variance, &result.debug};
     for (int i = 0; i < 4; ++i) {
+        if (!download[i]) continue;
         *dst[i] = ImageF(static_cast<int>(s.width), static_cast<int>(s.height), 4);
         std::memcpy(dst[i]->data.data(), down + plane * 4 * static_cast<std::size_t>(i), pb * 4);
     }

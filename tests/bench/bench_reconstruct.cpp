@@ -5,7 +5,8 @@
 // For each size, N and input set (plain: M1, M2, normal+depth; full: also world positions and the
 // directly visible emission, its second moment and a converged emission), after one warm-up run it
 // takes the median over `runs` runs of Reconstructor::run: its wall time, and the GPU time of each
-// pass from timestamp queries (Reconstructor::set_pass_timing). The yardsticks, per size:
+// pass from timestamp queries (Reconstructor::set_pass_timing); run() brings back only the colour.
+// The yardsticks, per size:
 //   floor        a host copy (memcpy) of four RGBA32F images of that size: M1, M2, normal+depth in,
 //                the result out (133 MB at 1920x1080);
 //   trivial pass one compute pass on the same device that reads M1, M2 and normal+depth once and
@@ -188,13 +189,14 @@ struct Measured {
 };
 
 Measured measure(bnr::Reconstructor& rec, const bnr::HostFrame& f, const bnr::Settings& s, int runs) {
-    rec.run(f, s);  // warm-up: pipelines and descriptor sets are made at the first use
+    const bnr::HostOutputs color = bnr::HostOutputs::color_only();  // what a host needs back
+    rec.run(f, s, color);  // warm-up: pipelines and descriptor sets are made at the first use
     std::vector<double> wall, total, passes;
     std::map<std::string, std::vector<double>> per;
     Measured m;
     for (int i = 0; i < runs; ++i) {
         const auto t0 = std::chrono::steady_clock::now();
-        rec.run(f, s);
+        rec.run(f, s, color);
         wall.push_back(ms_since(t0));
         const bnr::PassTimings t = rec.pass_timings();
         if (!t.available) throw std::runtime_error("pass timings not available after run()");

@@ -90,6 +90,15 @@ struct HostFrame {
     const ImageF* host_mean = nullptr;  // as Inputs::host_mean, 3 or 4 channels
 };
 
+// What run() brings back besides the colour (the passes skip what is not wanted).
+struct HostOutputs {
+    bool mean = true;
+    bool variance = true;
+    bool debug = true;
+    static HostOutputs color_only() { return {false, false, false}; }
+};
+
+// Images not asked for (HostOutputs) are empty (width 0).
 struct HostResult {
     ImageF color;     // 4 channels
     ImageF mean;      // 4 channels: the filtered mean, plus the emission added back
@@ -122,8 +131,9 @@ public:
     // handles, call this (no command buffer recorded by this reconstructor may still be pending).
     void forget_image_views();
 
-    // Uploads, runs on the context's queue, waits, downloads. Needs a context with a queue.
-    HostResult run(const HostFrame& frame, const Settings& settings);
+    // Uploads, runs on the context's queue, waits, downloads the colour and what `outputs` asks
+    // for. Needs a context with a queue.
+    HostResult run(const HostFrame& frame, const Settings& settings, const HostOutputs& outputs = {});
 
     // Pass timing (off by default): every later record() (and run(), with its upload and download)
     // also writes GPU timestamps between its passes into a query pool of this reconstructor. Throws
