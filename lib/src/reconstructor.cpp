@@ -48,6 +48,8 @@ void check_image(const ImageRef& ref, VkFormat format, const char* role, bool re
 
 }  // namespace
 
+struct FramePlan;
+
 struct Reconstructor::State {
     std::shared_ptr<Context> ctx;
     std::uint32_t width = 0;
@@ -82,6 +84,10 @@ struct Reconstructor::State {
     std::size_t pixels() const { return static_cast<std::size_t>(width) * height; }
     void destroy();
     DescriptorPair& descriptor_pair(const Inputs& in, const Outputs& out);
+    FramePlan plan_frame(const Inputs& in, const Outputs& out, const Settings& settings, int emission) const;
+    void begin_frame(VkCommandBuffer cmd, const Inputs& in, const Outputs& out) const;
+    void dispatch_passes(VkCommandBuffer cmd, const DescriptorPair& sets, FramePlan& frame);
+    void end_frame(VkCommandBuffer cmd, const Inputs& in, const Outputs& out) const;
     void prepare_convenience();
 };
 
@@ -255,10 +261,31 @@ void Reconstructor::forget_image_views() {
     s.descriptors.clear();
 }
 
-void Reconstructor::record(VkCommandBuffer cmd, const Inputs& in, const Outputs& out, const Settings& settings) {
-    State& s = *state_;
-    if (!cmd) throw Error(ErrorCode::InvalidArgument, "record: command buffer is null");
-    settings.validate();
+namespace {
+
+// The host's images, in the order their barriers are recorded.
+std::array<const ImageRef*, 10> input_images(const Inputs& in) {
+    return {&in.mean, &in.second_moment, &in.normal_depth, &in.albedo, &in.position, &in.spp_image,
+            &in.emission, &in.emission_second_moment, &in.converged_emission, &in.host_mean};
+}
+std::array<const ImageRef*, 4> output_images(const Outputs& out) { return {&out.color, &out.mean, &out.variance, &out.debug}; }
+
+VkImageMemoryBarrier layout_barrier(VkImage image, VkImageLayout from, VkImageLayout to, VkAccessFlags src_access,
+                                    VkAccessFlags dst_access) {
+    VkImageMemoryBarrier b{VK_STRUCTURE_TYPE_IMAGE_MEMORY_BARRIER};
+    b.srcAccessMask = src_access;
+    b.dstAccessMask = dst_access;
+    b.oldLayout = from;
+    b.newLayout = to;
+    b.srcQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED;
+    b.dstQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED;
+    b.image = image;
+    b.subresourceRange = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 1, 0, 1};
+    return b;
+}
+
+// Checks the host's images and sample count (throws bnr::Error); returns the emission inputs' bits.
+int validate_frame(const Inputs& in, const Outputs& out) {
     check_image(in.mean, kRgba32f, "Inputs::mean", true);
     check_image(in.second_moment, kRgba32f, "Inputs::second_moment", true);
     check_image(in.normal_depth, kRgba32f, "Inputs::normal_depth", true);
@@ -275,52 +302,34 @@ void Reconstructor::record(VkCommandBuffer cmd, const Inputs& in, const Outputs&
     check_image(out.mean, kRgba32f, "Outputs::mean", false);
     check_image(out.variance, kRgba32f, "Outputs::variance", false);
     check_image(out.debug, kRgba32f, "Outputs::debug", false);
-    bool per_pixel_spp = in.spp_image.present();
+    const bool per_pixel_spp = in.spp_image.present();
     if (!per_pixel_spp && !(std::isfinite(in.spp) && in.spp >= 1.0f))
         throw Error(ErrorCode::InvalidArgument, "Inputs::spp: the sample count N must be finite and >= 1, got " + std::to_string(in.spp));
     if (per_pixel_spp && !(std::isfinite(in.spp_lower_bound) && in.spp_lower_bound >= 1.0f))
         throw Error(ErrorCode::InvalidArgument,
                     "Inputs::spp_lower_bound must be finite and >= 1, got " + std::to_string(in.spp_lower_bound));
-    const PassPlan plan = plan_passes(settings, per_pixel_spp ? in.spp_lower_bound : in.spp);
-    DescriptorPair& sets = s.descriptor_pair(in, out);
-    const DeviceFunctions& fn = s.fn();
-    const bool own_timing = s.timing && !s.run_is_recording;
-    if (own_timing) s.timer.begin(*s.ctx, cmd);
+    return emission;
+}
 
-    // Host images -> GENERAL, after whatever the host did with them before.
-    std::vector<VkImageMemoryBarrier> barriers;
-    auto transition = [&](VkImage image, VkImageLayout from, VkAccessFlags src_access, VkAccessFlags dst_access) {
-        VkImageMemoryBarrier b{VK_STRUCTURE_TYPE_IMAGE_MEMORY_BARRIER};
-        b.srcAccessMask = src_access;
-        b.dstAccessMask = dst_access;
-        b.oldLayout = from;
-        b.newLayout = VK_IMAGE_LAYOUT_GENERAL;
-        b.srcQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED;
-        b.dstQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED;
-        b.image = image;
-        b.subresourceRange = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 1, 0, 1};
-        barriers.push_back(b);
-    };
-    for (const ImageRef* r : {&in.mean, &in.second_moment, &in.normal_depth, &in.albedo, &in.position, &in.spp_image,
-                              &in.emission, &in.emission_second_moment, &in.converged_emission, &in.host_mean})
-        if (r->present()) transition(r->image, r->layout, VK_ACCESS_MEMORY_WRITE_BIT, VK_ACCESS_SHADER_READ_BIT);
-    for (const ImageRef* r : {&out.color, &out.mean, &out.variance, &out.debug})
-        if (r->present()) transition(r->image, r->layout, VK_ACCESS_MEMORY_WRITE_BIT, VK_ACCESS_SHADER_WRITE_BIT);
-    fn.vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_ALL_COMMANDS_BIT, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, 0, 0, nullptr, 0,
-                            nullptr, static_cast<std::uint32_t>(barriers.size()), barriers.data());
-    // bnr's own images: their contents are rewritten every frame, so they start from UNDEFINED.
-    barriers.clear();
-    for (GpuImage* img : {&s.guide, &s.aux, &s.position_guide, &s.level_a[0], &s.level_a[1], &s.level_b[0], &s.level_b[1], &s.level_c[0], &s.level_c[1],
-                          &s.balance[0], &s.balance[1], &s.origin, &s.risk_pixel, &s.allowance, &s.remap_value,
-                          &s.remap_expected, &s.dummy_rgba, &s.dummy_r32})
-        transition(img->image, VK_IMAGE_LAYOUT_UNDEFINED, VK_ACCESS_SHADER_WRITE_BIT,
-                   VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT);  // after a previous record()'s writes
-    fn.vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, 0, 0, nullptr, 0,
-                            nullptr, static_cast<std::uint32_t>(barriers.size()), barriers.data());
+}  // namespace
 
+// What one frame's passes are: the push constants they share (each pass then sets its level, step
+// and stage), the number of levels, and which optional passes run.
+struct FramePlan {
     PushParams p{};
-    p.width = static_cast<std::int32_t>(s.width);
-    p.height = static_cast<std::int32_t>(s.height);
+    PassPlan plan;
+    bool risk = false;
+    int balance_levels = 0;  // the emission balance's cascade levels (0: no emission balance)
+    int noise_levels = 0;    // the noise balance's (0: none)
+};
+
+FramePlan Reconstructor::State::plan_frame(const Inputs& in, const Outputs& out, const Settings& settings, int emission) const {
+    FramePlan f;
+    const bool per_pixel_spp = in.spp_image.present();
+    f.plan = plan_passes(settings, per_pixel_spp ? in.spp_lower_bound : in.spp);
+    PushParams& p = f.p;
+    p.width = static_cast<std::int32_t>(width);
+    p.height = static_cast<std::int32_t>(height);
     p.spp = per_pixel_spp ? in.spp_lower_bound : in.spp;
     p.sigma0 = settings.sigma0;
     p.sigma_exponent = settings.sigma_exponent;
@@ -330,24 +339,23 @@ void Reconstructor::record(VkCommandBuffer cmd, const Inputs& in, const Outputs&
     p.albedo_sigma = settings.edges.albedo_sigma;
     p.color_sigma = settings.edges.color_sigma;
     const bool within = settings.variance_estimate == VarianceEstimate::WithinPixel;
-    const bool risk = settings.scale_selection == ScaleSelection::Risk;
-    const int balance_levels =
-        emission == (kEmissionOfFrame | kEmissionConverged) ? settings.emission_balance_levels : 0;
+    f.risk = settings.scale_selection == ScaleSelection::Risk;
+    f.balance_levels = emission == (kEmissionOfFrame | kEmissionConverged) ? settings.emission_balance_levels : 0;
     p.flags = (per_pixel_spp ? kFlagSppImage : 0) | (in.albedo.present() ? kFlagAlbedo : 0) |
               (settings.residual_variance_correction ? kFlagVarianceCorrection : 0) |
               (in.position.present() ? kFlagPosition : 0) | (in.host_mean.present() ? kFlagHostMean : 0) |
               (within ? kFlagVarianceWithin : 0) |
               // The third level image costs a load per tap: filter it only where something reads it.
               ((within || settings.channel_mode == ChannelMode::Matched) ? kFlagSquaredMeans : 0) |
-              (balance_levels > 0 ? kFlagEmissionBalance : 0) | (risk ? kFlagRisk : 0);
+              (f.balance_levels > 0 ? kFlagEmissionBalance : 0) | (f.risk ? kFlagRisk : 0);
     // The noise balance needs non-negative values to scale: not with the uniform marginal.
-    const int noise_levels = settings.marginal == Marginal::Uniform ? 0 : settings.noise_balance_levels;
+    f.noise_levels = settings.marginal == Marginal::Uniform ? 0 : settings.noise_balance_levels;
     p.channel_mode = settings.channel_mode == ChannelMode::Shared         ? 0
                      : settings.channel_mode == ChannelMode::Decorrelated ? 1
                                                                           : 2;
-    p.mask_width = s.mask_w;
-    p.mask_height = s.mask_h;
-    p.mask_channels = s.mask_c;
+    p.mask_width = mask_w;
+    p.mask_height = mask_h;
+    p.mask_channels = mask_c;
     p.mask_offset_x = settings.mask_offset_x;
     p.mask_offset_y = settings.mask_offset_y;
     p.write_debug = (out.mean.present() ? 1 : 0) | (out.variance.present() ? 2 : 0) | (out.debug.present() ? 4 : 0);
@@ -362,6 +370,42 @@ void Reconstructor::record(VkCommandBuffer cmd, const Inputs& in, const Outputs&
                                                                                            : BNR_EMISSION_INDEPENDENT;
     p.risk_tolerance = settings.risk_tolerance;
 
+    return f;
+}
+
+// Host images -> GENERAL after whatever the host did with them; bnr's own from UNDEFINED (their
+// contents are rewritten every frame), after a previous record()'s writes.
+void Reconstructor::State::begin_frame(VkCommandBuffer cmd, const Inputs& in, const Outputs& out) const {
+    std::vector<VkImageMemoryBarrier> barriers;
+    for (const ImageRef* r : input_images(in))
+        if (r->present())
+            barriers.push_back(layout_barrier(r->image, r->layout, VK_IMAGE_LAYOUT_GENERAL, VK_ACCESS_MEMORY_WRITE_BIT,
+                                              VK_ACCESS_SHADER_READ_BIT));
+    for (const ImageRef* r : output_images(out))
+        if (r->present())
+            barriers.push_back(layout_barrier(r->image, r->layout, VK_IMAGE_LAYOUT_GENERAL, VK_ACCESS_MEMORY_WRITE_BIT,
+                                              VK_ACCESS_SHADER_WRITE_BIT));
+    fn().vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_ALL_COMMANDS_BIT, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, 0, 0, nullptr, 0,
+                              nullptr, static_cast<std::uint32_t>(barriers.size()), barriers.data());
+    barriers.clear();
+    for (const GpuImage* img : {&guide, &aux, &position_guide, &level_a[0], &level_a[1], &level_b[0], &level_b[1], &level_c[0],
+                                &level_c[1], &balance[0], &balance[1], &origin, &risk_pixel, &allowance, &remap_value,
+                                &remap_expected, &dummy_rgba, &dummy_r32})
+        barriers.push_back(layout_barrier(img->image, VK_IMAGE_LAYOUT_UNDEFINED, VK_IMAGE_LAYOUT_GENERAL, VK_ACCESS_SHADER_WRITE_BIT,
+                                          VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT));
+    fn().vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, 0, 0, nullptr, 0,
+                              nullptr, static_cast<std::uint32_t>(barriers.size()), barriers.data());
+}
+
+// Every pass of the frame, each dispatch followed by a barrier (and a timestamp with pass timing).
+void Reconstructor::State::dispatch_passes(VkCommandBuffer cmd, const DescriptorPair& sets, FramePlan& frame) {
+    State& s = *this;
+    const DeviceFunctions& fn = s.fn();
+    PushParams& p = frame.p;
+    const PassPlan& plan = frame.plan;
+    const bool risk = frame.risk;
+    const int balance_levels = frame.balance_levels;
+    const int noise_levels = frame.noise_levels;
     const std::uint32_t gx = (s.width + kGroupX - 1) / kGroupX;
     const std::uint32_t gy = (s.height + kGroupY - 1) / kGroupY;
     VkMemoryBarrier between{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
@@ -447,30 +491,38 @@ void Reconstructor::record(VkCommandBuffer cmd, const Inputs& in, const Outputs&
         dispatch(s.pipes.emission_balance, sets.sets[variant]);
     }
 
-    // Make bnr's writes visible to (and its reads finish before) any later command of the host, and
-    // leave the host's images in the layouts it asked for.
-    barriers.clear();
-    auto finish = [&](const ImageRef& r, VkImageLayout to, VkAccessFlags src_access) {
-        if (!r.present()) return;
-        VkImageMemoryBarrier b{VK_STRUCTURE_TYPE_IMAGE_MEMORY_BARRIER};
-        b.srcAccessMask = src_access;
-        b.dstAccessMask = VK_ACCESS_MEMORY_READ_BIT | VK_ACCESS_MEMORY_WRITE_BIT;
-        b.oldLayout = VK_IMAGE_LAYOUT_GENERAL;
-        b.newLayout = to;
-        b.srcQueueFamilyIndex = b.dstQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED;
-        b.image = r.image;
-        b.subresourceRange = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 1, 0, 1};
-        barriers.push_back(b);
-    };
-    for (const ImageRef* r : {&in.mean, &in.second_moment, &in.normal_depth, &in.albedo, &in.position, &in.spp_image,
-                              &in.emission, &in.emission_second_moment, &in.converged_emission, &in.host_mean})
-        finish(*r, in.final_layout, 0);
-    for (const ImageRef* r : {&out.color, &out.mean, &out.variance, &out.debug}) finish(*r, out.final_layout, VK_ACCESS_SHADER_WRITE_BIT);
+}
+
+// Makes bnr's writes visible to (and its reads finish before) any later command of the host, and
+// leaves the host's images in the layouts it asked for.
+void Reconstructor::State::end_frame(VkCommandBuffer cmd, const Inputs& in, const Outputs& out) const {
+    std::vector<VkImageMemoryBarrier> barriers;
+    for (const ImageRef* r : input_images(in))
+        if (r->present()) barriers.push_back(layout_barrier(r->image, VK_IMAGE_LAYOUT_GENERAL, in.final_layout, 0,
+                                                            VK_ACCESS_MEMORY_READ_BIT | VK_ACCESS_MEMORY_WRITE_BIT));
+    for (const ImageRef* r : output_images(out))
+        if (r->present())
+            barriers.push_back(layout_barrier(r->image, VK_IMAGE_LAYOUT_GENERAL, out.final_layout, VK_ACCESS_SHADER_WRITE_BIT,
+                                              VK_ACCESS_MEMORY_READ_BIT | VK_ACCESS_MEMORY_WRITE_BIT));
     VkMemoryBarrier done{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
     done.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT;
     done.dstAccessMask = VK_ACCESS_MEMORY_READ_BIT | VK_ACCESS_MEMORY_WRITE_BIT;
-    fn.vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_ALL_COMMANDS_BIT, 0, 1, &done, 0,
-                            nullptr, static_cast<std::uint32_t>(barriers.size()), barriers.data());
+    fn().vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_ALL_COMMANDS_BIT, 0, 1, &done, 0,
+                              nullptr, static_cast<std::uint32_t>(barriers.size()), barriers.data());
+}
+
+void Reconstructor::record(VkCommandBuffer cmd, const Inputs& in, const Outputs& out, const Settings& settings) {
+    State& s = *state_;
+    if (!cmd) throw Error(ErrorCode::InvalidArgument, "record: command buffer is null");
+    settings.validate();
+    const int emission = validate_frame(in, out);
+    FramePlan frame = s.plan_frame(in, out, settings, emission);
+    const DescriptorPair& sets = s.descriptor_pair(in, out);
+    const bool own_timing = s.timing && !s.run_is_recording;
+    if (own_timing) s.timer.begin(*s.ctx, cmd);
+    s.begin_frame(cmd, in, out);
+    s.dispatch_passes(cmd, sets, frame);
+    s.end_frame(cmd, in, out);
     if (own_timing) s.timer.close();
 }
 
