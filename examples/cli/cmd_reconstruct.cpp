@@ -24,7 +24,7 @@ struct Options {
     std::string output, preview, mask, device, nonfinite = "error", host_mean;
     double spp = 0.0;
     float exposure = 0.0f;
-    bool debug_layers = false, quiet = false;
+    bool debug_layers = false, quiet = false, pass_times = false;
     std::string emission_semantics = "auto";
     CLI::Option* o_spp = nullptr;
     CLI::Option* o_exposure = nullptr;
@@ -334,6 +334,7 @@ void run(const Options& o) {
     frame.converged_emission = emission.converged ? &converged_emission : nullptr;
     frame.host_mean = host_mean.empty() ? nullptr : &host_mean;
     // The debug layers' images are downloaded only when they are written.
+    if (o.pass_times) rec.set_pass_timing(true);
     const HostResult result = rec.run(frame, settings, o.debug_layers ? HostOutputs{} : HostOutputs::color_only());
     const auto t2 = std::chrono::steady_clock::now();
     const double ms_setup = std::chrono::duration<double, std::milli>(t1 - t0).count();
@@ -341,6 +342,13 @@ void run(const Options& o) {
     info(o.quiet, "reconstruction: " + fixed(ms_run, 1) + " ms (" + std::to_string(layout.width) + " x " +
                       std::to_string(layout.height) + ", upload + passes + download; setup " + fixed(ms_setup, 1) +
                       " ms)");
+
+    if (o.pass_times) {
+        const PassTimings t = rec.pass_timings();
+        std::string line = "pass times (GPU ms):";
+        for (const PassTime& p : t.passes) line += " " + p.name + " " + fixed(p.ms, 2) + ";";
+        info(o.quiet, line + " total " + fixed(t.total_ms, 1));
+    }
 
     const std::size_t out_bad = count_nonfinite(result.color, 3);
     if (out_bad > 0) warn(std::to_string(out_bad) + " output pixels are NaN or Inf");
@@ -383,6 +391,9 @@ void add_reconstruct(CLI::App& app) {
     sub->add_option("--mean", o->host_mean,
                     "The host's own mean (e.g. a denoiser's output) as EXR channels R,G,B: it replaces the filtered "
                     "mean; the remap variance is still bnr's");
+    sub->add_flag("--pass-times", o->pass_times,
+                  "Print the GPU time of each pass (upload, prepare, each level's trial, risk and gated run, remap, "
+                  "noise balance, download) from timestamp queries");
     sub->add_flag("--debug-layers", o->debug_layers,
                   "Also write mean.R/G/B (filtered mean), variance.R/G/B and what the method chose per pixel: "
                   "debug.allowance (1: full kernel, 0: stopped widening), debug.levels (levels taken, 0: left as "
