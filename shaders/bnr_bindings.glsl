@@ -52,8 +52,14 @@ const int FLAG_RISK = 256;               // scale selection by risk: levels are 
 const int FLAG_TRIAL = 512;              // this level pass is the trial run of its level (risk.comp)
 const int FLAG_NOISE_BALANCE = 1024;     // the remap writes its values for the noise balance; emission_balance.comp balances them
 
+// Specialization constants (lib/src/pipelines.cpp, pipeline_for): every pipeline is built for one
+// combination of the flags (the same value as params.flags) and of the normal term's power, so that
+// a disabled term costs nothing and max(0, n.n')^128 is seven multiplications, not a pow.
+layout(constant_id = 0) const int SPEC_FLAGS = 0;
+layout(constant_id = 1) const float SPEC_NORMAL_POWER = 0.0;
+
 bool has(int flag) {
-    return (params.flags & flag) != 0;
+    return (SPEC_FLAGS & flag) != 0;
 }
 
 const int EMISSION_OF_FRAME = 1;

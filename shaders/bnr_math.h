@@ -104,9 +104,25 @@ BNR_FN int level_step(int level) {
 // The guide of a pixel is its unit normal n and its inverse depth u (both 0 where there is no
 // geometry: background), plus the screen-space gradient of u.
 
+// x^power for x >= 0: powers of two up to 4096 by repeated squaring, others by pow. The loop has a
+// fixed trip count: with the power a specialization constant (the shaders) it folds to the
+// squarings alone (seven for the default 128), far cheaper than pow's exp2(power log2 x) on CPU
+// devices. (With the power only known at run time it is slower than pow there.)
+BNR_FN real power_of(real x, real power) {
+    int k = int(power);
+    if (power >= real(1.0) && power <= real(4096.0) && real(k) == power && (k & (k - 1)) == 0) {
+        real r = x;
+        for (int i = 1; i < 4096; i *= 2) {
+            if (i < k) r *= r;
+        }
+        return r;
+    }
+    return pow(x, power);
+}
+
 BNR_FN real normal_weight(real3 nq, real3 np, real power) {
     if (power <= real(0.0)) return real(1.0);
-    return pow(maxr(real(0.0), dot(nq, np)), power);
+    return power_of(maxr(real(0.0), dot(nq, np)), power);
 }
 
 // Relative distance of p from q's tangent plane, fitted on inverse depth (which is affine in

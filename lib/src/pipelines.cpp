@@ -1,5 +1,8 @@
 #include "pipelines.hpp"
 
+#include <cstddef>
+#include <string>
+
 #include "bnr/context.hpp"
 #include "device_functions.hpp"
 
@@ -14,25 +17,24 @@ namespace bnr {
 
 namespace {
 
-VkPipeline create_compute(const Context& ctx, VkPipelineLayout layout, const std::uint32_t* code, std::size_t bytes,
-                          const char* what) {
-    const DeviceFunctions& fn = ctx.functions();
+VkShaderModule create_module(const Context& ctx, const std::uint32_t* code, std::size_t bytes, const char* what) {
     VkShaderModuleCreateInfo smci{VK_STRUCTURE_TYPE_SHADER_MODULE_CREATE_INFO};
     smci.codeSize = bytes;
     smci.pCode = code;
     VkShaderModule module = VK_NULL_HANDLE;
-    check_vk(fn.vkCreateShaderModule(ctx.device(), &smci, nullptr, &module), what);
-    VkComputePipelineCreateInfo cpci{VK_STRUCTURE_TYPE_COMPUTE_PIPELINE_CREATE_INFO};
-    cpci.stage.sType = VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO;
-    cpci.stage.stage = VK_SHADER_STAGE_COMPUTE_BIT;
-    cpci.stage.module = module;
-    cpci.stage.pName = "main";
-    cpci.layout = layout;
-    VkPipeline pipeline = VK_NULL_HANDLE;
-    VkResult r = fn.vkCreateComputePipelines(ctx.device(), VK_NULL_HANDLE, 1, &cpci, nullptr, &pipeline);
-    fn.vkDestroyShaderModule(ctx.device(), module, nullptr);
-    check_vk(r, what);
-    return pipeline;
+    check_vk(ctx.functions().vkCreateShaderModule(ctx.device(), &smci, nullptr, &module), what);
+    return module;
+}
+
+const char* pass_name(Pass pass) {
+    switch (pass) {
+        case Pass::Prepare: return "prepare";
+        case Pass::Atrous: return "a-trous";
+        case Pass::Risk: return "risk";
+        case Pass::Remap: return "remap";
+        case Pass::EmissionBalance: return "emission balance";
+    }
+    return "?";
 }
 
 }  // namespace
@@ -61,12 +63,15 @@ Pipelines create_pipelines(const Context& ctx) {
         plci.pPushConstantRanges = &range;
         check_vk(fn.vkCreatePipelineLayout(ctx.device(), &plci, nullptr, &p.layout), "vkCreatePipelineLayout");
 
-        p.prepare = create_compute(ctx, p.layout, bnr_spirv_prepare, sizeof(bnr_spirv_prepare), "creating the prepare pipeline");
-        p.atrous = create_compute(ctx, p.layout, bnr_spirv_atrous, sizeof(bnr_spirv_atrous), "creating the a-trous pipeline");
-        p.remap = create_compute(ctx, p.layout, bnr_spirv_remap, sizeof(bnr_spirv_remap), "creating the remap pipeline");
-        p.emission_balance = create_compute(ctx, p.layout, bnr_spirv_emission_balance, sizeof(bnr_spirv_emission_balance),
-                                            "creating the emission balance pipeline");
-        p.risk = create_compute(ctx, p.layout, bnr_spirv_risk, sizeof(bnr_spirv_risk), "creating the risk pipeline");
+        p.modules[static_cast<int>(Pass::Prepare)] =
+            create_module(ctx, bnr_spirv_prepare, sizeof(bnr_spirv_prepare), "creating the prepare shader");
+        p.modules[static_cast<int>(Pass::Atrous)] =
+            create_module(ctx, bnr_spirv_atrous, sizeof(bnr_spirv_atrous), "creating the a-trous shader");
+        p.modules[static_cast<int>(Pass::Risk)] = create_module(ctx, bnr_spirv_risk, sizeof(bnr_spirv_risk), "creating the risk shader");
+        p.modules[static_cast<int>(Pass::Remap)] =
+            create_module(ctx, bnr_spirv_remap, sizeof(bnr_spirv_remap), "creating the remap shader");
+        p.modules[static_cast<int>(Pass::EmissionBalance)] = create_module(
+            ctx, bnr_spirv_emission_balance, sizeof(bnr_spirv_emission_balance), "creating the emission balance shader");
     } catch (...) {
         destroy_pipelines(ctx, p);
         throw;
@@ -76,11 +81,39 @@ Pipelines create_pipelines(const Context& ctx) {
 
 void destroy_pipelines(const Context& ctx, Pipelines& p) {
     const DeviceFunctions& fn = ctx.functions();
-    for (VkPipeline pl : {p.prepare, p.atrous, p.remap, p.emission_balance, p.risk})
+    for (auto& [key, pl] : p.specialized)
         if (pl) fn.vkDestroyPipeline(ctx.device(), pl, nullptr);
+    for (VkShaderModule m : p.modules)
+        if (m) fn.vkDestroyShaderModule(ctx.device(), m, nullptr);
     if (p.layout) fn.vkDestroyPipelineLayout(ctx.device(), p.layout, nullptr);
     if (p.set_layout) fn.vkDestroyDescriptorSetLayout(ctx.device(), p.set_layout, nullptr);
     p = Pipelines{};
+}
+
+VkPipeline pipeline_for(const Context& ctx, Pipelines& p, Pass pass, std::int32_t flags, float normal_power) {
+    if (pass != Pass::Atrous) normal_power = 0.0f;  // only the levels read it: one pipeline for any
+    const auto key = std::make_tuple(static_cast<int>(pass), flags, normal_power);
+    auto it = p.specialized.find(key);
+    if (it != p.specialized.end()) return it->second;
+    struct Constants {
+        std::int32_t flags;
+        float normal_power;
+    } constants{flags, normal_power};
+    const VkSpecializationMapEntry entries[2] = {{0, offsetof(Constants, flags), sizeof(std::int32_t)},
+                                                 {1, offsetof(Constants, normal_power), sizeof(float)}};
+    VkSpecializationInfo spec{2, entries, sizeof(Constants), &constants};
+    VkComputePipelineCreateInfo cpci{VK_STRUCTURE_TYPE_COMPUTE_PIPELINE_CREATE_INFO};
+    cpci.stage.sType = VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO;
+    cpci.stage.stage = VK_SHADER_STAGE_COMPUTE_BIT;
+    cpci.stage.module = p.modules[static_cast<int>(pass)];
+    cpci.stage.pName = "main";
+    cpci.stage.pSpecializationInfo = &spec;
+    cpci.layout = p.layout;
+    VkPipeline pipeline = VK_NULL_HANDLE;
+    const std::string what = std::string("creating the ") + pass_name(pass) + " pipeline";
+    check_vk(ctx.functions().vkCreateComputePipelines(ctx.device(), VK_NULL_HANDLE, 1, &cpci, nullptr, &pipeline), what.c_str());
+    p.specialized.emplace(key, pipeline);
+    return pipeline;
 }
 
 }  // namespace bnr

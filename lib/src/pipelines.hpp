@@ -2,6 +2,8 @@
 // The compute pipelines (prepare, a-trous level, risk, remap, emission balance) with their embedded SPIR-V, one
 // descriptor set layout shared by all of them, and the push constants of shaders/bnr_bindings.glsl.
 #include <cstdint>
+#include <map>
+#include <tuple>
 
 #include <vulkan/vulkan.h>
 
@@ -81,17 +83,22 @@ enum PushFlag : std::int32_t {
 // 128 bytes: the most push constant space Vulkan guarantees.
 static_assert(sizeof(PushParams) == 128, "PushParams must match the GLSL push constant block");
 
+enum class Pass { Prepare, Atrous, Risk, Remap, EmissionBalance };
+constexpr int kPassKinds = 5;
+
 struct Pipelines {
     VkDescriptorSetLayout set_layout = VK_NULL_HANDLE;
     VkPipelineLayout layout = VK_NULL_HANDLE;
-    VkPipeline prepare = VK_NULL_HANDLE;
-    VkPipeline atrous = VK_NULL_HANDLE;
-    VkPipeline remap = VK_NULL_HANDLE;
-    VkPipeline emission_balance = VK_NULL_HANDLE;
-    VkPipeline risk = VK_NULL_HANDLE;
+    VkShaderModule modules[kPassKinds] = {};
+    // Built at first use, one per pass and specialization (flags, normal power).
+    std::map<std::tuple<int, std::int32_t, float>, VkPipeline> specialized;
 };
 
+// The layouts and shader modules; pipelines are made by pipeline_for.
 Pipelines create_pipelines(const Context& ctx);
 void destroy_pipelines(const Context& ctx, Pipelines& p);
+// The pipeline of `pass` specialized for these flags (PushParams::flags) and normal power (only the
+// a-trous pass reads it), built the first time it is asked for (throws bnr::Error if that fails).
+VkPipeline pipeline_for(const Context& ctx, Pipelines& p, Pass pass, std::int32_t flags, float normal_power);
 
 }  // namespace bnr

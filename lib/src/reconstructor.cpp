@@ -412,8 +412,8 @@ void Reconstructor::State::dispatch_passes(VkCommandBuffer cmd, const Descriptor
     between.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT;
     between.dstAccessMask = VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT;
     const char* pass_name = "";  // what the next dispatches are timed as
-    auto dispatch_grid = [&](VkPipeline pipeline, VkDescriptorSet set, std::uint32_t x, std::uint32_t y) {
-        fn.vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline);
+    auto dispatch_grid = [&](Pass pass, VkDescriptorSet set, std::uint32_t x, std::uint32_t y) {
+        fn.vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline_for(*s.ctx, s.pipes, pass, p.flags, p.normal_power));
         fn.vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, s.pipes.layout, 0, 1, &set, 0, nullptr);
         fn.vkCmdPushConstants(cmd, s.pipes.layout, VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof(PushParams), &p);
         fn.vkCmdDispatch(cmd, x, y, 1);
@@ -421,7 +421,7 @@ void Reconstructor::State::dispatch_passes(VkCommandBuffer cmd, const Descriptor
                                 0, nullptr, 0, nullptr);
         if (s.timing) s.timer.mark(*s.ctx, cmd, pass_name);
     };
-    auto dispatch = [&](VkPipeline pipeline, VkDescriptorSet set) { dispatch_grid(pipeline, set, gx, gy); };
+    auto dispatch = [&](Pass pass, VkDescriptorSet set) { dispatch_grid(pass, set, gx, gy); };
 
     // A balance's cascade on the block grid (shaders/emission_balance.comp): P base, K^T at steps
     // 2^(L-1) ... 1, the ratio, K at steps 1 ... 2^(L-1): 2L + 2 dispatches from descriptor variant
@@ -432,7 +432,7 @@ void Reconstructor::State::dispatch_passes(VkCommandBuffer cmd, const Descriptor
         auto stage = [&](int which, int step) {
             p.balance_stage = which;
             p.step_px = step;
-            dispatch_grid(s.pipes.emission_balance, sets.sets[variant], bx, by);
+            dispatch_grid(Pass::EmissionBalance, sets.sets[variant], bx, by);
             variant = 1 - variant;
         };
         stage(BNR_BALANCE_DOWNSAMPLE, 0);
@@ -450,7 +450,7 @@ void Reconstructor::State::dispatch_passes(VkCommandBuffer cmd, const Descriptor
     p.level = 0;
     p.step_px = 0;
     pass_name = "prepare";
-    dispatch(s.pipes.prepare, sets.sets[1]);  // variant 1 writes ping 0
+    dispatch(Pass::Prepare, sets.sets[1]);  // variant 1 writes ping 0
     static const char* const kLevelNames[16][3] = {
 #define BNR_LEVEL_NAMES(i) {"level " #i, "level " #i " trial", "level " #i " risk"}
         BNR_LEVEL_NAMES(0),  BNR_LEVEL_NAMES(1),  BNR_LEVEL_NAMES(2),  BNR_LEVEL_NAMES(3),
@@ -463,7 +463,7 @@ void Reconstructor::State::dispatch_passes(VkCommandBuffer cmd, const Descriptor
         p.level = level;
         p.step_px = 1 << level;
         p.flags = trial ? (p.flags | kFlagTrial) : (p.flags & ~kFlagTrial);
-        dispatch(s.pipes.atrous, sets.sets[level % 2]);
+        dispatch(Pass::Atrous, sets.sets[level % 2]);
     };
     for (int level = 0; level < plan.dispatched_levels; ++level) {
         if (risk) {
@@ -471,7 +471,7 @@ void Reconstructor::State::dispatch_passes(VkCommandBuffer cmd, const Descriptor
             // (risk.comp), then the level again with them.
             level_pass(level, true);
             pass_name = kLevelNames[std::min(level, 15)][2];
-            dispatch(s.pipes.risk, sets.sets[0]);
+            dispatch(Pass::Risk, sets.sets[0]);
         }
         level_pass(level, false);
     }
@@ -479,7 +479,7 @@ void Reconstructor::State::dispatch_passes(VkCommandBuffer cmd, const Descriptor
     p.step_px = 0;
     if (noise_levels > 0) p.flags |= kFlagNoiseBalance;
     pass_name = "remap";
-    dispatch(s.pipes.remap, sets.sets[plan.dispatched_levels % 2]);
+    dispatch(Pass::Remap, sets.sets[plan.dispatched_levels % 2]);
     // The noise balance (emission_balance.comp on the remap's values): the same block stages as the
     // emission balance, then the colour corrected at full resolution.
     if (noise_levels > 0) {
@@ -488,7 +488,7 @@ void Reconstructor::State::dispatch_passes(VkCommandBuffer cmd, const Descriptor
         balance_cascade(noise_levels, variant);
         p.balance_stage = BNR_BALANCE_APPLY_NOISE;
         p.step_px = 0;
-        dispatch(s.pipes.emission_balance, sets.sets[variant]);
+        dispatch(Pass::EmissionBalance, sets.sets[variant]);
     }
 
 }
