@@ -2,6 +2,8 @@
 // yardsticks measured in the same run (docs/benchmarks.md).
 //   bnr_bench_reconstruct [--sizes 256x256,1920x1080,2560x1440] [--spp 1,4,16,64] [--runs 10]
 //                         [--inputs plain,full] [--variants] [--json FILE]
+//   bnr_bench_reconstruct --write-frame DIR [--sizes WxH] [--spp N]   the "full" frame as EXR files
+//   bnr_bench_reconstruct --floor-only [--sizes WxH,...]             the floor alone, in ms
 // For each size, N and input set (plain: M1, M2, normal+depth; full: also world positions and the
 // directly visible emission, its second moment and a converged emission), after one warm-up run it
 // takes the median over `runs` runs of Reconstructor::run: its wall time, and the GPU time of each
@@ -13,6 +15,9 @@
 //                writes one image (trivial_pass.comp), GPU time.
 // --variants adds, per configuration, the passes with scale selection Fixed and without the noise
 // balance. Everything is printed as a markdown table; --json writes all medians.
+// --write-frame writes the first size's and N's "full" frame in the CLI's generic layout
+// (DIR/frame.exr, DIR/gbuffer.exr) for timing `bnr reconstruct` (tests/bench/cli_bench.sh), and
+// --floor-only prints the floor of each size (one line "floor WxH: X ms").
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -27,6 +32,7 @@
 #include <vector>
 
 #include "bnr/bnr.hpp"
+#include "bnr/io/exr.hpp"
 #include "bnr/synthetic/scene.hpp"
 #include "trivial_pass.hpp"
 
@@ -39,6 +45,8 @@ struct Options {
     int runs = 10;
     bool variants = false;
     std::string json;
+    std::string write_frame;  // a folder: write the frame, do not benchmark
+    bool floor_only = false;
 };
 
 std::vector<std::string> split(const std::string& s) {
@@ -52,7 +60,7 @@ std::vector<std::string> split(const std::string& s) {
 [[noreturn]] void usage(const std::string& problem) {
     std::fprintf(stderr,
                  "bnr_bench_reconstruct: %s\nusage: bnr_bench_reconstruct [--sizes WxH,...] [--spp N,...] [--runs R >= 1] "
-                 "[--inputs plain,full] [--variants] [--json FILE]\n",
+                 "[--inputs plain,full] [--variants] [--json FILE] | --write-frame DIR | --floor-only\n",
                  problem.c_str());
     std::exit(2);
 }
@@ -91,6 +99,10 @@ Options parse(int argc, char** argv) {
             o.variants = true;
         } else if (a == "--json") {
             o.json = value();
+        } else if (a == "--write-frame") {
+            o.write_frame = value();
+        } else if (a == "--floor-only") {
+            o.floor_only = true;
         } else {
             usage("unknown argument '" + a + "'");
         }
@@ -222,9 +234,37 @@ std::string json_escape(const std::string& s) {
 
 }  // namespace
 
+// The "full" frame in the CLI's generic layout: frame.exr (moments and the frame's emission),
+// gbuffer.exr (normal, depth, position, converged emission).
+void write_frame(const Options& o) {
+    const auto [w, h] = o.sizes.front();
+    Frame f;
+    make_frame(f, w, h, o.spps.front(), true);
+    bnr::io::ExrImage frame, gbuffer;
+    frame.add(f.scene.mean, {"R", "G", "B"});
+    frame.add(f.scene.second_moment, {"m2.R", "m2.G", "m2.B"});
+    frame.add(f.emission, {"emission.R", "emission.G", "emission.B"});
+    frame.add(f.emission_m2, {"m2.emission.R", "m2.emission.G", "m2.emission.B"});
+    gbuffer.add(f.scene.normal_depth, {"normal.X", "normal.Y", "normal.Z", "depth"});
+    gbuffer.add(f.position, {"position.X", "position.Y", "position.Z"});
+    gbuffer.add(f.converged_emission, {"emission.R", "emission.G", "emission.B"});
+    bnr::io::write_exr(o.write_frame + "/frame.exr", frame);
+    bnr::io::write_exr(o.write_frame + "/gbuffer.exr", gbuffer);
+    std::printf("wrote %s/frame.exr and %s/gbuffer.exr (%dx%d, N = %d, positions and emission)\n", o.write_frame.c_str(),
+                o.write_frame.c_str(), w, h, o.spps.front());
+}
+
 int main(int argc, char** argv) {
     const Options o = parse(argc, argv);
     try {
+        if (!o.write_frame.empty()) {
+            write_frame(o);
+            return 0;
+        }
+        if (o.floor_only) {
+            for (auto [w, h] : o.sizes) std::printf("floor %dx%d: %.2f ms\n", w, h, floor_ms(w, h, std::max(o.runs, 10)));
+            return 0;
+        }
         auto ctx = bnr::Context::create();
         std::time_t now = std::time(nullptr);
         char date[32];
