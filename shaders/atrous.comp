@@ -107,10 +107,10 @@ void main() {
             float w;
             if (has(FLAG_POSITION)) {
                 w = geometry_weight_position(gq.xyz, gq.w, xq, gp.xyz, gp.w, imageLoad(position_guide_in, p).xyz,
-                                             SPEC_NORMAL_POWER, params.plane_sigma);
+                                             normal_power(), params.plane_sigma);
             } else {
                 w = geometry_weight(gq.xyz, gq.w, auxq.xy, gp.xyz, gp.w, imageLoad(aux_in, p).xy, vec2(d),
-                                    SPEC_NORMAL_POWER, params.depth_sigma);
+                                    normal_power(), params.depth_sigma);
             }
             if (has(FLAG_ALBEDO)) w *= albedo_weight(albq, imageLoad(albedo_in, p).rgb, params.albedo_sigma);
             if (params.color_sigma > 0.0)

@@ -53,10 +53,15 @@ const int FLAG_TRIAL = 512;              // this level pass is the trial run of 
 const int FLAG_NOISE_BALANCE = 1024;     // the remap writes its values for the noise balance; emission_balance.comp balances them
 
 // Specialization constants (lib/src/pipelines.cpp, pipeline_for): every pipeline is built for one
-// combination of the flags (the same value as params.flags) and of the normal term's power, so that
-// a disabled term costs nothing and max(0, n.n')^128 is seven multiplications, not a pow.
+// combination of the flags (the same value as params.flags) and, where it is a power of two, of the
+// normal term's power, so that a disabled term costs nothing and max(0, n.n')^128 is seven
+// multiplications, not a pow. Any other power is -1 here and read from params.normal_power.
 layout(constant_id = 0) const int SPEC_FLAGS = 0;
-layout(constant_id = 1) const float SPEC_NORMAL_POWER = 0.0;
+layout(constant_id = 1) const float SPEC_NORMAL_POWER = -1.0;
+
+float normal_power() {
+    return SPEC_NORMAL_POWER >= 0.0 ? SPEC_NORMAL_POWER : params.normal_power;
+}
 
 bool has(int flag) {
     return (SPEC_FLAGS & flag) != 0;

@@ -25,6 +25,9 @@ struct Case {
     VarianceEstimate estimate = VarianceEstimate::WithinPixel;
     ScaleSelection selection = ScaleSelection::Risk;
     EmissionSemantics semantics = EmissionSemantics::Exact;
+    // The normal term's power: a power of two is built into the pipeline (squarings), any other is
+    // read at run time (pow); the CPU reference computes both the same way.
+    float normal_power = 128.0f;
 };
 
 void expect_close(const ImageF& gpu, const ImageF& cpu, const char* what, double tol) {
@@ -58,6 +61,7 @@ TEST_P(GpuVsReference, MatchesCpuReference) {
     s.marginal = c.marginal;
     s.scale_selection = c.selection;
     s.emission_semantics = c.semantics;
+    s.edges.normal_power = c.normal_power;
     HostFrame frame;
     frame.mean = &f.mean;
     frame.second_moment = &f.m2;
@@ -127,7 +131,14 @@ INSTANTIATE_TEST_SUITE_P(
                       Case{64, 48, 8.0f, 2.0f, true, false, false, 2, true, 2, Marginal::Power, false,
                            VarianceEstimate::WithinPixel, ScaleSelection::Risk, EmissionSemantics::Independent},
                       Case{33, 17, 8.0f, 4.0f, false, false, false, 2, true, 1, Marginal::Power, false,
-                           VarianceEstimate::WithinPixel, ScaleSelection::Risk, EmissionSemantics::Independent}));
+                           VarianceEstimate::WithinPixel, ScaleSelection::Risk, EmissionSemantics::Independent},
+                      // normal powers other than the default: folded into the pipeline, and at run time
+                      Case{64, 48, 8.0f, 4.0f, true, false, false, 2, false, 0, Marginal::Power, false,
+                           VarianceEstimate::WithinPixel, ScaleSelection::Risk, EmissionSemantics::Exact, 32.0f},
+                      Case{64, 48, 8.0f, 4.0f, true, false, false, 2, true, 0, Marginal::Power, false,
+                           VarianceEstimate::WithinPixel, ScaleSelection::Risk, EmissionSemantics::Exact, 100.0f},
+                      Case{33, 17, 8.0f, 2.0f, false, false, false, 2, false, 0, Marginal::Power, false,
+                           VarianceEstimate::WithinPixel, ScaleSelection::Risk, EmissionSemantics::Exact, 2.5f}));
 
 }  // namespace
 }  // namespace bnr::test

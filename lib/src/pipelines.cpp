@@ -1,5 +1,6 @@
 #include "pipelines.hpp"
 
+#include <cmath>
 #include <cstddef>
 #include <string>
 
@@ -91,7 +92,12 @@ void destroy_pipelines(const Context& ctx, Pipelines& p) {
 }
 
 VkPipeline pipeline_for(const Context& ctx, Pipelines& p, Pass pass, std::int32_t flags, float normal_power) {
-    if (pass != Pass::Atrous) normal_power = 0.0f;  // only the levels read it: one pipeline for any
+    // Only the levels read the power, and only a power of two folds into squarings: any other value
+    // (-1) is read from the push constants, so that a slider dragged through the values does not
+    // build a pipeline for each.
+    const bool folds = normal_power >= 1.0f && normal_power <= 4096.0f && std::floor(normal_power) == normal_power &&
+                       (static_cast<int>(normal_power) & (static_cast<int>(normal_power) - 1)) == 0;
+    normal_power = pass != Pass::Atrous ? 0.0f : folds ? normal_power : -1.0f;
     const auto key = std::make_tuple(static_cast<int>(pass), flags, normal_power);
     auto it = p.specialized.find(key);
     if (it != p.specialized.end()) return it->second;
