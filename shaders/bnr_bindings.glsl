@@ -33,9 +33,9 @@ layout(push_constant) uniform Params {
     int balance_stage;      // emission_balance.comp: BNR_BALANCE_* of bnr_math.h
     int emission_semantics; // BNR_EMISSION_* of bnr_math.h
     float risk_tolerance;   // Settings::risk_tolerance
-    int reserved0;          // unused: the block stays 128 bytes, the guaranteed push-constant size
-    int reserved1;
-    int reserved2;
+    int fallback_stage;     // fallback.comp: BNR_FALLBACK_* of bnr_math.h
+    int fallback_radius;    // Settings::fallback_window / 2 (0: no fallback)
+    int reserved2;          // unused: the block stays 128 bytes, the guaranteed push-constant size
     int reserved3;
     int reserved4;
 } params;
@@ -51,6 +51,7 @@ const int FLAG_EMISSION_BALANCE = 128;   // the remap adds back the balanced emi
 const int FLAG_RISK = 256;               // scale selection by risk: levels are gated and write risk entries
 const int FLAG_TRIAL = 512;              // this level pass is the trial run of its level (risk.comp)
 const int FLAG_NOISE_BALANCE = 1024;     // the remap writes its values for the noise balance; emission_balance.comp balances them
+const int FLAG_FALLBACK = 2048;          // prepare and remap write the fallback's base (the input as rendered); fallback.comp blends
 
 // Specialization constants (lib/src/pipelines.cpp, pipeline_for): every pipeline is built for one
 // combination of the flags (the same value as params.flags) and, where it is a power of two, of the

@@ -484,6 +484,77 @@ BNR_FN real remap_value_marginal(real mean, real variance, real x, int marginal)
     return remap_value_lognormal(mean, variance, x);
 }
 
+// ---- The perceptual fallback (Settings::fallback_window, shaders/fallback.comp). ----
+// bnr's output O is compared with B, the Monte Carlo input with the same emission added back, by
+// Stein's unbiased estimate of the difference of their perceptual errors (the error blurred by a
+// Gaussian of BNR_FALLBACK_EYE_SIGMA px, the eye model of the quality metric's pMSE): with A that
+// blur, y the input (per-pixel noise variance v) and O ~ F y a linear filter of it,
+//   E ||A (O - x)||^2 - E ||A (y - x)||^2 = E ||A (O - y)||^2 - 2 sum_i v_i ((A^T A)_ii - (A^T A F)_ii).
+// The first term is measured; the second is the noise the filter takes away where the eye sees it,
+// per pixel 2 v_i c(kappa_i), with c from the pixel's kappa (the sum of its squared weights) taken
+// as that of a Gaussian kernel (fallback_gain_factor). Both are summed over a window of
+// Settings::fallback_window px around each pixel, and the pixel blends from O (the window gains)
+// towards B (it loses; fallback_blend).
+#define BNR_FALLBACK_EYE_SIGMA 1.0
+#define BNR_FALLBACK_EYE_RADIUS 4  // taps of the eye's blur: ceil(4 sigma)
+// c(kappa) = (A^T A)_ii - (A^T A K)_ii for an isotropic Gaussian kernel K of variance s^2 per axis
+// and the eye's Gaussian of variance e^2: 1/(4 pi e^2) - 1/(2 pi (2 e^2 + s^2)), with
+// kappa = 1/(4 pi s^2), down from kappa = 0.45; above it (kernels under half a pixel) c falls
+// linearly to 0 at kappa = 1, the identity. Against the discrete sums for Gaussian kernels of
+// sigma 0.2-20 px it is within 6.5e-4, 1% of its largest value 1/(4 pi) (tests/test_fallback.cpp).
+BNR_FN real fallback_gain_factor(real kappa) {
+    const real pi = real(3.14159265358979);
+    const real e2 = real(BNR_FALLBACK_EYE_SIGMA) * real(BNR_FALLBACK_EYE_SIGMA);
+    const real k0 = real(0.45);
+    real k = minr(maxr(kappa, real(1e-6)), real(1.0));
+    real kc = minr(k, k0);
+    real s2 = real(1.0) / (real(4.0) * pi * kc);
+    real c = real(1.0) / (real(4.0) * pi * e2) - real(1.0) / (real(2.0) * pi * (real(2.0) * e2 + s2));
+    if (k > k0) c *= (real(1.0) - k) / (real(1.0) - k0);
+    return maxr(c, real(0.0));
+}
+// The eye blur's tap weight at offset t (normalised by fallback_eye_weight_sum).
+BNR_FN real fallback_eye_weight(int t) {
+    real x = real(t) / real(BNR_FALLBACK_EYE_SIGMA);
+    return exp(real(-0.5) * x * x);
+}
+BNR_FN real fallback_eye_weight_sum() {
+    real s = real(0.0);
+    for (int t = -BNR_FALLBACK_EYE_RADIUS; t <= BNR_FALLBACK_EYE_RADIUS; ++t) s += fallback_eye_weight(t);
+    return s;
+}
+// Y(O) - Y(B), 0 where it is float rounding (within 1e-6 of their size): an output equal to the
+// input up to rounding has no loss, whatever the precision it was computed in.
+BNR_FN real fallback_difference(real yo, real yb) {
+    real d = yo - yb;
+    return abs(d) <= real(1e-6) * (abs(yo) + abs(yb)) ? real(0.0) : d;
+}
+// How much of bnr's output a pixel keeps, from its window's sums of the estimated loss
+// D = ||A (O - B)||^2 - G and of the gain G: 1 where the window gains (D < 0), 0 where it loses,
+// with a ramp of 5% of G either side so that the choice is continuous (a blend of two independent
+// errors would have less variance than either: the output's noise level would change in patches).
+// Without a gain (nothing filtered) any measured difference counts as a loss.
+#define BNR_FALLBACK_RAMP 0.1
+BNR_FN real fallback_blend(real loss_sum, real gain_sum) {
+    if (!(gain_sum > real(0.0))) return loss_sum > real(0.0) ? real(0.0) : real(1.0);
+    return minr(real(1.0), maxr(real(0.0), real(0.5) - loss_sum / (real(BNR_FALLBACK_RAMP) * gain_sum)));
+}
+// The stages of shaders/fallback.comp, in the order they run.
+#define BNR_FALLBACK_BLUR_X 0    // scratch 0 = (A_x (Y(O) - Y(B)), gain density)
+#define BNR_FALLBACK_BLUR_Y 1    // scratch 1 = ((A_y .)^2 - gain, gain): the loss density
+#define BNR_FALLBACK_WINDOW_X 2  // scratch 0 = window sums along x
+#define BNR_FALLBACK_BLEND 3     // window sums along y; colour = B + alpha (O - B); scratch 1 = Y(O)
+#define BNR_FALLBACK_SUM_BLOCKS 4  // per BNR_FALLBACK_SUM_BLOCK^2 pixels: (sum Y(O), sum Y(blend))
+#define BNR_FALLBACK_SUM 5       // the same sums over 4x4 texels of the previous stage, to one texel
+#define BNR_FALLBACK_SCALE 6     // colour *= sum Y(O) / sum Y(blend): the image keeps its total
+#define BNR_FALLBACK_SUM_BLOCK 4
+// The blend's scale that gives the image its total luminance back (1 where it is undefined).
+BNR_FN real fallback_energy_scale(real sum_output, real sum_blend) {
+    if (!(sum_blend > real(0.0)) || !(sum_output > real(0.0))) return real(1.0);
+    real s = sum_output / sum_blend;
+    return s <= real(1e3) ? s : real(1.0);
+}
+
 #ifdef __cplusplus
 }  // namespace bnr::math
 #else

@@ -13,6 +13,8 @@
 // Non-finite M1/M2 (or emission) or a per-pixel N <= 0 make the pixel a hole: it contributes to
 // nobody and is filled from its neighbours by the levels. A firefly (Settings::firefly_ratio) is
 // marked isolated: the levels leave it alone and the remap adds no noise to it.
+// With the perceptual fallback: fallback base = (the rest's mean M1 - s, the variance of its own
+// estimate, -1 at N < 2, or -2 where the pixel is a hole); the remap completes it.
 #include "bnr_bindings.glsl"
 #include "bnr_math.h"
 
@@ -32,6 +34,7 @@ layout(set = 0, binding = 19, rgba32f) uniform readonly image2D converged_emissi
 layout(set = 0, binding = 22, rgba32f) uniform writeonly image2D level_c_out;
 layout(set = 0, binding = 25, rgba32f) uniform writeonly image2D origin_out;
 layout(set = 0, binding = 27, rgba32f) uniform writeonly image2D allowance_out;
+layout(set = 0, binding = 31, rgba32f) uniform writeonly image2D fallback_base_out;
 
 bool finite3(vec3 v) {
     return !any(isnan(v)) && !any(isinf(v));
@@ -107,6 +110,8 @@ void main() {
         m2 = rest_second_moment(m1, m2, e, e2, sub, params.emission_semantics, converged_subtracted);
         m1 = non_emitted_mean(m1, sub);
     }
+    if (has(FLAG_FALLBACK))
+        imageStore(fallback_base_out, q, valid ? vec4(m1, own_estimate_variance(m1, m2, n)) : vec4(0.0, 0.0, 0.0, -2.0));
     if (!valid) {
         m1 = vec3(0.0);
         m2 = vec3(0.0);

@@ -14,8 +14,11 @@
 // applies to the whole radiance (rest plus what is added back).
 // The debug layers (Outputs::debug): R = the allowance of the last level (1: the full kernel, 0:
 // stopped), G = how many levels the pixel took part in (0: left as Monte Carlo rendered it),
-// B = the last risk ratio (squared bias over variance in its window), A = the variance estimate the
-// remap used (1 within-pixel, 0 pooled).
+// B = the last risk ratio (squared bias over variance in its window), A = how much of bnr's output
+// the perceptual fallback kept (fallback.comp writes it; 1 without the fallback).
+// With the fallback, the fallback base becomes B = (the rest as rendered plus the emission added
+// back, the gain density 2 v c(kappa)), v the pixel's own estimate's variance or at N < 2 the
+// pooled one (-1: the pixel keeps its output; fallback.comp).
 // A hole that no level could fill is written as NaN: bnr never invents a value silently; so is a
 // pixel whose emission to add back, or whose host mean, is not finite.
 #include "bnr_bindings.glsl"
@@ -37,6 +40,7 @@ layout(set = 0, binding = 27, rgba32f) uniform readonly image2D allowance_in;
 layout(set = 0, binding = 28, rgba32f) uniform writeonly image2D debug_out;
 layout(set = 0, binding = 29, rgba32f) uniform writeonly image2D remap_value_out;
 layout(set = 0, binding = 30, rgba32f) uniform writeonly image2D remap_expected_out;
+layout(set = 0, binding = 31, rgba32f) uniform image2D fallback_base_io;  // each invocation its own texel
 
 float mask_at(ivec2 p, int channel) {
     ivec2 m = ivec2(params.mask_width, params.mask_height);
@@ -122,6 +126,16 @@ void main() {
         imageStore(remap_value_out, q, vec4(usable ? value * noisy : vec3(0.0), 0.0));
         imageStore(remap_expected_out, q, vec4(usable ? expected * noisy : vec3(0.0), 0.0));
     }
+    if (has(FLAG_FALLBACK)) {
+        vec4 base = imageLoad(fallback_base_io, q);
+        float v = base.w >= -1.5 && base.w < 0.0
+                      ? luminance_variance_correlated(vec3(integrand_variance(b.r, sq.r, a.r, n, within),
+                                                           integrand_variance(b.g, sq.g, a.g, n, within),
+                                                           integrand_variance(b.b, sq.b, a.b, n, within)) / n)
+                      : base.w;
+        bool keep = base.w < -1.5 || b.a == STATE_HOLE || has(FLAG_HOST_MEAN);
+        imageStore(fallback_base_io, q, keep ? vec4(color, -1.0) : vec4(base.rgb + e, 2.0 * v * fallback_gain_factor(a.a)));
+    }
     if (b.a == STATE_HOLE) {
         float nan_value = uintBitsToFloat(0x7fc00000u);
         color = vec3(nan_value);
@@ -133,12 +147,11 @@ void main() {
     if ((params.write_debug & 2) != 0) imageStore(variance_out, q, vec4(variance, a.a));
     if ((params.write_debug & 4) != 0) {
         vec4 layers;
-        float within_used = within && n >= 2.0 ? 1.0 : 0.0;
         if (has(FLAG_RISK)) {
             vec4 allow = imageLoad(allowance_in, q);
-            layers = vec4(allow.x, allow.y, allow.z, within_used);
+            layers = vec4(allow.x, allow.y, allow.z, 1.0);
         } else {
-            layers = vec4(1.0, float(levels_for_variance(imageLoad(aux_in, q).z)), 0.0, within_used);
+            layers = vec4(1.0, float(levels_for_variance(imageLoad(aux_in, q).z)), 0.0, 1.0);
         }
         if (b.a == STATE_ISOLATED) layers.xy = vec2(0.0);
         imageStore(debug_out, q, layers);

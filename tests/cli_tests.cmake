@@ -79,6 +79,12 @@ bnr_cli_test(reconstruct_pass_times RC 0 REQUIRES cli_demo
        -o ${BNR_CLI_DIR}/out_pass_times.exr --pass-times
   REGEX "pass times \\(GPU ms\\): upload [0-9.]+. prepare [0-9.]+. level 0 trial [0-9.]+. level 0 risk [0-9.]+. level 0 [0-9.]+..* remap [0-9.]+. noise balance [0-9.]+. download [0-9.]+. total [0-9.]+")
 
+# --fallback-window: the perceptual fallback runs after the noise balance, as one pass.
+bnr_cli_test(reconstruct_fallback RC 0 REQUIRES cli_demo
+  ARGS reconstruct --input ${BNR_CLI_DEMO}/input_4.exr --gbuffer ${BNR_CLI_DEMO}/gbuffer.exr --spp 4
+       -o ${BNR_CLI_DIR}/out_fallback.exr --pass-times --fallback-window 33
+  REGEX "remap [0-9.]+. noise balance [0-9.]+. fallback [0-9.]+. download [0-9.]+. total [0-9.]+")
+
 # The same inputs through the files give exactly the demo's own output.
 bnr_cli_test(reconstruct_matches_demo RC 0 REQUIRES cli_demo cli_out
   ARGS analyze --image ${BNR_CLI_DIR}/out.exr --reference ${BNR_CLI_DEMO}/output_4.exr
@@ -293,6 +299,10 @@ bnr_cli_test(bad_risk_tolerance RC 2 REQUIRES cli_demo
   ARGS reconstruct --input ${BNR_CLI_DEMO}/input_4.exr --gbuffer ${BNR_CLI_DEMO}/gbuffer.exr --spp 4
        --risk-tolerance 0 -o ${BNR_CLI_DIR}/x.exr
   REGEX "bnr: error: [^\n]*risk_tolerance must be in \\(0, 100\\], got 0")
+bnr_cli_test(bad_fallback_window RC 2 REQUIRES cli_demo
+  ARGS reconstruct --input ${BNR_CLI_DEMO}/input_4.exr --gbuffer ${BNR_CLI_DEMO}/gbuffer.exr --spp 4
+       --fallback-window 32 -o ${BNR_CLI_DIR}/x.exr
+  REGEX "bnr: error: [^\n]*fallback_window must be 0 \\(off\\) or odd in \\[3, 255\\] pixels, got 32")
 # --debug-layers: the filtered mean, the remap variance and what the method chose, by name.
 add_test(NAME cli.debug_layers_named COMMAND bnr_io_tests --gtest_filter=CliFixture.DebugLayersAreNamed)
 set_tests_properties(cli.debug_layers_named PROPERTIES

@@ -12,6 +12,7 @@ add_executable(bnr_gpu_tests
   ${CMAKE_CURRENT_LIST_DIR}/test_statistics.cpp
   ${CMAKE_CURRENT_LIST_DIR}/test_risk.cpp
   ${CMAKE_CURRENT_LIST_DIR}/test_noise_balance.cpp
+  ${CMAKE_CURRENT_LIST_DIR}/test_fallback.cpp
   ${CMAKE_CURRENT_LIST_DIR}/test_pass_timing.cpp
   ${CMAKE_CURRENT_LIST_DIR}/test_host_outputs.cpp)
 # The marginal test calls the shared math header (shaders/bnr_math.h) directly.

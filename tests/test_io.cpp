@@ -737,16 +737,20 @@ TEST(CliFixture, DebugLayersAreNamed) {
     const char* path = std::getenv("BNR_DEBUG_LAYERS_EXR");
     if (!path) GTEST_SKIP() << "only used by the CLI tests";
     const ExrImage im = read_exr(path);
-    for (const char* name : {"mean.R", "variance.R", "debug.allowance", "debug.levels", "debug.risk", "debug.within"})
+    for (const char* name : {"mean.R", "variance.R", "debug.allowance", "debug.levels", "debug.risk", "debug.fallback", "variance.kappa"})
         ASSERT_TRUE(im.has(name)) << name;
-    double levels = 0.0;
+    double levels = 0.0, kept = 0.0;
     for (std::size_t i = 0; i < im.pixel_count(); ++i) {
-        const float a = im.channel("debug.allowance")[i], l = im.channel("debug.levels")[i], w = im.channel("debug.within")[i];
+        const float a = im.channel("debug.allowance")[i], l = im.channel("debug.levels")[i], w = im.channel("debug.fallback")[i];
         ASSERT_TRUE(a >= 0.0f && a <= 1.0f) << a;
         ASSERT_TRUE(l >= 0.0f && l <= 16.0f) << l;
-        ASSERT_TRUE(w == 0.0f || w == 1.0f) << w;
+        ASSERT_TRUE(w >= 0.0f && w <= 1.0f) << w;
+        const float kappa = im.channel("variance.kappa")[i];
+        ASSERT_TRUE(kappa > 0.0f && kappa <= 1.0f + 1e-6f) << kappa;
         ASSERT_TRUE(std::isfinite(im.channel("debug.risk")[i]));
         levels += l;
+        kept += w;
     }
     EXPECT_GT(levels, 0.0) << "some pixel must have taken a level";
+    EXPECT_GT(kept, 0.0) << "some pixel must have kept bnr's output";
 }

@@ -35,6 +35,7 @@ settings:
   --marginal uniform|power|lognormal (power)  --firefly-ratio R (0: off; 32 suggested)
   --emission-balance-levels L (0: the converged emission added back as it is)
   --scale-selection risk|fixed (risk)  --risk-tolerance T (1)  --noise-balance-levels L (3)
+  --fallback-window W (0: off; odd, 33 suggested)
   --no-emission           do not separate the directly visible emission (live: the emission pass;
                           EXR: emission.R/G/B + m2.emission.R/G/B, G-buffer emission.R/G/B)
   --view V | split:A,B    V in mc, ours, ref, err-mc, err-ours, mean, var  (split:mc,ours)
@@ -137,6 +138,11 @@ Options parse_options(int argc, char** argv) {
                 throw std::runtime_error("--scale-selection: risk or fixed, got '" + v + "'");
         } else if (a == "--risk-tolerance") o.settings.risk_tolerance = static_cast<float>(number(1e-3, 100));
         else if (a == "--noise-balance-levels") o.settings.noise_balance_levels = static_cast<int>(integer(0, 12));
+        else if (a == "--fallback-window") {
+            const long w = integer(0, 255);
+            if (w != 0 && (w < 3 || w % 2 == 0)) throw std::runtime_error("--fallback-window: 0 (off) or odd in [3, 255], got " + std::to_string(w));
+            o.settings.fallback_window = static_cast<int>(w);
+        }
         else if (a == "--no-emission") o.emission_inputs = false;
         else if (a == "--mask-size") o.mask_size = static_cast<int>(integer(4, 1024));
         else if (a == "--mask-seed") o.mask_seed = static_cast<std::uint64_t>(integer(0, 1L << 40));

@@ -140,6 +140,21 @@ void draw_control_panel(UiState& ui, FrameSource* source, const std::string& dev
             ImGui::SetTooltip("every level checks itself: a pixel stops widening where its filtered mean would be\n"
                               "biased (off: the full kernel everywhere, the poster's)");
         if (risk) ImGui::SliderFloat("risk tolerance", &s.risk_tolerance, 0.05f, 20.0f, "%.2f", ImGuiSliderFlags_Logarithmic);
+        bool fallback = s.fallback_window > 0;
+        if (ImGui::Checkbox("##fallback", &fallback)) s.fallback_window = fallback ? 33 : 0;
+        ImGui::SameLine();
+        if (fallback) {
+            // An odd window: the slider moves in steps of 2 (its half-width).
+            int half = s.fallback_window / 2;
+            if (ImGui::SliderInt("fallback window", &half, 1, 127, "")) s.fallback_window = 2 * half + 1;
+            ImGui::SameLine();
+            ImGui::Text("%d px", s.fallback_window);
+        } else {
+            ImGui::TextDisabled("perceptual fallback: off");
+        }
+        if (ImGui::IsItemHovered())
+            ImGui::SetTooltip("where an unbiased estimate says that over this window bnr's output looks worse than the\n"
+                              "Monte Carlo input (the eye's 1-px blur), blend back towards the input");
         bool firefly = s.firefly_ratio > 0;
         if (ImGui::Checkbox("##firefly", &firefly)) s.firefly_ratio = firefly ? 32.0f : 0.0f;
         ImGui::SameLine();

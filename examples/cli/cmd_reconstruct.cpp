@@ -357,8 +357,8 @@ void run(const Options& o) {
     out.add(result.color, {"R", "G", "B"});
     if (o.debug_layers) {
         out.add(result.mean, {"mean.R", "mean.G", "mean.B"});
-        out.add(result.variance, {"variance.R", "variance.G", "variance.B"});
-        out.add(result.debug, {"debug.allowance", "debug.levels", "debug.risk", "debug.within"});
+        out.add(result.variance, {"variance.R", "variance.G", "variance.B", "variance.kappa"});
+        out.add(result.debug, {"debug.allowance", "debug.levels", "debug.risk", "debug.fallback"});
     }
     io::write_exr(o.output, out);
     info(o.quiet, "wrote " + o.output);
@@ -393,11 +393,13 @@ void add_reconstruct(CLI::App& app) {
                     "mean; the remap variance is still bnr's");
     sub->add_flag("--pass-times", o->pass_times,
                   "Print the GPU time of each pass (upload, prepare, each level's trial, risk and gated run, remap, "
-                  "noise balance, download) from timestamp queries");
+                  "noise balance, fallback, download) from timestamp queries");
     sub->add_flag("--debug-layers", o->debug_layers,
-                  "Also write mean.R/G/B (filtered mean), variance.R/G/B and what the method chose per pixel: "
+                  "Also write mean.R/G/B (filtered mean), variance.R/G/B (and variance.kappa, the sum of the squared "
+                  "filter weights) and what the method chose per pixel: "
                   "debug.allowance (1: full kernel, 0: stopped widening), debug.levels (levels taken, 0: left as "
-                  "rendered), debug.risk (squared bias over variance), debug.within (1: within-pixel variance)");
+                  "rendered), debug.risk (squared bias over variance), debug.fallback (how much of bnr's output the "
+                  "perceptual fallback kept: 1 all, 0 the input as rendered)");
     sub->add_option("--emission-semantics", o->emission_semantics,
                     "What the emission channels mean: auto (default: Mitsuba 3's moment layout is 'squared', the "
                     "generic one 'exact', and an emission exceeding the radiance anywhere 'independent'), exact "

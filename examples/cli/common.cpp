@@ -126,6 +126,13 @@ void add_settings_options(CLI::App& app, SettingsOptions& o) {
                                         "With risk selection: the squared bias, in units of the pixels' own variance over "
                                         "5x5 pixels, from which a pixel stops widening (fully at twice it)" +
                                             dflt(d.risk_tolerance, p.risk_tolerance));
+    o.o_fallback_window =
+        app.add_option("--fallback-window", o.fallback_window,
+                       "The perceptual fallback: over this many pixels around each pixel (odd, 3-255), an unbiased "
+                       "estimate compares the eye's view of bnr's error with the Monte Carlo input's, and the "
+                       "pixel goes back to the input where bnr would lose; 0: off (default " +
+                           std::to_string(d.fallback_window) + ", poster " + std::to_string(p.fallback_window) +
+                           "; 33 suggested)");
     app.add_flag("--no-variance-correction", o.no_variance_correction,
                  "Do not subtract the residual noise of the filtered mean from the remap variance");
     app.add_option("--mask-offset", o.mask_offset, "Toroidal offset of the mask in texels, X,Y (default 0,0)");
@@ -150,6 +157,7 @@ Settings make_settings(const SettingsOptions& o) {
     parse_name(o.scale_selection, s.scale_selection);
     if (o.o_risk_tolerance && o.o_risk_tolerance->count()) s.risk_tolerance = o.risk_tolerance;
     if (o.o_noise_balance_levels && o.o_noise_balance_levels->count()) s.noise_balance_levels = o.noise_balance_levels;
+    if (o.o_fallback_window && o.o_fallback_window->count()) s.fallback_window = o.fallback_window;
     if (o.no_variance_correction) s.residual_variance_correction = false;
     if (!o.mask_offset.empty()) {
         long x = 0, y = 0;

@@ -10,6 +10,7 @@
 // SPIR-V compiled from shaders/ at build time (glslangValidator --vn).
 #include "spirv/atrous.h"
 #include "spirv/emission_balance.h"
+#include "spirv/fallback.h"
 #include "spirv/risk.h"
 #include "spirv/prepare.h"
 #include "spirv/remap.h"
@@ -34,6 +35,7 @@ const char* pass_name(Pass pass) {
         case Pass::Risk: return "risk";
         case Pass::Remap: return "remap";
         case Pass::EmissionBalance: return "emission balance";
+        case Pass::Fallback: return "fallback";
     }
     return "?";
 }
@@ -73,6 +75,8 @@ Pipelines create_pipelines(const Context& ctx) {
             create_module(ctx, bnr_spirv_remap, sizeof(bnr_spirv_remap), "creating the remap shader");
         p.modules[static_cast<int>(Pass::EmissionBalance)] = create_module(
             ctx, bnr_spirv_emission_balance, sizeof(bnr_spirv_emission_balance), "creating the emission balance shader");
+        p.modules[static_cast<int>(Pass::Fallback)] =
+            create_module(ctx, bnr_spirv_fallback, sizeof(bnr_spirv_fallback), "creating the fallback shader");
     } catch (...) {
         destroy_pipelines(ctx, p);
         throw;

@@ -1,5 +1,5 @@
 #pragma once
-// The compute pipelines (prepare, a-trous level, risk, remap, emission balance) with their embedded SPIR-V, one
+// The compute pipelines (prepare, a-trous level, risk, remap, emission balance, fallback) with their embedded SPIR-V, one
 // descriptor set layout shared by all of them, and the push constants of shaders/bnr_bindings.glsl.
 #include <cstdint>
 #include <map>
@@ -44,7 +44,9 @@ enum Binding : std::uint32_t {
     kDebugOut = 28,    // Outputs::debug
     kRemapValue = 29,     // the remap's marginal value per pixel (the noise balance's base)
     kRemapExpected = 30,  // its expected value (the filtered mean it was drawn around)
-    kBindingCount = 31,
+                          // (29 and 30 are then the fallback's scratch images, fallback.comp)
+    kFallbackBase = 31,   // the Monte Carlo input with the emission added back, and the gain density
+    kBindingCount = 32,
 };
 
 // Must match `Params` in shaders/bnr_bindings.glsl, member for member.
@@ -63,7 +65,9 @@ struct PushParams {
     std::int32_t balance_stage;       // BNR_BALANCE_* of shaders/bnr_math.h (emission_balance.comp)
     std::int32_t emission_semantics;  // BNR_EMISSION_* of shaders/bnr_math.h
     float risk_tolerance;             // Settings::risk_tolerance
-    std::int32_t reserved[5];
+    std::int32_t fallback_stage;      // BNR_FALLBACK_* of shaders/bnr_math.h (fallback.comp)
+    std::int32_t fallback_radius;     // Settings::fallback_window / 2 (0: off)
+    std::int32_t reserved[3];
 };
 
 // Bits of PushParams::flags (FLAG_* in shaders/bnr_bindings.glsl).
@@ -79,12 +83,13 @@ enum PushFlag : std::int32_t {
     kFlagRisk = 256,
     kFlagTrial = 512,
     kFlagNoiseBalance = 1024,
+    kFlagFallback = 2048,
 };
 // 128 bytes: the most push constant space Vulkan guarantees.
 static_assert(sizeof(PushParams) == 128, "PushParams must match the GLSL push constant block");
 
-enum class Pass { Prepare, Atrous, Risk, Remap, EmissionBalance };
-constexpr int kPassKinds = 5;
+enum class Pass { Prepare, Atrous, Risk, Remap, EmissionBalance, Fallback };
+constexpr int kPassKinds = 6;
 
 struct Pipelines {
     VkDescriptorSetLayout set_layout = VK_NULL_HANDLE;

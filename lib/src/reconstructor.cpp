@@ -58,7 +58,8 @@ struct Reconstructor::State {
     GpuImage guide, aux, position_guide, level_a[2], level_b[2], level_c[2];
     GpuImage balance[2];  // the emission balance's block grid (ping-pong), read by the remap
     GpuImage origin, risk_pixel, allowance;  // scale selection by risk (risk.comp)
-    GpuImage remap_value, remap_expected;    // the noise balance's inputs (remap.comp)
+    GpuImage remap_value, remap_expected;    // the noise balance's inputs (remap.comp), then the fallback's scratch
+    GpuImage fallback_base;                  // the input as rendered for the perceptual fallback (fallback.comp)
     GpuImage dummy_rgba, dummy_r32;  // bound where the host gives no optional image
     GpuBuffer mask;
     int mask_w = 0, mask_h = 0, mask_c = 0;
@@ -106,7 +107,7 @@ void Reconstructor::State::destroy() {
     pools.clear();
     for (GpuImage* img : {&guide, &aux, &position_guide, &level_a[0], &level_a[1], &level_b[0], &level_b[1], &level_c[0], &level_c[1],
                           &balance[0], &balance[1], &origin, &risk_pixel, &allowance, &remap_value, &remap_expected,
-                          &dummy_rgba, &dummy_r32})
+                          &fallback_base, &dummy_rgba, &dummy_r32})
         destroy_image(c, *img);
     destroy_buffer(c, mask);
     timer.destroy(c);
@@ -143,6 +144,7 @@ Reconstructor::Reconstructor(std::shared_ptr<Context> context, std::uint32_t wid
         s.allowance = create_storage_image(*s.ctx, width, height, kRgba32f);
         s.remap_value = create_storage_image(*s.ctx, width, height, kRgba32f);
         s.remap_expected = create_storage_image(*s.ctx, width, height, kRgba32f);
+        s.fallback_base = create_storage_image(*s.ctx, width, height, kRgba32f);
         s.dummy_rgba = create_storage_image(*s.ctx, 1, 1, kRgba32f);
         s.dummy_r32 = create_storage_image(*s.ctx, 1, 1, kR32f);
         const auto& values = mask.values();
@@ -230,6 +232,7 @@ DescriptorPair& Reconstructor::State::descriptor_pair(const Inputs& in, const Ou
         views[kDebugOut] = view_or(out.debug, dummy_rgba);
         views[kRemapValue] = remap_value.view;
         views[kRemapExpected] = remap_expected.view;
+        views[kFallbackBase] = fallback_base.view;
 
         VkDescriptorImageInfo image_infos[kBindingCount] = {};
         VkWriteDescriptorSet writes[kBindingCount] = {};
@@ -321,6 +324,8 @@ struct FramePlan {
     bool risk = false;
     int balance_levels = 0;  // the emission balance's cascade levels (0: no emission balance)
     int noise_levels = 0;    // the noise balance's (0: none)
+    bool fallback = false;   // the perceptual fallback runs (fallback.comp)
+    bool fallback_scale = false;  // and gives the image its total back (not with the uniform marginal)
 };
 
 FramePlan Reconstructor::State::plan_frame(const Inputs& in, const Outputs& out, const Settings& settings, int emission) const {
@@ -369,6 +374,12 @@ FramePlan Reconstructor::State::plan_frame(const Inputs& in, const Outputs& out,
                            : settings.emission_semantics == EmissionSemantics::SquaredOnly ? BNR_EMISSION_SQUARED
                                                                                            : BNR_EMISSION_INDEPENDENT;
     p.risk_tolerance = settings.risk_tolerance;
+    // The fallback compares bnr's output with the input as rendered; a host's own mean is not bnr's
+    // filter, so there it does not run.
+    f.fallback = settings.fallback_window > 0 && !in.host_mean.present();
+    p.fallback_radius = f.fallback ? settings.fallback_window / 2 : 0;
+    if (f.fallback) p.flags |= kFlagFallback;
+    f.fallback_scale = f.fallback && settings.marginal != Marginal::Uniform;
 
     return f;
 }
@@ -390,7 +401,7 @@ void Reconstructor::State::begin_frame(VkCommandBuffer cmd, const Inputs& in, co
     barriers.clear();
     for (const GpuImage* img : {&guide, &aux, &position_guide, &level_a[0], &level_a[1], &level_b[0], &level_b[1], &level_c[0],
                                 &level_c[1], &balance[0], &balance[1], &origin, &risk_pixel, &allowance, &remap_value,
-                                &remap_expected, &dummy_rgba, &dummy_r32})
+                                &remap_expected, &fallback_base, &dummy_rgba, &dummy_r32})
         barriers.push_back(layout_barrier(img->image, VK_IMAGE_LAYOUT_UNDEFINED, VK_IMAGE_LAYOUT_GENERAL, VK_ACCESS_SHADER_WRITE_BIT,
                                           VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT));
     fn().vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, 0, 0, nullptr, 0,
@@ -489,8 +500,37 @@ void Reconstructor::State::dispatch_passes(VkCommandBuffer cmd, const Descriptor
         p.balance_stage = BNR_BALANCE_APPLY_NOISE;
         p.step_px = 0;
         dispatch(Pass::EmissionBalance, sets.sets[variant]);
+        p.balance_stage = 0;
     }
-
+    // The perceptual fallback: the eye's blur of the difference from the input, the window's sums,
+    // the blend (fallback.comp; its images are not ping-ponged, any variant will do).
+    // Then the image's sums of Y(O) and Y(blend) on the block grid, by 4x4 until one texel, and
+    // the blend scaled by their ratio (the image keeps its total): with a non-negative marginal
+    // only, as the scale of values that may be negative is ill-conditioned.
+    if (frame.fallback) {
+        pass_name = "fallback";
+        for (int stage : {BNR_FALLBACK_BLUR_X, BNR_FALLBACK_BLUR_Y, BNR_FALLBACK_WINDOW_X, BNR_FALLBACK_BLEND}) {
+            p.fallback_stage = stage;
+            dispatch(Pass::Fallback, sets.sets[0]);
+        }
+    }
+    if (frame.fallback_scale) {
+        int variant = 0;  // writes balance[1 - variant], reads balance[variant]
+        std::uint32_t w = s.width, h = s.height;
+        p.fallback_stage = BNR_FALLBACK_SUM_BLOCKS;
+        do {
+            w = (w + BNR_FALLBACK_SUM_BLOCK - 1) / BNR_FALLBACK_SUM_BLOCK;
+            h = (h + BNR_FALLBACK_SUM_BLOCK - 1) / BNR_FALLBACK_SUM_BLOCK;
+            dispatch_grid(Pass::Fallback, sets.sets[variant], (w + kGroupX - 1) / kGroupX, (h + kGroupY - 1) / kGroupY);
+            variant = 1 - variant;
+            p.fallback_stage = BNR_FALLBACK_SUM;
+            p.step_px = static_cast<std::int32_t>(w);  // the next stage's source grid
+            p.level = static_cast<std::int32_t>(h);
+        } while (w > 1 || h > 1);
+        p.fallback_stage = BNR_FALLBACK_SCALE;
+        dispatch(Pass::Fallback, sets.sets[variant]);
+        p.fallback_stage = 0;
+    }
 }
 
 // Makes bnr's writes visible to (and its reads finish before) any later command of the host, and

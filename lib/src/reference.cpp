@@ -55,9 +55,10 @@ struct Level {
 
 // Scale selection by risk: origin = (Y of the pixel's own rest mean, its own variance or -1),
 // risk = per pixel after a level (squared bias estimate, variance, self weight, counted),
-// allowance = (gate for the next level, levels taken, last ratio, 0).
+// allowance = (gate for the next level, levels taken, last ratio, 0); and the perceptual
+// fallback's base (prepare.comp, remap.comp).
 struct RiskPlanes {
-    Plane origin, risk, allowance;
+    Plane origin, risk, allowance, fallback_base;
 };
 
 int semantics_code(EmissionSemantics s) {
@@ -129,6 +130,7 @@ void prepare(const Params& p, const HostFrame& f, Level& out, Plane& guide, Plan
                 m2 = rest_second_moment(m1, m2, e, e2, sub, semantics_code(p.s.emission_semantics), converged_subtracted);
                 m1 = non_emitted_mean(m1, sub);
             }
+            risk.fallback_base.at(x, y) = valid ? real4(m1, own_estimate_variance(m1, m2, n)) : real4(0.0, 0.0, 0.0, -2.0);
             if (!valid) {
                 m1 = real3(0.0);
                 m2 = real3(0.0);
@@ -386,7 +388,7 @@ double mask_for_channel(const Mask& m, const Settings& s, int x, int y, int c, d
 }
 
 // Mirrors shaders/remap.comp.
-void remap(const Params& p, const HostFrame& f, const Mask& m, const Level& src, const Plane& aux, const RiskPlanes& risk,
+void remap(const Params& p, const HostFrame& f, const Mask& m, const Level& src, const Plane& aux, RiskPlanes& risk,
            HostResult& out) {
     const float nan = std::numeric_limits<float>::quiet_NaN();
     const bool balance = p.emission_inputs == (kEmissionOfFrame | kEmissionConverged) && p.s.emission_balance_levels > 0;
@@ -445,13 +447,24 @@ void remap(const Params& p, const HostFrame& f, const Mask& m, const Level& src,
             out.color.at(x, y, 3) = 1.0f;
             out.mean.at(x, y, 3) = 1.0f;
             out.variance.at(x, y, 3) = static_cast<float>(a.w);
+            {  // the fallback's base: the input as rendered with the emission added back, the gain density
+                const real4 base = risk.fallback_base.at(x, y);
+                real3 iv;
+                for (int c = 0; c < 3; ++c) iv[c] = integrand_variance(b[c], sq[c], a[c], n, within);
+                const double v = base.w >= -1.5 && base.w < 0.0 ? luminance_variance_correlated(iv / n) : base.w;
+                const bool keep = base.w < -1.5 || b.w == kStateHole || f.host_mean;
+                real3 col;
+                for (int c = 0; c < 3; ++c) col[c] = out.color.at(x, y, c);
+                // Stored as the GPU stores it (float), so that an output equal to the input differs by 0.
+                const real3 b_rgb = glm::dvec3(glm::vec3(real3(base) + e));
+                risk.fallback_base.at(x, y) = keep ? real4(col, -1.0) : real4(b_rgb, 2.0 * v * fallback_gain_factor(a.w));
+            }
             real4 layers;
-            const double within_used = within && n >= 2.0 ? 1.0 : 0.0;
             if (p.s.scale_selection == ScaleSelection::Risk) {
                 const real4 allow = risk.allowance.at(x, y);
-                layers = real4(allow.x, allow.y, allow.z, within_used);
+                layers = real4(allow.x, allow.y, allow.z, 1.0);
             } else {
-                layers = real4(1.0, levels_for_variance(aux.at(x, y).z), 0.0, within_used);
+                layers = real4(1.0, levels_for_variance(aux.at(x, y).z), 0.0, 1.0);
             }
             if (b.w == kStateIsolated) layers.x = layers.y = 0.0;
             for (int c = 0; c < 4; ++c) out.debug.at(x, y, c) = static_cast<float>(layers[c]);
@@ -477,6 +490,73 @@ void remap(const Params& p, const HostFrame& f, const Mask& m, const Level& src,
                 out.color.at(x, y, c) = static_cast<float>(out.color.at(x, y, c) + (corrected - v));
             }
         }
+}
+
+// Mirrors shaders/fallback.comp: the eye's blur of Y(O) - Y(B) (clamp-to-edge), the loss density,
+// its and the gain's sums over the window (inside the image), the blend.
+void fallback(const Params& p, const Plane& base, HostResult& out) {
+    const int w = p.width, h = p.height, r = p.s.fallback_window / 2;
+    auto clamp_x = [&](int x) { return std::clamp(x, 0, w - 1); };
+    auto clamp_y = [&](int y) { return std::clamp(y, 0, h - 1); };
+    auto color_at = [&](int x, int y) { return real3(out.color.at(x, y, 0), out.color.at(x, y, 1), out.color.at(x, y, 2)); };
+    Plane d(w, h), s0(w, h), s1(w, h), before(w, h);
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            const real4 b = base.at(x, y);
+            const double diff = fallback_difference(luminance(color_at(x, y)), luminance(real3(b)));
+            d.at(x, y).x = b.w >= 0.0 && std::isfinite(diff) ? diff : 0.0;
+        }
+    const double eye_sum = fallback_eye_weight_sum();
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            double sum = 0.0;
+            for (int t = -BNR_FALLBACK_EYE_RADIUS; t <= BNR_FALLBACK_EYE_RADIUS; ++t) sum += fallback_eye_weight(t) * d.at(clamp_x(x + t), y).x;
+            s0.at(x, y) = real4(sum / eye_sum, base.at(x, y).w, 0.0, 0.0);
+        }
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            double sum = 0.0;
+            for (int t = -BNR_FALLBACK_EYE_RADIUS; t <= BNR_FALLBACK_EYE_RADIUS; ++t) sum += fallback_eye_weight(t) * s0.at(x, clamp_y(y + t)).x;
+            sum /= eye_sum;
+            const double g = std::max(s0.at(x, y).y, 0.0);
+            s1.at(x, y) = real4(sum * sum - g, g, 0.0, 0.0);
+        }
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            real4 sums(0.0);
+            for (int t = -r; t <= r; ++t)
+                if (x + t >= 0 && x + t < w) sums += s1.at(x + t, y);
+            s0.at(x, y) = sums;
+        }
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            real4 sums(0.0);
+            for (int t = -r; t <= r; ++t)
+                if (y + t >= 0 && y + t < h) sums += s0.at(x, y + t);
+            const real4 b = base.at(x, y);
+            const real3 o = color_at(x, y);
+            double alpha = fallback_blend(sums.x, sums.y);
+            if (!(b.w >= 0.0) || !finite3(o) || !finite3(real3(b))) alpha = 1.0;
+            for (int c = 0; c < 3; ++c) {
+                const double blended = alpha >= 1.0 ? o[c] : alpha <= 0.0 ? b[c] : b[c] + alpha * (o[c] - b[c]);
+                out.color.at(x, y, c) = static_cast<float>(blended);
+            }
+            out.debug.at(x, y, 3) = static_cast<float>(alpha);
+            before.at(x, y).x = static_cast<float>(luminance(o));
+        }
+    // The image keeps its total luminance: the blend scaled by sum Y(O) / sum Y(blend) (not with
+    // the uniform marginal).
+    if (p.s.marginal == Marginal::Uniform) return;
+    double sum_o = 0.0, sum_b = 0.0;
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            const double yo = before.at(x, y).x, yb = luminance(color_at(x, y));
+            if (std::isfinite(yo) && std::isfinite(yb)) sum_o += yo, sum_b += yb;
+        }
+    const double scale = fallback_energy_scale(sum_o, sum_b);
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x)
+            for (int c = 0; c < 3; ++c) out.color.at(x, y, c) = static_cast<float>(out.color.at(x, y, c) * scale);
 }
 
 void check(const ImageF* img, const char* role, int w, int h, bool rgb) {
@@ -523,7 +603,7 @@ HostResult reconstruct(const HostFrame& f, const Settings& settings, const Mask&
 
     Level levels[2] = {{Plane(w, h), Plane(w, h), Plane(w, h)}, {Plane(w, h), Plane(w, h), Plane(w, h)}};
     Plane guide(w, h), aux(w, h), position_guide(w, h);
-    RiskPlanes risk{Plane(w, h), Plane(w, h), Plane(w, h)};
+    RiskPlanes risk{Plane(w, h), Plane(w, h), Plane(w, h), Plane(w, h)};
     prepare(p, f, levels[0], guide, aux, position_guide, risk);
     for (int level = 0; level < plan.dispatched_levels; ++level) {
         if (settings.scale_selection == ScaleSelection::Risk) {  // like Reconstructor::record: trial, risk, level
@@ -534,6 +614,7 @@ HostResult reconstruct(const HostFrame& f, const Settings& settings, const Mask&
     }
     HostResult out{ImageF(w, h, 4), ImageF(w, h, 4), ImageF(w, h, 4), ImageF(w, h, 4)};
     remap(p, f, mask, levels[plan.dispatched_levels % 2], aux, risk, out);
+    if (settings.fallback_window > 0 && !f.host_mean) fallback(p, risk.fallback_base, out);
     return out;
 }
 

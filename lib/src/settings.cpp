@@ -67,6 +67,8 @@ void Settings::validate() const {
             "scale_selection is not a ScaleSelection");
     require(std::isfinite(risk_tolerance) && risk_tolerance > 0.0f && risk_tolerance <= 100.0f,
             "risk_tolerance must be in (0, 100], got " + std::to_string(risk_tolerance));
+    require(fallback_window == 0 || (fallback_window >= 3 && fallback_window <= 255 && fallback_window % 2 == 1),
+            "fallback_window must be 0 (off) or odd in [3, 255] pixels, got " + std::to_string(fallback_window));
 }
 
 const char* name_of(ChannelMode mode) {

@@ -124,10 +124,21 @@ struct Settings {
     // twice it not at all. In (0, 100].
     ScaleSelection scale_selection = ScaleSelection::Risk;
     float risk_tolerance = 1.0f;
+    // The perceptual fallback: over a window of this many pixels (odd) around each pixel, Stein's
+    // unbiased estimate compares the perceptual error (the error blurred as the eye does, 1 px) of
+    // bnr's output with that of the Monte Carlo input as rendered (with the same emission added
+    // back), and the pixel goes from bnr's output (the window gains) to the input (it loses), with
+    // a narrow ramp between; the image's total luminance is then scaled back to the output's (with
+    // a non-negative marginal). So bnr does not make a region look worse than plain Monte Carlo by
+    // its own estimate (docs/method.md "The perceptual fallback"). Not with Inputs::host_mean.
+    // 0: off (the default and the poster's: where fireflies hold the error the estimate misjudges
+    // them, docs/results.md); 33 suggested; else odd, in [3, 255].
+    std::int32_t fallback_window = 0;
 
     // The poster's method as stated: sigma0 = 64, G-buffer terms only, pooled variance without the
     // residual correction, one shared mask value, the uniform marginal, no firefly isolation, and
-    // (it has no emission inputs) the converged emission added back as it is; the fixed scale.
+    // (it has no emission inputs) the converged emission added back as it is; the fixed scale, no
+    // fallback.
     static Settings poster();
 
     void validate() const;

@@ -1,0 +1,121 @@
+#version 450
+#extension GL_GOOGLE_include_directive : require
+// The perceptual fallback (Settings::fallback_window, bnr_math.h "The perceptual fallback"): after
+// the remap (and the noise balance), each pixel's output O is blended towards B, the Monte Carlo
+// input with the same emission added back (fallback_base, written by prepare.comp and remap.comp),
+// wherever Stein's estimate says that over the window around it O's perceptual error exceeds B's.
+//   BLUR_X    scratch 0 = (A_x (Y(O) - Y(B)), gain density g or -1 where O is kept)
+//   BLUR_Y    scratch 1 = (A (Y(O) - Y(B)))^2 - g, g): the loss density and the gain density
+//   WINDOW_X  scratch 0 = their sums over the window's row
+//   BLEND     the sums over the window's column: alpha = fallback_blend; colour = B + alpha (O - B),
+//             scratch 1 = Y(O)
+//   SUM_BLOCKS, SUM (on the block grid, ping-ponging the balance images, until one texel):
+//             the image's sums of Y(O) and of Y(blend)
+//   SCALE     colour *= their ratio (these three with a non-negative marginal only)
+// A is the eye's Gaussian (clamp-to-edge, like the metric); the window counts only pixels inside
+// the image. Pixels whose input is not usable (holes) keep O and add nothing. The scale: where a
+// window sent back to the input meets one that kept the filter's spread of it, the blend counts
+// that energy twice (or not at all); the filter and the input have the same total, and the image
+// keeps it.
+#include "bnr_bindings.glsl"
+#include "bnr_math.h"
+
+layout(set = 0, binding = 12, rgba32f) uniform image2D color_io;  // BLEND: each invocation its own texel
+layout(set = 0, binding = 28, rgba32f) uniform image2D debug_io;  // BLEND: alpha into the last layer
+layout(set = 0, binding = 29, rgba32f) uniform image2D scratch0;
+layout(set = 0, binding = 30, rgba32f) uniform image2D scratch1;
+layout(set = 0, binding = 31, rgba32f) uniform readonly image2D fallback_base;
+layout(set = 0, binding = 23, rgba32f) uniform readonly image2D sums_in;  // the balance images' block grid
+layout(set = 0, binding = 24, rgba32f) uniform writeonly image2D sums_out;
+
+bool finite_value(float v) {
+    return !isnan(v) && !isinf(v);
+}
+
+ivec2 clamped(ivec2 p) {
+    return clamp(p, ivec2(0), ivec2(params.width - 1, params.height - 1));
+}
+
+// Y(O) - Y(B) at p, 0 where either is not finite or the pixel keeps O.
+float difference_at(ivec2 p) {
+    vec4 base = imageLoad(fallback_base, p);
+    vec3 o = imageLoad(color_io, p).rgb;
+    float d = fallback_difference(luminance(o), luminance(base.rgb));
+    return base.w >= 0.0 && !isnan(d) && !isinf(d) ? d : 0.0;
+}
+
+void main() {
+    ivec2 q = ivec2(gl_GlobalInvocationID.xy);
+    int stage = params.fallback_stage;
+    if (stage == BNR_FALLBACK_SUM_BLOCKS || stage == BNR_FALLBACK_SUM) {
+        // q is a texel of the sums' grid; the source is the image (SUM_BLOCKS) or the previous
+        // stage's grid of params.step_px x params.level texels (SUM).
+        ivec2 source = stage == BNR_FALLBACK_SUM_BLOCKS ? ivec2(params.width, params.height) : ivec2(params.step_px, params.level);
+        ivec2 first = q * BNR_FALLBACK_SUM_BLOCK;
+        if (first.x >= source.x || first.y >= source.y) return;
+        vec2 sums = vec2(0.0);
+        for (int y = 0; y < BNR_FALLBACK_SUM_BLOCK; ++y)
+            for (int x = 0; x < BNR_FALLBACK_SUM_BLOCK; ++x) {
+                ivec2 p = first + ivec2(x, y);
+                if (p.x >= source.x || p.y >= source.y) continue;
+                if (stage == BNR_FALLBACK_SUM) {
+                    sums += imageLoad(sums_in, p).xy;
+                    continue;
+                }
+                float yo = imageLoad(scratch1, p).x;
+                float yb = luminance(imageLoad(color_io, p).rgb);
+                if (finite_value(yo) && finite_value(yb)) sums += vec2(yo, yb);
+            }
+        imageStore(sums_out, q, vec4(sums, 0.0, 0.0));
+        return;
+    }
+    if (!inside(q)) return;
+    if (stage == BNR_FALLBACK_SCALE) {
+        vec4 total = imageLoad(sums_in, ivec2(0, 0));
+        vec4 c = imageLoad(color_io, q);
+        imageStore(color_io, q, vec4(c.rgb * fallback_energy_scale(total.x, total.y), c.a));
+        return;
+    }
+    if (stage == BNR_FALLBACK_BLUR_X || stage == BNR_FALLBACK_BLUR_Y) {
+        ivec2 axis = stage == BNR_FALLBACK_BLUR_X ? ivec2(1, 0) : ivec2(0, 1);
+        float sum = 0.0;
+        for (int t = -BNR_FALLBACK_EYE_RADIUS; t <= BNR_FALLBACK_EYE_RADIUS; ++t) {
+            ivec2 p = clamped(q + t * axis);
+            float d = stage == BNR_FALLBACK_BLUR_X ? difference_at(p) : imageLoad(scratch0, p).x;
+            sum += fallback_eye_weight(t) * d;
+        }
+        sum /= fallback_eye_weight_sum();
+        if (stage == BNR_FALLBACK_BLUR_X) {
+            imageStore(scratch0, q, vec4(sum, imageLoad(fallback_base, q).w, 0.0, 0.0));
+        } else {
+            float g = max(imageLoad(scratch0, q).y, 0.0);
+            imageStore(scratch1, q, vec4(sum * sum - g, g, 0.0, 0.0));
+        }
+        return;
+    }
+    int r = params.fallback_radius;
+    ivec2 axis = stage == BNR_FALLBACK_WINDOW_X ? ivec2(1, 0) : ivec2(0, 1);
+    vec2 sums = vec2(0.0);
+    for (int t = -r; t <= r; ++t) {
+        ivec2 p = q + t * axis;
+        if (!inside(p)) continue;
+        sums += stage == BNR_FALLBACK_WINDOW_X ? imageLoad(scratch1, p).xy : imageLoad(scratch0, p).xy;
+    }
+    if (stage == BNR_FALLBACK_WINDOW_X) {
+        imageStore(scratch0, q, vec4(sums, 0.0, 0.0));
+        return;
+    }
+    // BLEND
+    vec4 base = imageLoad(fallback_base, q);
+    vec4 o = imageLoad(color_io, q);
+    float alpha = fallback_blend(sums.x, sums.y);
+    bool usable = base.w >= 0.0 && !any(isnan(o.rgb)) && !any(isinf(o.rgb)) && !any(isnan(base.rgb)) && !any(isinf(base.rgb));
+    if (!usable) alpha = 1.0;
+    vec3 blended = alpha >= 1.0 ? o.rgb : alpha <= 0.0 ? base.rgb : base.rgb + alpha * (o.rgb - base.rgb);
+    imageStore(color_io, q, vec4(blended, o.a));
+    imageStore(scratch1, q, vec4(luminance(o.rgb), 0.0, 0.0, 0.0));
+    if ((params.write_debug & 4) != 0) {
+        vec4 layers = imageLoad(debug_io, q);
+        imageStore(debug_io, q, vec4(layers.xyz, alpha));
+    }
+}
