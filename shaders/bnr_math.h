@@ -523,6 +523,17 @@ BNR_FN real fallback_eye_weight_sum() {
     for (int t = -BNR_FALLBACK_EYE_RADIUS; t <= BNR_FALLBACK_EYE_RADIUS; ++t) s += fallback_eye_weight(t);
     return s;
 }
+// The noise a pixel's filtering takes away, as the gain counts it: its estimate's variance v (its
+// own sample variance, pooled at N < 2), but at least the squared change the filter made to it,
+// (y - f)^2 in luminance. A firefly's realised error is far above what its own samples show (at
+// N = 4 one sample of 16x the rest gives a sample variance a seventh of its squared error), and
+// where spreading fireflies is what the filter gains, v alone would see mostly the cost of the
+// change. Where the change is structure (a bias) rather than noise, the loss term sees it whole
+// when it is coherent over the eye's blur, and that outweighs the at most 2/(4 pi) it adds here.
+BNR_FN real fallback_noise_variance(real v, real y, real f) {
+    real d = y - f;
+    return maxr(v, d * d);
+}
 // Y(O) - Y(B), 0 where it is float rounding (within 1e-6 of their size): an output equal to the
 // input up to rounding has no loss, whatever the precision it was computed in.
 BNR_FN real fallback_difference(real yo, real yb) {

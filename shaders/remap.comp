@@ -133,6 +133,7 @@ void main() {
                                                            integrand_variance(b.g, sq.g, a.g, n, within),
                                                            integrand_variance(b.b, sq.b, a.b, n, within)) / n)
                       : base.w;
+        v = fallback_noise_variance(v, luminance(base.rgb), luminance(a.rgb));
         bool keep = base.w < -1.5 || b.a == STATE_HOLE || has(FLAG_HOST_MEAN);
         imageStore(fallback_base_io, q, keep ? vec4(color, -1.0) : vec4(base.rgb + e, 2.0 * v * fallback_gain_factor(a.a)));
     }

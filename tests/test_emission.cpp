@@ -122,8 +122,12 @@ TEST_F(Emission, SeparationKeepsTheEmitterOutOfItsNeighbourhood) {
     Reconstructor rec(ctx, kSize, kSize);
     Settings settings;  // sigma = 10 / 4^0.7 = 3.8 px
     settings.emission_balance_levels = 0;  // the converged emission added back as it is
-    // The leak is that of the fixed scale (risk selection stops at the emitter by itself: below).
+    // The leak is that of the fixed scale without the fallback (risk selection stops at the emitter
+    // by itself, and the fallback undoes what is left: below).
     settings.scale_selection = ScaleSelection::Fixed;
+    settings.fallback_window = 0;
+    Settings risk_only;
+    risk_only.fallback_window = 0;
 
     const HostResult plain = rec.run(frame_of(s), settings);
     HostFrame own = frame_of(s);
@@ -136,8 +140,9 @@ TEST_F(Emission, SeparationKeepsTheEmitterOutOfItsNeighbourhood) {
     Settings balance = settings;
     balance.emission_balance_levels = 3;
     const HostResult balanced = rec.run(converged, balance);
-    const HostResult risk_plain = rec.run(frame_of(s), Settings{});
-    const HostResult risk_converged = rec.run(converged, Settings{});
+    const HostResult risk_plain = rec.run(frame_of(s), risk_only);
+    const HostResult risk_converged = rec.run(converged, risk_only);
+    const HostResult default_plain = rec.run(frame_of(s), Settings{});
 
     const double ring_mc = ring_mse(s.mean, s.reference, 1.0, 16.0);
     const double ring_plain = ring_mse(plain.color, s.reference, 1.0, 16.0);
@@ -173,6 +178,11 @@ TEST_F(Emission, SeparationKeepsTheEmitterOutOfItsNeighbourhood) {
                 ring_risk_converged);
     EXPECT_LT(ring_risk_plain, 0.25 * ring_plain);
     EXPECT_LT(ring_risk_converged, 1.2 * ring_mc);
+    // The defaults (risk and the perceptual fallback) without the emission inputs: where the leak
+    // would make the wall look worse than MC, the fallback sends it back to the input.
+    const double ring_default_plain = ring_mse(default_plain.color, s.reference, 1.0, 16.0);
+    std::printf("defaults without the emission inputs: neighbourhood MSE %.4g\n", ring_default_plain);
+    EXPECT_LT(ring_default_plain, 1.01 * ring_mc);
 
     // Output = converged emission + the reconstruction of the non-emitted samples alone, pixel for
     // pixel (the emitter's own pixels included).

@@ -56,7 +56,7 @@ Settings without_fallback(Settings s) {
     return s;
 }
 
-// The defaults with the fallback at its suggested window (it is off by default).
+// The defaults with the fallback (its default window, 33 px).
 Settings with_fallback(Settings s = Settings{}) {
     s.fallback_window = 33;
     return s;
@@ -69,7 +69,7 @@ TEST_F(Fallback, KeepsTheOutputWhereItGains) {
     const Scene s = wall(4, 5, [](int, int) { return 0.5; }, 1.0);
     Reconstructor rec(ctx, kSize, kSize);
     const HostResult on = rec.run(frame_of(s), with_fallback());
-    const HostResult off = rec.run(frame_of(s), Settings{});
+    const HostResult off = rec.run(frame_of(s), without_fallback(Settings{}));
     const double p_mc = pmse(s.mean, s.truth), p_on = pmse(on.color, s.truth), p_off = pmse(off.color, s.truth);
     std::printf("flat wall, N = 4: pMSE ratio %.3f with the fallback, %.3f without; mean share kept %.3f\n", p_on / p_mc,
                 p_off / p_mc, mean_alpha(on));
@@ -166,7 +166,7 @@ TEST_F(Fallback, DoesNotRunWithTheHostsMean) {
     HostFrame f = frame_of(s);
     f.host_mean = &s.truth;
     const HostResult on = rec.run(f, with_fallback());
-    const HostResult off = rec.run(f, Settings{});
+    const HostResult off = rec.run(f, without_fallback(Settings{}));
     EXPECT_EQ(on.color.data, off.color.data);
     EXPECT_EQ(mean_alpha(on), 1.0);
 }
@@ -188,7 +188,7 @@ TEST(FallbackSettings, WindowIsZeroOrOddInRange) {
         }
     }
     EXPECT_EQ(Settings::poster().fallback_window, 0);
-    EXPECT_EQ(Settings{}.fallback_window, 0) << "off by default (docs/results.md)";
+    EXPECT_EQ(Settings{}.fallback_window, 33) << "on by default";
 }
 
 // Timed, the fallback is one pass after the noise balance: its four stages, the sums and the scale.
@@ -204,7 +204,7 @@ TEST_F(Fallback, IsTimedAsOnePass) {
     EXPECT_EQ(t.passes[t.passes.size() - 2].name, "fallback");
     EXPECT_EQ(t.passes[t.passes.size() - 2].dispatches, 4 + 3 + 1) << "64 px: 16, 4, 1 texels of sums";
     EXPECT_EQ(t.passes.back().name, "download");
-    rec.run(frame_of(s), Settings{});
+    rec.run(frame_of(s), without_fallback(Settings{}));
     for (const PassTime& p : rec.pass_timings().passes) EXPECT_NE(p.name, "fallback");
 }
 

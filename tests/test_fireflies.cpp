@@ -74,6 +74,8 @@ TEST_P(Fireflies, DamageStaysWithinTheKernelAndEnergyIsKept) {
     // What the filter reaches is checked here; the noise balance evens the remap noise out over a
     // wider neighbourhood on purpose (tests/test_noise_balance.cpp).
     settings.noise_balance_levels = 0;
+    // Likewise the fallback: its window and its scale of the whole image (tests/test_fallback.cpp).
+    settings.fallback_window = 0;
     ASSERT_EQ(Settings{}.firefly_ratio, 0.0f) << "spreading is the default";
     Reconstructor rec(ctx, kSize, kSize);
     const HostResult a = rec.run(clean, settings);

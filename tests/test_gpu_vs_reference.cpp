@@ -85,7 +85,7 @@ TEST_P(GpuVsReference, MatchesCpuReference) {
     for (float& v : host_mean.data) v *= 3.0f;
     if (c.host_mean) frame.host_mean = &host_mean;
     Reconstructor rec(ctx, static_cast<std::uint32_t>(c.w), static_cast<std::uint32_t>(c.h));
-    // Every case without and with the perceptual fallback (off by default).
+    // Every case without and with the perceptual fallback (on by default).
     for (int window : {0, 33}) {
         SCOPED_TRACE(window ? "with the fallback" : "without the fallback");
         s.fallback_window = window;

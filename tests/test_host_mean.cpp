@@ -40,6 +40,7 @@ TEST_F(HostMean, OwnFilteredMeanGivesTheSameOutput) {
     for (Marginal marginal : {Marginal::Uniform, Marginal::Power}) {
         Settings s;
         s.marginal = marginal;
+        s.fallback_window = 0;  // it does not run with a host's mean (Settings::fallback_window)
         const HostFrame plain = frame_of(f, 2.0f);
         const HostResult first = rec.run(plain, s);
         HostFrame with = plain;

@@ -57,11 +57,14 @@ TEST_F(NoiseBalance, OutputKeepsTheFilteredEnergy) {
         frame.second_moment = &f.m2;
         frame.normal_depth = &f.normal_depth;
         frame.spp = 1.0f;
-        Settings off;
+        // The balance alone: the fallback would send part of the output back to the input.
+        Settings on;
+        on.fallback_window = 0;
+        Settings off = on;
         off.noise_balance_levels = 0;
         const HostResult unbalanced = rec.run(frame, off);
-        const HostResult balanced = rec.run(frame, Settings{});
-        const HostResult cpu = reference::reconstruct(frame, Settings{});
+        const HostResult balanced = rec.run(frame, on);
+        const HostResult cpu = reference::reconstruct(frame, on);
         const double mean = total(balanced.mean, 0);
         const double drift_off = total(unbalanced.color, 0) / mean - 1.0, drift_on = total(balanced.color, 0) / mean - 1.0;
         std::printf("seed %d: output total / filtered mean total - 1: unbalanced %+.4f%%, balanced %+.6f%% (CPU %+.6f%%)\n",

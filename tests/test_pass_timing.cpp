@@ -62,7 +62,7 @@ TEST_F(PassTiming, NamesEveryPassOfRunInOrder) {
         const std::string level = "level " + std::to_string(l);
         for (const std::string& n : {level + " trial", level + " risk", level}) expected.push_back(n);
     }
-    for (const char* n : {"remap", "noise balance", "download"}) expected.push_back(n);
+    for (const char* n : {"remap", "noise balance", "fallback", "download"}) expected.push_back(n);
     EXPECT_EQ(names(t), expected);
     double sum = 0.0;
     for (const bnr::PassTime& p : t.passes) {
@@ -72,10 +72,12 @@ TEST_F(PassTiming, NamesEveryPassOfRunInOrder) {
     }
     EXPECT_NEAR(t.total_ms, sum, 1e-9);
     EXPECT_GT(t.total_ms, 0.0);
-    // The noise balance's cascade is several dispatches, counted as one pass.
-    EXPECT_GT(t.passes[t.passes.size() - 2].dispatches, 1);
+    // The noise balance's cascade and the fallback's stages are several dispatches, counted as one
+    // pass each.
+    EXPECT_GT(t.passes[t.passes.size() - 3].dispatches, 1);
+    EXPECT_GE(t.passes[t.passes.size() - 2].dispatches, 4);
     EXPECT_NEAR(t.sum("level"), t.total_ms - t.sum("upload") - t.sum("prepare") - t.sum("remap") - t.sum("noise balance") -
-                                    t.sum("download"),
+                                    t.sum("fallback") - t.sum("download"),
                 1e-9);
 }
 
@@ -86,6 +88,7 @@ TEST_F(PassTiming, FollowsTheSettingsPasses) {
     bnr::Settings s;
     s.scale_selection = bnr::ScaleSelection::Fixed;
     s.noise_balance_levels = 0;
+    s.fallback_window = 0;
     rec.run(f.host, s);
     const bnr::PassTimings t = rec.pass_timings();
     ASSERT_TRUE(t.available);

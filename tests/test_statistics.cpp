@@ -132,6 +132,7 @@ TEST_F(GpuTest, NonNegativeMarginalKeepsTheErrorEnergyAndItsSpectrum) {
         for (int k = 0; k < 3; ++k) {
             Settings s;
             s.marginal = marginals[k];
+            s.fallback_window = 0;  // the marginals themselves (the fallback treats each differently)
             m[k] = measure(ctx, spp, 11, s);
             std::printf("| %d | %s | %.2f%% | %.3f | %+.3f%% | %.3f | %.3f | %.3f |\n", spp, names[k],
                         100.0 * m[k].negative_fraction, m[k].mse_ratio, 100.0 * m[k].mean_luminance_change, m[k].lf_ours,

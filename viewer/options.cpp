@@ -35,7 +35,7 @@ settings:
   --marginal uniform|power|lognormal (power)  --firefly-ratio R (0: off; 32 suggested)
   --emission-balance-levels L (0: the converged emission added back as it is)
   --scale-selection risk|fixed (risk)  --risk-tolerance T (1)  --noise-balance-levels L (3)
-  --fallback-window W (0: off; odd, 33 suggested)
+  --fallback-window W (33, odd; 0: off)
   --no-emission           do not separate the directly visible emission (live: the emission pass;
                           EXR: emission.R/G/B + m2.emission.R/G/B, G-buffer emission.R/G/B)
   --view V | split:A,B    V in mc, ours, ref, err-mc, err-ours, mean, var  (split:mc,ours)

@@ -131,8 +131,7 @@ void add_settings_options(CLI::App& app, SettingsOptions& o) {
                        "The perceptual fallback: over this many pixels around each pixel (odd, 3-255), an unbiased "
                        "estimate compares the eye's view of bnr's error with the Monte Carlo input's, and the "
                        "pixel goes back to the input where bnr would lose; 0: off (default " +
-                           std::to_string(d.fallback_window) + ", poster " + std::to_string(p.fallback_window) +
-                           "; 33 suggested)");
+                           std::to_string(d.fallback_window) + ", poster " + std::to_string(p.fallback_window) + ")");
     app.add_flag("--no-variance-correction", o.no_variance_correction,
                  "Do not subtract the residual noise of the filtered mean from the remap variance");
     app.add_option("--mask-offset", o.mask_offset, "Toroidal offset of the mask in texels, X,Y (default 0,0)");

@@ -451,7 +451,9 @@ void remap(const Params& p, const HostFrame& f, const Mask& m, const Level& src,
                 const real4 base = risk.fallback_base.at(x, y);
                 real3 iv;
                 for (int c = 0; c < 3; ++c) iv[c] = integrand_variance(b[c], sq[c], a[c], n, within);
-                const double v = base.w >= -1.5 && base.w < 0.0 ? luminance_variance_correlated(iv / n) : base.w;
+                const double v = fallback_noise_variance(
+                    base.w >= -1.5 && base.w < 0.0 ? luminance_variance_correlated(iv / n) : base.w, luminance(real3(base)),
+                    luminance(real3(a)));
                 const bool keep = base.w < -1.5 || b.w == kStateHole || f.host_mean;
                 real3 col;
                 for (int c = 0; c < 3; ++c) col[c] = out.color.at(x, y, c);

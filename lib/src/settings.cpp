@@ -34,6 +34,7 @@ Settings Settings::poster() {
     s.emission_balance_levels = 0;
     s.scale_selection = ScaleSelection::Fixed;
     s.noise_balance_levels = 0;
+    s.fallback_window = 0;
     return s;
 }
 

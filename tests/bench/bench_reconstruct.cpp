@@ -13,8 +13,8 @@
 //                the result out (133 MB at 1920x1080);
 //   trivial pass one compute pass on the same device that reads M1, M2 and normal+depth once and
 //                writes one image (trivial_pass.comp), GPU time.
-// --variants adds, per configuration, the passes with scale selection Fixed and without the noise
-// balance. Everything is printed as a markdown table; --json writes all medians.
+// --variants adds, per configuration, the passes with scale selection Fixed, without the noise
+// balance and without the perceptual fallback. Everything is printed as a markdown table; --json writes all medians.
 // --write-frame writes the first size's and N's "full" frame in the CLI's generic layout
 // (DIR/frame.exr, DIR/gbuffer.exr) for timing `bnr reconstruct` (tests/bench/cli_bench.sh), and
 // --floor-only prints the floor of each size (one line "floor WxH: X ms").
@@ -272,8 +272,8 @@ int main(int argc, char** argv) {
         std::printf("device: %s; medians of %d runs after a warm-up; %s\n\n", ctx->device_name().c_str(), o.runs, date);
         std::printf("| size | N | inputs | sigma (px) | levels | floor (ms) | trivial pass (ms) | passes (ms) | passes / floor | "
                     "levels (ms) | remap (ms) | upload + download (ms) | run, wall (ms) | (run - passes) / floor |%s\n",
-                    o.variants ? " passes, fixed scale (ms) | passes, no noise balance (ms) |" : "");
-        std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|%s\n", o.variants ? "---|---|" : "");
+                    o.variants ? " passes, fixed scale (ms) | passes, no noise balance (ms) | passes, no fallback (ms) |" : "");
+        std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|%s\n", o.variants ? "---|---|---|" : "");
         std::ostringstream js;
         js << "{\n  \"device\": \"" << json_escape(ctx->device_name()) << "\",\n  \"date\": \"" << date
            << "\",\n  \"runs\": " << o.runs << ",\n  \"configs\": [";
@@ -299,7 +299,7 @@ int main(int argc, char** argv) {
                         if (name.rfind("level", 0) == 0) levels += ms;
                     const double remap = m.per_pass.count("remap") ? m.per_pass.at("remap") : 0.0;
                     const double transfer = m.per_pass.at("upload") + m.per_pass.at("download");
-                    Measured fixed, no_noise;
+                    Measured fixed, no_noise, no_fallback;
                     if (o.variants) {
                         bnr::Settings sf = s;
                         sf.scale_selection = bnr::ScaleSelection::Fixed;
@@ -307,12 +307,15 @@ int main(int argc, char** argv) {
                         bnr::Settings sn = s;
                         sn.noise_balance_levels = 0;
                         no_noise = measure(rec, f.host, sn, o.runs);
+                        bnr::Settings sb = s;
+                        sb.fallback_window = 0;
+                        no_fallback = measure(rec, f.host, sb, o.runs);
                     }
                     std::printf("| %dx%d | %d | %s | %.2f | %d | %.1f | %.1f | %.1f | %.0f | %.1f | %.1f | %.1f | %.1f | %.1f |", w, h,
                                 spp, inputs.c_str(), std::sqrt(plan.max_kernel_variance), plan.levels, floor, trivial_ms,
                                 m.passes_ms, m.passes_ms / floor, levels, remap, transfer, m.wall_ms,
                                 (m.wall_ms - m.passes_ms) / floor);
-                    if (o.variants) std::printf(" %.1f | %.1f |", fixed.passes_ms, no_noise.passes_ms);
+                    if (o.variants) std::printf(" %.1f | %.1f | %.1f |", fixed.passes_ms, no_noise.passes_ms, no_fallback.passes_ms);
                     std::printf("\n");
                     std::fflush(stdout);
                     js << (first_config ? "\n" : ",\n") << "    {\"width\": " << w << ", \"height\": " << h << ", \"spp\": " << spp
@@ -323,7 +326,8 @@ int main(int argc, char** argv) {
                        << ", \"transfer_ms\": " << transfer;
                     if (o.variants)
                         js << ", \"passes_fixed_scale_ms\": " << fixed.passes_ms
-                           << ", \"passes_no_noise_balance_ms\": " << no_noise.passes_ms;
+                           << ", \"passes_no_noise_balance_ms\": " << no_noise.passes_ms
+                           << ", \"passes_no_fallback_ms\": " << no_fallback.passes_ms;
                     js << ",\n     \"per_pass_ms\": {";
                     for (std::size_t i = 0; i < m.order.size(); ++i)
                         js << (i ? ", " : "") << "\"" << json_escape(m.order[i]) << "\": " << m.per_pass.at(m.order[i]);

@@ -131,9 +131,8 @@ struct Settings {
     // a narrow ramp between; the image's total luminance is then scaled back to the output's (with
     // a non-negative marginal). So bnr does not make a region look worse than plain Monte Carlo by
     // its own estimate (docs/method.md "The perceptual fallback"). Not with Inputs::host_mean.
-    // 0: off (the default and the poster's: where fireflies hold the error the estimate misjudges
-    // them, docs/results.md); 33 suggested; else odd, in [3, 255].
-    std::int32_t fallback_window = 0;
+    // 0: off (the poster); else odd, in [3, 255].
+    std::int32_t fallback_window = 33;
 
     // The poster's method as stated: sigma0 = 64, G-buffer terms only, pooled variance without the
     // residual correction, one shared mask value, the uniform marginal, no firefly isolation, and
