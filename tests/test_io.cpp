@@ -737,7 +737,7 @@ TEST(CliFixture, DebugLayersAreNamed) {
     const char* path = std::getenv("BNR_DEBUG_LAYERS_EXR");
     if (!path) GTEST_SKIP() << "only used by the CLI tests";
     const ExrImage im = read_exr(path);
-    for (const char* name : {"mean.R", "variance.R", "debug.allowance", "debug.levels", "debug.risk", "debug.fallback", "variance.kappa"})
+    for (const char* name : {"mean.R", "variance.R", "debug.allowance", "debug.levels", "debug.risk", "debug.fallback", "debug.within", "variance.kappa"})
         ASSERT_TRUE(im.has(name)) << name;
     double levels = 0.0, kept = 0.0;
     for (std::size_t i = 0; i < im.pixel_count(); ++i) {
@@ -745,6 +745,8 @@ TEST(CliFixture, DebugLayersAreNamed) {
         ASSERT_TRUE(a >= 0.0f && a <= 1.0f) << a;
         ASSERT_TRUE(l >= 0.0f && l <= 16.0f) << l;
         ASSERT_TRUE(w >= 0.0f && w <= 1.0f) << w;
+        const float within = im.channel("debug.within")[i];
+        ASSERT_TRUE(within == 0.0f || within == 1.0f) << within;
         const float kappa = im.channel("variance.kappa")[i];
         ASSERT_TRUE(kappa > 0.0f && kappa <= 1.0f + 1e-6f) << kappa;
         ASSERT_TRUE(std::isfinite(im.channel("debug.risk")[i]));

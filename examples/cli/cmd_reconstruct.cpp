@@ -359,6 +359,16 @@ void run(const Options& o) {
         out.add(result.mean, {"mean.R", "mean.G", "mean.B"});
         out.add(result.variance, {"variance.R", "variance.G", "variance.B", "variance.kappa"});
         out.add(result.debug, {"debug.allowance", "debug.levels", "debug.risk", "debug.fallback"});
+        // Which variance estimate the remap used: the within-pixel one where asked for and N >= 2
+        // (per pixel with an spp channel; holes and N < 2 pooled).
+        ImageF within(result.debug.width, result.debug.height, 1);
+        const bool asks_within = settings.variance_estimate == VarianceEstimate::WithinPixel;
+        for (int y = 0; y < within.height; ++y)
+            for (int x = 0; x < within.width; ++x) {
+                const float n = frame.spp_image ? frame.spp_image->at(x, y, 0) : frame.spp;
+                within.at(x, y, 0) = asks_within && n >= 2.0f ? 1.0f : 0.0f;
+            }
+        out.add(within, {"debug.within"});
     }
     io::write_exr(o.output, out);
     info(o.quiet, "wrote " + o.output);
@@ -399,7 +409,8 @@ void add_reconstruct(CLI::App& app) {
                   "filter weights) and what the method chose per pixel: "
                   "debug.allowance (1: full kernel, 0: stopped widening), debug.levels (levels taken, 0: left as "
                   "rendered), debug.risk (squared bias over variance), debug.fallback (how much of bnr's output the "
-                  "perceptual fallback kept: 1 all, 0 the input as rendered)");
+                  "perceptual fallback kept: 1 all, 0 the input as rendered), debug.within (1: the within-pixel "
+                  "variance estimate, 0: pooled)");
     sub->add_option("--emission-semantics", o->emission_semantics,
                     "What the emission channels mean: auto (default: Mitsuba 3's moment layout is 'squared', the "
                     "generic one 'exact', and an emission exceeding the radiance anywhere 'independent'), exact "
