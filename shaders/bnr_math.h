@@ -553,11 +553,13 @@ BNR_FN real fallback_blend(real loss_sum, real gain_sum) {
 // The stages of shaders/fallback.comp, in the order they run.
 #define BNR_FALLBACK_BLUR_X 0    // scratch 0 = (A_x (Y(O) - Y(B)), gain density)
 #define BNR_FALLBACK_BLUR_Y 1    // scratch 1 = ((A_y .)^2 - gain, gain): the loss density
-#define BNR_FALLBACK_WINDOW_X 2  // scratch 0 = window sums along x
-#define BNR_FALLBACK_BLEND 3     // window sums along y; colour = B + alpha (O - B); scratch 1 = Y(O)
+#define BNR_FALLBACK_WINDOW_X 2  // scratch 0 = window sums along x (one invocation per row)
+#define BNR_FALLBACK_WINDOW_Y 7  // scratch 1 = window sums along y (one invocation per column)
+#define BNR_FALLBACK_BLEND 3     // colour = B + alpha (O - B); scratch 1 = Y(O)
 #define BNR_FALLBACK_SUM_BLOCKS 4  // per BNR_FALLBACK_SUM_BLOCK^2 pixels: (sum Y(O), sum Y(blend))
 #define BNR_FALLBACK_SUM 5       // the same sums over 4x4 texels of the previous stage, to one texel
 #define BNR_FALLBACK_SCALE 6     // colour *= sum Y(O) / sum Y(blend): the image keeps its total
+#define BNR_FALLBACK_RESTART 64  // the window sums' running sum starts afresh every this many pixels
 #define BNR_FALLBACK_SUM_BLOCK 4
 // The blend's scale that gives the image its total luminance back (1 where it is undefined).
 BNR_FN real fallback_energy_scale(real sum_output, real sum_blend) {

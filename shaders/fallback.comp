@@ -6,9 +6,9 @@
 // wherever Stein's estimate says that over the window around it O's perceptual error exceeds B's.
 //   BLUR_X    scratch 0 = (A_x (Y(O) - Y(B)), gain density g or -1 where O is kept)
 //   BLUR_Y    scratch 1 = (A (Y(O) - Y(B)))^2 - g, g): the loss density and the gain density
-//   WINDOW_X  scratch 0 = their sums over the window's row
-//   BLEND     the sums over the window's column: alpha = fallback_blend; colour = B + alpha (O - B),
-//             scratch 1 = Y(O)
+//   WINDOW_X  scratch 0 = their sums over the window's row (one invocation per row)
+//   WINDOW_Y  scratch 1 = those summed over the window's column (one invocation per column)
+//   BLEND     alpha = fallback_blend of the window's sums; colour = B + alpha (O - B), scratch 1 = Y(O)
 //   SUM_BLOCKS, SUM (on the block grid, ping-ponging the balance images, until one texel):
 //             the image's sums of Y(O) and of Y(blend)
 //   SCALE     colour *= their ratio (these three with a non-negative marginal only)
@@ -44,6 +44,34 @@ float difference_at(ivec2 p) {
     return base.w >= 0.0 && !isnan(d) && !isinf(d) ? d : 0.0;
 }
 
+// The window sums along one line of pixels (a row for WINDOW_X: scratch 1 -> scratch 0; a column
+// for WINDOW_Y: scratch 0 -> scratch 1), one invocation per line: a running sum, restarted from the
+// whole window every BNR_FALLBACK_RESTART pixels so that float rounding cannot build up along the
+// line. The window counts only pixels inside the image.
+void window_sums(bool rows) {
+    int line = int(gl_GlobalInvocationID.x) * 8 + int(gl_GlobalInvocationID.y);  // the dispatch is 8 high
+    int length = rows ? params.width : params.height;
+    if (line >= (rows ? params.height : params.width)) return;
+    int r = params.fallback_radius;
+    vec2 sums = vec2(0.0);
+    for (int i = 0; i < length; ++i) {
+        if (i % BNR_FALLBACK_RESTART == 0) {
+            sums = vec2(0.0);
+            for (int t = max(i - r, 0); t <= min(i + r, length - 1); ++t)
+                sums += rows ? imageLoad(scratch1, ivec2(t, line)).xy : imageLoad(scratch0, ivec2(line, t)).xy;
+        } else {
+            int enter = i + r, leave = i - r - 1;
+            if (enter < length) sums += rows ? imageLoad(scratch1, ivec2(enter, line)).xy : imageLoad(scratch0, ivec2(line, enter)).xy;
+            if (leave >= 0) sums -= rows ? imageLoad(scratch1, ivec2(leave, line)).xy : imageLoad(scratch0, ivec2(line, leave)).xy;
+        }
+        if (rows) {
+            imageStore(scratch0, ivec2(i, line), vec4(sums, 0.0, 0.0));
+        } else {
+            imageStore(scratch1, ivec2(line, i), vec4(sums, 0.0, 0.0));
+        }
+    }
+}
+
 void main() {
     ivec2 q = ivec2(gl_GlobalInvocationID.xy);
     int stage = params.fallback_stage;
@@ -67,6 +95,10 @@ void main() {
                 if (finite_value(yo) && finite_value(yb)) sums += vec2(yo, yb);
             }
         imageStore(sums_out, q, vec4(sums, 0.0, 0.0));
+        return;
+    }
+    if (stage == BNR_FALLBACK_WINDOW_X || stage == BNR_FALLBACK_WINDOW_Y) {
+        window_sums(stage == BNR_FALLBACK_WINDOW_X);
         return;
     }
     if (!inside(q)) return;
@@ -93,18 +125,8 @@ void main() {
         }
         return;
     }
-    int r = params.fallback_radius;
-    ivec2 axis = stage == BNR_FALLBACK_WINDOW_X ? ivec2(1, 0) : ivec2(0, 1);
-    vec2 sums = vec2(0.0);
-    for (int t = -r; t <= r; ++t) {
-        ivec2 p = q + t * axis;
-        if (!inside(p)) continue;
-        sums += stage == BNR_FALLBACK_WINDOW_X ? imageLoad(scratch1, p).xy : imageLoad(scratch0, p).xy;
-    }
-    if (stage == BNR_FALLBACK_WINDOW_X) {
-        imageStore(scratch0, q, vec4(sums, 0.0, 0.0));
-        return;
-    }
+    // BLEND: the column sums (WINDOW_Y) at the pixel.
+    vec2 sums = imageLoad(scratch1, q).xy;
     // BLEND
     vec4 base = imageLoad(fallback_base, q);
     vec4 o = imageLoad(color_io, q);

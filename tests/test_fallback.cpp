@@ -202,7 +202,7 @@ TEST_F(Fallback, IsTimedAsOnePass) {
     ASSERT_GE(t.passes.size(), 3u);
     EXPECT_EQ(t.passes[t.passes.size() - 3].name, "noise balance");
     EXPECT_EQ(t.passes[t.passes.size() - 2].name, "fallback");
-    EXPECT_EQ(t.passes[t.passes.size() - 2].dispatches, 4 + 3 + 1) << "64 px: 16, 4, 1 texels of sums";
+    EXPECT_EQ(t.passes[t.passes.size() - 2].dispatches, 5 + 3 + 1) << "5 stages; 64 px: 16, 4, 1 texels of sums; the scale";
     EXPECT_EQ(t.passes.back().name, "download");
     rec.run(frame_of(s), without_fallback(Settings{}));
     for (const PassTime& p : rec.pass_timings().passes) EXPECT_NE(p.name, "fallback");

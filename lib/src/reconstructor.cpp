@@ -509,9 +509,16 @@ void Reconstructor::State::dispatch_passes(VkCommandBuffer cmd, const Descriptor
     // only, as the scale of values that may be negative is ill-conditioned.
     if (frame.fallback) {
         pass_name = "fallback";
-        for (int stage : {BNR_FALLBACK_BLUR_X, BNR_FALLBACK_BLUR_Y, BNR_FALLBACK_WINDOW_X, BNR_FALLBACK_BLEND}) {
+        // The window sums run one invocation per line (rows, then columns), 8 lines per column of
+        // the 32 x 8 workgroup grid.
+        const auto lines = [](std::uint32_t n) { return (n + kGroupX * kGroupY - 1) / (kGroupX * kGroupY); };
+        for (int stage : {BNR_FALLBACK_BLUR_X, BNR_FALLBACK_BLUR_Y, BNR_FALLBACK_WINDOW_X, BNR_FALLBACK_WINDOW_Y,
+                          BNR_FALLBACK_BLEND}) {
             p.fallback_stage = stage;
-            dispatch(Pass::Fallback, sets.sets[0]);
+            if (stage == BNR_FALLBACK_WINDOW_X || stage == BNR_FALLBACK_WINDOW_Y)
+                dispatch_grid(Pass::Fallback, sets.sets[0], lines(stage == BNR_FALLBACK_WINDOW_X ? s.height : s.width), 1);
+            else
+                dispatch(Pass::Fallback, sets.sets[0]);
         }
     }
     if (frame.fallback_scale) {
