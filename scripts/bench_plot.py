@@ -13,6 +13,15 @@ import os
 import sys
 
 
+def finish_log_axes(ax, xlabel, ylabel, title):
+    """A log-scale y axis with labels, a small title, a grid and the legend."""
+    ax.set_yscale("log")
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title, fontsize=9)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+
 def load(paths):
     configs, devices = [], set()
     for p in paths:
@@ -72,12 +81,8 @@ def main():
         ax.plot([c["spp"] for c in cs], [c["floor_ms"] for c in cs], "k:", lw=1)
         ax.plot([c["spp"] for c in cs], [c["trivial_pass_ms"] for c in cs], "k--", lw=1)
     ax.set_xscale("log", base=2)
-    ax.set_yscale("log")
-    ax.set_xlabel("N (samples per pixel)")
-    ax.set_ylabel("GPU time of the passes (ms)")
-    ax.set_title("bnr passes against N (dotted: floor, dashed: trivial pass)\n" + device, fontsize=9)
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8)
+    finish_log_axes(ax, "N (samples per pixel)", "GPU time of the passes (ms)",
+                    "bnr passes against N (dotted: floor, dashed: trivial pass)\n" + device)
     save(fig, a.out, "bench_time_vs_n.png")
 
     # Time against pixels at N = 4.
@@ -93,12 +98,7 @@ def main():
     ax.plot([c["width"] * c["height"] / 1e6 for c in cs], [c["floor_ms"] for c in cs], "k:", label="floor (host copy)")
     ax.plot([c["width"] * c["height"] / 1e6 for c in cs], [c["trivial_pass_ms"] for c in cs], "k--", label="trivial pass")
     ax.set_xscale("log")
-    ax.set_yscale("log")
-    ax.set_xlabel("megapixels")
-    ax.set_ylabel("ms")
-    ax.set_title("N = 4 against the image size\n" + device, fontsize=9)
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8)
+    finish_log_axes(ax, "megapixels", "ms", "N = 4 against the image size\n" + device)
     save(fig, a.out, "bench_time_vs_pixels.png")
 
     # Where the time goes at 1080p, N = 4.
