@@ -6,6 +6,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <iostream>
+#include <mutex>
 #include <vector>
 
 #include "bnr/error.hpp"
@@ -28,6 +29,7 @@ struct Context::State {
     PFN_vkDestroyDebugUtilsMessengerEXT destroy_messenger = nullptr;
     std::function<void(const std::string&)> on_message;
     std::atomic<std::size_t> messages{0};
+    std::mutex queue_mutex;  // Context::submit
 };
 
 namespace {
@@ -241,6 +243,11 @@ VkDevice Context::device() const { return state_->device; }
 VkPhysicalDevice Context::physical_device() const { return state_->physical; }
 std::uint32_t Context::queue_family() const { return state_->queue_family; }
 VkQueue Context::queue() const { return state_->queue; }
+
+VkResult Context::submit(const VkSubmitInfo& info, VkFence fence) const {
+    std::lock_guard<std::mutex> lock(state_->queue_mutex);
+    return state_->fn.vkQueueSubmit(state_->queue, 1, &info, fence);
+}
 const DeviceFunctions& Context::functions() const { return state_->fn; }
 std::size_t Context::validation_message_count() const { return state_->messages.load(); }
 

@@ -2,10 +2,12 @@
 
 #include <algorithm>
 #include <array>
+#include <atomic>
 #include <cmath>
 #include <cstring>
 #include <map>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "bnr/error.hpp"
@@ -46,6 +48,32 @@ void check_image(const ImageRef& ref, VkFormat format, const char* role, bool re
                                                 (format == kR32f ? "VK_FORMAT_R32_SFLOAT" : "VK_FORMAT_R32G32B32A32_SFLOAT"));
 }
 
+// One thread at a time inside a Reconstructor's record() or run(): they share its images, staging
+// and descriptor caches. A second thread gets an Error instead of a data race; the same thread may
+// nest (run() records).
+class ExclusiveUse {
+public:
+    explicit ExclusiveUse(std::atomic<std::thread::id>& user) : user_(user) {
+        std::thread::id none{};
+        const std::thread::id me = std::this_thread::get_id();
+        if (user_.load() == me) return;  // nested
+        if (!user_.compare_exchange_strong(none, me))
+            throw Error(ErrorCode::InvalidArgument,
+                        "Reconstructor used from two threads at once: record() and run() of one Reconstructor must not "
+                        "overlap (give each thread its own Reconstructor; they may share a Context)");
+        owner_ = true;
+    }
+    ~ExclusiveUse() {
+        if (owner_) user_.store(std::thread::id{});
+    }
+    ExclusiveUse(const ExclusiveUse&) = delete;
+    ExclusiveUse& operator=(const ExclusiveUse&) = delete;
+
+private:
+    std::atomic<std::thread::id>& user_;
+    bool owner_ = false;
+};
+
 }  // namespace
 
 struct FramePlan;
@@ -69,6 +97,7 @@ struct Reconstructor::State {
     PassTimer timer;
     bool timing = false;
     bool run_is_recording = false;  // run() has begun the timed frame (its upload is timed too)
+    std::atomic<std::thread::id> user{};  // the thread inside record() or run() (ExclusiveUse)
 
     // Convenience path (run): device images for host data, staging, one command buffer.
     struct Convenience {
@@ -560,6 +589,7 @@ void Reconstructor::State::end_frame(VkCommandBuffer cmd, const Inputs& in, cons
 
 void Reconstructor::record(VkCommandBuffer cmd, const Inputs& in, const Outputs& out, const Settings& settings) {
     State& s = *state_;
+    const ExclusiveUse exclusive(s.user);
     if (!cmd) throw Error(ErrorCode::InvalidArgument, "record: command buffer is null");
     settings.validate();
     const int emission = validate_frame(in, out);
@@ -648,6 +678,7 @@ void pack_rgba(const ImageF& img, float* dst) {
 
 HostResult Reconstructor::run(const HostFrame& frame, const Settings& settings, const HostOutputs& wanted) {
     State& s = *state_;
+    const ExclusiveUse exclusive(s.user);
     settings.validate();
     check_host_image(frame.mean, "HostFrame::mean", s.width, s.height, true);
     check_host_image(frame.second_moment, "HostFrame::second_moment", s.width, s.height, true);
@@ -801,7 +832,7 @@ HostResult Reconstructor::run(const HostFrame& frame, const Settings& settings, 
     VkSubmitInfo si{VK_STRUCTURE_TYPE_SUBMIT_INFO};
     si.commandBufferCount = 1;
     si.pCommandBuffers = &cmd;
-    check_vk(fn.vkQueueSubmit(s.ctx->queue(), 1, &si, s.conv.fence), "vkQueueSubmit");
+    check_vk(s.ctx->submit(si, s.conv.fence), "vkQueueSubmit");
     check_vk(fn.vkWaitForFences(dev, 1, &s.conv.fence, VK_TRUE, UINT64_MAX), "vkWaitForFences");
 
     HostResult result;

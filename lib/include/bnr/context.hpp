@@ -52,6 +52,11 @@ public:
     VkPhysicalDevice physical_device() const;
     std::uint32_t queue_family() const;
     VkQueue queue() const;  // VK_NULL_HANDLE for a borrowed device given without a queue
+    // Submits to queue(), serialised with every other submission bnr makes through this Context (a
+    // VkQueue must not be used from two threads at once), so Reconstructors sharing a Context may
+    // run() from different threads. A host that submits to the same queue itself must not do so while
+    // a run() is in flight on another thread. Returns the vkQueueSubmit result.
+    VkResult submit(const VkSubmitInfo& info, VkFence fence) const;
     const DeviceFunctions& functions() const;
     // Number of validation messages seen so far (standalone with validation only).
     std::size_t validation_message_count() const;

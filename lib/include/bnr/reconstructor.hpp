@@ -106,6 +106,10 @@ struct HostResult {
     ImageF debug;     // 4 channels: the debug layers, as Outputs::debug
 };
 
+// Threads: one thread at a time may be inside a Reconstructor's record() or run() (a second one
+// gets Error(InvalidArgument) rather than a data race). Reconstructors are independent of each
+// other: several may share one Context and run() from different threads at once (Context::submit
+// serialises their submissions).
 class Reconstructor {
 public:
     Reconstructor(std::shared_ptr<Context> context, std::uint32_t width, std::uint32_t height,
