@@ -3,12 +3,11 @@
 #include <chrono>
 #include <cmath>
 #include <memory>
-#include <optional>
-#include <sstream>
 
 #include "bnr/context.hpp"
 #include "bnr/error.hpp"
 #include "bnr/io/exr.hpp"
+#include "bnr/io/frame.hpp"
 #include "bnr/io/layout.hpp"
 #include "bnr/io/png.hpp"
 #include "bnr/mask.hpp"
@@ -30,14 +29,6 @@ struct Options {
     CLI::Option* o_exposure = nullptr;
     SettingsOptions settings;
 };
-
-std::string pixel_text(int x, int y) { return "pixel (x=" + std::to_string(x) + ", y=" + std::to_string(y) + ")"; }
-
-std::string value_text(float v) {
-    std::ostringstream s;
-    s << v;
-    return s.str();
-}
 
 // Reads a user's mask from the EXR channels R,G,B,A (or the first of them present) or Y.
 Mask read_mask(const std::string& path) {
@@ -95,60 +86,6 @@ ImageF read_host_mean(const std::string& path, int width, int height, bool repai
     return im;
 }
 
-// What the emission channels found are used for. The frame's emission and its second moment come
-// as a pair; the G-buffer's converged emission is added back in place of the frame's, so it needs
-// the pair.
-struct EmissionUse {
-    bool separate = false, converged = false;
-    std::string summary;             // printed as "emission: <summary>"
-    std::vector<std::string> notes;  // warnings
-};
-
-// `switched_off`: --channels emission=none, which switches the separation off (the second moment
-// and the converged emission are then unused, not an error).
-EmissionUse emission_use(const io::Layout& layout, const std::vector<io::LayoutFile>& files, bool switched_off,
-                         int balance_levels) {
-    using io::Role;
-    auto where = [&](Role r) {
-        const io::ChannelRef& c = layout.binding(r).channels.front();
-        return files[c.file].path + ": " + c.name.substr(0, c.name.rfind('.') == std::string::npos ? c.name.size()
-                                                                                                   : c.name.rfind('.')) +
-               ".*";
-    };
-    EmissionUse u;
-    const bool e = layout.has(Role::Emission), c = layout.has(Role::ConvergedEmission);
-    const bool m2 = layout.has(Role::EmissionSecondMoment) && !switched_off;
-    if (e && !m2)
-        throw Error(ErrorCode::InvalidInput,
-                    "the frame's emission (" + where(Role::Emission) +
-                        ") has no second moment: give m2.emission.R/G/B (the mean over the samples of L^2 - (L - e)^2, "
-                        "docs/cli.md), or --channels emission=none to reconstruct without separating the emission");
-    if (m2 && !e)
-        throw Error(ErrorCode::InvalidInput,
-                    "a second moment of the emission (" + where(Role::EmissionSecondMoment) +
-                        ") but no emission.R/G/B in the input files: give the frame's emission too, or --channels "
-                        "m2_emission=none");
-    u.separate = e && m2;
-    u.converged = u.separate && c;
-    if (c && !u.separate && !switched_off)
-        u.notes.push_back("the converged emission (" + where(Role::ConvergedEmission) +
-                          ") is not used: the frame has no emission channels to take out (emission.R/G/B and "
-                          "m2.emission.R/G/B in an input file)");
-    if (switched_off)
-        u.summary = "none separated (--channels emission=none)";
-    else if (!u.separate)
-        u.summary = "none separated (the frame has no emission channels)";
-    else
-        u.summary = "the frame's (" + where(Role::Emission) + ", " + where(Role::EmissionSecondMoment) +
-                    ") taken out before filtering; added back: " +
-                    (u.converged ? "the converged emission (" + where(Role::ConvergedEmission) + ")" +
-                                       (balance_levels > 0 ? " with the frame's emission energy (balanced over " +
-                                                                 std::to_string(balance_levels) + " levels)"
-                                                           : std::string(" as it is"))
-                                 : std::string("the frame's own (no converged emission in a --gbuffer file)"));
-    return u;
-}
-
 void run(const Options& o) {
     // Everything about the command line first, before any file is read.
     if (o.o_spp->count()) check_range("--spp", o.spp, 1.0, 1e9);
@@ -170,7 +107,7 @@ void run(const Options& o) {
     if (!o.host_mean.empty()) inputs.push_back({"--mean", o.host_mean});
     check_outputs({{"-o", o.output}, {"--preview", o.preview}}, inputs);
 
-    // Read and resolve.
+    // Read the files, then the frame (bnr/io/frame.hpp).
     std::vector<io::ExrImage> images;
     images.reserve(o.inputs.size() + o.gbuffers.size());
     std::vector<io::LayoutFile> files;
@@ -179,137 +116,29 @@ void run(const Options& o) {
     for (std::size_t i = 0; i < images.size(); ++i)
         files.push_back({i < o.inputs.size() ? o.inputs[i] : o.gbuffers[i - o.inputs.size()],
                          i < o.inputs.size() ? io::FileKind::Input : io::FileKind::GBuffer, &images[i]});
-    io::LayoutOptions lo;
-    lo.overrides = overrides;
-    if (!o.o_spp->count()) lo.required.push_back(io::Role::Spp);
-    const io::Layout layout = io::resolve_layout(files, lo);
-    const bool use_spp_image = !o.o_spp->count();
-    for (const std::string& n : layout.notes) warn(n);
-    if (o.o_spp->count() && layout.has(io::Role::Spp))
-        warn("--spp " + value_text(static_cast<float>(o.spp)) + " given: the per-pixel sample count channel '" +
-             layout.binding(io::Role::Spp).channels[0].name + "' is ignored");
-    bool emission_off = false;
-    for (const io::ChannelOverride& c : overrides) emission_off = c.role == io::Role::Emission ? c.names.empty() : emission_off;
-    const EmissionUse emission = emission_use(layout, files, emission_off, settings.emission_balance_levels);
-    for (const std::string& n : emission.notes) warn(n);
-    if (!o.quiet) std::cout << "channels:\n" << layout.describe(files);
-    info(o.quiet, "emission: " + emission.summary);
-    if (emission.separate) {
-        std::optional<EmissionSemantics> requested;
-        if (o.emission_semantics != "auto") {
-            EmissionSemantics s = EmissionSemantics::Exact;
-            parse_name(o.emission_semantics, s);
-            requested = s;
-        }
-        const io::EmissionSemanticsChoice choice = io::choose_emission_semantics(files, layout, requested);
-        for (const std::string& n : choice.notes) warn(n);
-        settings.emission_semantics = choice.semantics;
-        info(o.quiet, std::string("emission semantics: ") + name_of(choice.semantics) + " (" + choice.reason + ")");
+    io::FrameReadOptions fo;
+    fo.overrides = overrides;
+    if (o.o_spp->count()) fo.spp = static_cast<float>(o.spp);
+    if (o.emission_semantics != "auto") {
+        EmissionSemantics s = EmissionSemantics::Exact;
+        parse_name(o.emission_semantics, s);
+        fo.emission_semantics = s;
     }
-
-    // Non-finite values in any channel used.
-    std::vector<io::Role> used = {io::Role::Mean, io::Role::SecondMoment, io::Role::Normal, io::Role::Depth};
-    if (layout.has(io::Role::Albedo)) used.push_back(io::Role::Albedo);
-    if (use_spp_image) used.push_back(io::Role::Spp);
-    if (emission.separate) used.insert(used.end(), {io::Role::Emission, io::Role::EmissionSecondMoment});
-    if (emission.converged) used.push_back(io::Role::ConvergedEmission);
-    const io::NonFiniteReport nf = io::scan_nonfinite(files, layout, used);
-    if (nf.pixels > 0) {
-        const std::string what = std::to_string(nf.pixels) + " pixel" + (nf.pixels == 1 ? " has" : "s have") +
-                                 " NaN or Inf values (the first: " + nf.file + ", channel " + nf.channel + " at " +
-                                 pixel_text(nf.x, nf.y) + " = " + value_text(nf.value) + ")";
-        if (o.nonfinite == "error")
-            throw Error(ErrorCode::InvalidInput,
-                        what + "; fix the render, or pass --nonfinite repair to treat these pixels as holes");
-        warn(what + "; --nonfinite repair: they are treated as holes");
-    }
-
-    ImageF mean = io::gather(files, layout, io::Role::Mean, 4, 1.0f);
-    ImageF m2 = io::gather(files, layout, io::Role::SecondMoment, 4, 1.0f);
-    ImageF normal_depth(layout.width, layout.height, 4);
-    {
-        const ImageF n = io::gather(files, layout, io::Role::Normal, 3);
-        const ImageF d = io::gather(files, layout, io::Role::Depth, 1);
-        for (std::size_t i = 0; i < normal_depth.pixel_count(); ++i) {
-            for (int c = 0; c < 3; ++c) normal_depth.data[i * 4 + c] = n.data[i * 3 + c];
-            normal_depth.data[i * 4 + 3] = d.data[i];
-        }
-    }
-    ImageF albedo;
-    if (layout.has(io::Role::Albedo)) albedo = io::gather(files, layout, io::Role::Albedo, 4, 1.0f);
-    ImageF position;
-    if (layout.has(io::Role::Position)) position = io::gather(files, layout, io::Role::Position, 4, 1.0f);
-    ImageF frame_emission, frame_emission_m2, converged_emission;
-    if (emission.separate) {
-        frame_emission = io::gather(files, layout, io::Role::Emission, 4, 1.0f);
-        frame_emission_m2 = io::gather(files, layout, io::Role::EmissionSecondMoment, 4, 1.0f);
-    }
-    if (emission.converged) converged_emission = io::gather(files, layout, io::Role::ConvergedEmission, 4, 1.0f);
-    ImageF spp_image;
-    if (use_spp_image) {
-        spp_image = io::gather(files, layout, io::Role::Spp, 1);
-        std::size_t bad = 0;
-        int bx = -1, by = -1;
-        float bv = 0.0f;
-        for (std::size_t i = 0; i < spp_image.pixel_count(); ++i) {
-            const float v = spp_image.data[i];
-            if (std::isfinite(v) && v < 1.0f) {
-                if (bad++ == 0) {
-                    bx = static_cast<int>(i % static_cast<std::size_t>(layout.width));
-                    by = static_cast<int>(i / static_cast<std::size_t>(layout.width));
-                    bv = v;
-                }
-            }
-        }
-        if (bad > 0)
-            throw Error(ErrorCode::InvalidInput,
-                        layout.binding(io::Role::Spp).channels[0].name + ": " + std::to_string(bad) + " pixel" +
-                            (bad == 1 ? " has" : "s have") + " a sample count below 1 (the first: " +
-                            pixel_text(bx, by) + " = " + value_text(bv) +
-                            "); every pixel needs N >= 1, or give one count for the frame with --spp N");
-    }
-
-    // M2 < M1^2 beyond rounding: the variance there is clamped to 0 by the library.
-    {
-        std::size_t bad = 0;
-        int bx = -1, by = -1, bc = 0;
-        float b1 = 0, b2 = 0;
-        for (std::size_t i = 0; i < mean.pixel_count(); ++i) {
-            for (int c = 0; c < 3; ++c) {
-                const float a = mean.data[i * 4 + c], s = m2.data[i * 4 + c];
-                if (!std::isfinite(a) || !std::isfinite(s)) continue;
-                const double sq = static_cast<double>(a) * a;
-                // Rounding: float accumulation and half-float storage give ~1e-3 relative error.
-                if (static_cast<double>(s) < sq - 2e-3 * std::max(sq, std::fabs(static_cast<double>(s))) - 1e-30) {
-                    if (bad++ == 0) {
-                        bx = static_cast<int>(i % static_cast<std::size_t>(layout.width));
-                        by = static_cast<int>(i / static_cast<std::size_t>(layout.width));
-                        bc = c;
-                        b1 = a;
-                        b2 = s;
-                    }
-                    break;
-                }
-            }
-        }
-        if (bad > 0) {
-            const char* ch[] = {"R", "G", "B"};
-            std::string msg = std::to_string(bad) + " pixel" + (bad == 1 ? " has" : "s have") +
-                              " a second moment below the squared mean (the first: " + pixel_text(bx, by) + " " +
-                              ch[bc] + ": M1 = " + value_text(b1) + ", M2 = " + value_text(b2) +
-                              " < M1^2); their variance is clamped to 0";
-            if (bad * 10 > mean.pixel_count())
-                msg += ". That is " + std::to_string(100 * bad / mean.pixel_count()) +
-                       "% of the image: is the m2 channel really the mean of the squared samples (not a variance "
-                       "or a standard deviation)?";
-            warn(msg);
-        }
-    }
+    fo.repair_nonfinite = o.nonfinite == "repair";
+    const io::FrameImages frame_images =
+        io::read_frame(files, fo, settings.emission_balance_levels, [&](const io::FrameMessage& m) {
+            if (m.kind == io::FrameMessage::Kind::Warning)
+                warn(m.text);
+            else
+                info(o.quiet, m.text);
+        });
+    if (frame_images.emission_separate) settings.emission_semantics = frame_images.emission_semantics;
+    const int width = frame_images.width, height = frame_images.height;
 
     const Mask mask = o.mask.empty() ? Mask::builtin() : read_mask(o.mask);
     ImageF host_mean;
     if (!o.host_mean.empty()) {
-        host_mean = read_host_mean(o.host_mean, layout.width, layout.height, o.nonfinite == "repair");
+        host_mean = read_host_mean(o.host_mean, width, height, o.nonfinite == "repair");
         info(o.quiet, "mean: the host's (" + o.host_mean +
                           ": R, G, B) replaces the filtered mean; the remap variance is bnr's filtered one");
     }
@@ -319,19 +148,9 @@ void run(const Options& o) {
     std::shared_ptr<Context> ctx = Context::create(co);
     info(o.quiet, "device: " + ctx->device_name());
     const auto t0 = std::chrono::steady_clock::now();
-    Reconstructor rec(ctx, static_cast<std::uint32_t>(layout.width), static_cast<std::uint32_t>(layout.height), mask);
+    Reconstructor rec(ctx, static_cast<std::uint32_t>(width), static_cast<std::uint32_t>(height), mask);
     const auto t1 = std::chrono::steady_clock::now();
-    HostFrame frame;
-    frame.mean = &mean;
-    frame.second_moment = &m2;
-    frame.normal_depth = &normal_depth;
-    frame.albedo = albedo.empty() ? nullptr : &albedo;
-    frame.position = position.empty() ? nullptr : &position;
-    frame.spp_image = use_spp_image ? &spp_image : nullptr;
-    frame.spp = use_spp_image ? 0.0f : static_cast<float>(o.spp);
-    frame.emission = emission.separate ? &frame_emission : nullptr;
-    frame.emission_second_moment = emission.separate ? &frame_emission_m2 : nullptr;
-    frame.converged_emission = emission.converged ? &converged_emission : nullptr;
+    HostFrame frame = frame_images.host_frame();
     frame.host_mean = host_mean.empty() ? nullptr : &host_mean;
     // The debug layers' images are downloaded only when they are written.
     if (o.pass_times) rec.set_pass_timing(true);
@@ -339,8 +158,8 @@ void run(const Options& o) {
     const auto t2 = std::chrono::steady_clock::now();
     const double ms_setup = std::chrono::duration<double, std::milli>(t1 - t0).count();
     const double ms_run = std::chrono::duration<double, std::milli>(t2 - t1).count();
-    info(o.quiet, "reconstruction: " + fixed(ms_run, 1) + " ms (" + std::to_string(layout.width) + " x " +
-                      std::to_string(layout.height) + ", upload + passes + download; setup " + fixed(ms_setup, 1) +
+    info(o.quiet, "reconstruction: " + fixed(ms_run, 1) + " ms (" + std::to_string(width) + " x " +
+                      std::to_string(height) + ", upload + passes + download; setup " + fixed(ms_setup, 1) +
                       " ms)");
 
     if (o.pass_times) {

@@ -1,9 +1,10 @@
-# bnr_io: EXR and PNG input/output and the channel layouts of the CLI (OpenEXR, stb_image_write).
+# bnr_io: EXR and PNG input/output, the channel layouts and frame reading of the CLI (OpenEXR, stb_image_write).
 # Not part of the core library, which depends on Vulkan only.
 find_path(BNR_STB_INCLUDE_DIR stb_image_write.h PATH_SUFFIXES stb REQUIRED)
 
 add_library(bnr_io STATIC
   src/exr.cpp
+  src/frame.cpp
   src/layout.cpp
   src/png.cpp
 )
