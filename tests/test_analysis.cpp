@@ -16,6 +16,7 @@
 #include <utility>
 #include <vector>
 
+#include "bnr/analysis/analyze.hpp"
 #include "bnr/analysis/metrics.hpp"
 #include "bnr/error.hpp"
 #include "bnr/image.hpp"
@@ -941,6 +942,119 @@ TEST(AnalysisAnalyze, SpectrumPlot) {
     EXPECT_GT(black, 300u);  // the axes
     expect_throws_invalid_argument([&] { ba::plot_radial_spectra({}, 64, 10, 10); });
     expect_throws_invalid_argument([&] { ba::plot_radial_spectra({}, 48, 320, 200); });
+}
+
+// ---- analyze(): the report of `bnr analyze` on in-memory images (analyze.cpp) ---------------------------
+
+namespace {
+
+// The number after the keys found one after another in js ("all", "image", "mse": the first "mse"
+// after the first "image" after "all"); NaN if a key is missing or the value is null.
+double json_field(const std::string& js, const std::vector<std::string>& keys) {
+    std::size_t pos = 0;
+    for (const std::string& k : keys) {
+        pos = js.find("\"" + k + "\": ", pos);
+        if (pos == std::string::npos) return std::numeric_limits<double>::quiet_NaN();
+        pos += k.size() + 4;
+    }
+    char* end = nullptr;
+    const double v = std::strtod(js.c_str() + pos, &end);
+    return end == js.c_str() + pos ? std::numeric_limits<double>::quiet_NaN() : v;
+}
+
+ImageF plus_noise(const ImageF& base, std::uint64_t seed, double scale) {
+    const ImageF n = white_noise(base.width, base.height, seed, scale);
+    ImageF out = base;
+    for (std::size_t i = 0; i < out.data.size(); ++i) out.data[i] += n.data[i];
+    return out;
+}
+
+}  // namespace
+
+TEST(AnalysisReport, MseAndPmseRatioAgainstTheInput) {
+    const int w = 64, h = 64;
+    ba::AnalyzeInputs in;
+    in.reference = ImageF(w, h, 1, 0.5f);
+    in.images.push_back(plus_noise(in.reference, 31, 0.2));
+    in.input = plus_noise(in.reference, 32, 1.0);
+    in.image_names = {"ours.exr"};
+    in.reference_name = "ref.exr";
+    in.input_name = "mc.exr";
+    const ba::AnalyzeResult r = ba::analyze(in);
+
+    const ImageF e = ba::luminance_error(in.images[0], in.reference);
+    const ImageF ei = ba::luminance_error(*in.input, in.reference);
+    const double mse = ba::mean_square(e), mse_in = ba::mean_square(ei);
+    const double pmse = ba::pmse(e, 1.0), pmse_in = ba::pmse(ei, 1.0);
+    EXPECT_NEAR(mse, 0.04 / 12.0, 0.1 * 0.04 / 12.0);  // uniform noise of width 0.2
+    EXPECT_NE(r.json.find("\"image\": \"ours.exr\",\n  \"images\": 1,\n  \"reference\": \"ref.exr\",\n  \"input\": \"mc.exr\""),
+              std::string::npos)
+        << r.json;
+    EXPECT_NEAR(json_field(r.json, {"all", "image", "mse"}), mse, 1e-8 * mse);
+    EXPECT_NEAR(json_field(r.json, {"all", "image", "pmse_s1"}), pmse, 1e-8 * pmse);
+    EXPECT_NEAR(json_field(r.json, {"all", "input", "mse"}), mse_in, 1e-8 * mse_in);
+    EXPECT_NEAR(json_field(r.json, {"all", "ratio", "mse"}), mse / mse_in, 1e-8);
+    EXPECT_NEAR(json_field(r.json, {"all", "ratio", "pmse_s1"}), pmse / pmse_in, 1e-8);
+    EXPECT_NEAR(json_field(r.json, {"all", "ratio", "mse"}), 0.04, 0.01);  // (0.2 / 1)^2
+    EXPECT_EQ(json_field(r.json, {"all", "image", "pixels"}), 4096.0);
+    EXPECT_NEAR(json_field(r.json, {"all", "image", "mean_luminance"}), 0.5, 0.01);
+    EXPECT_EQ(r.json.find("bias"), std::string::npos);
+    EXPECT_EQ(r.json.find("wlf"), std::string::npos);
+    EXPECT_EQ(r.json.find("edge"), std::string::npos);
+    EXPECT_EQ(r.json.back(), '\n');
+    EXPECT_EQ(r.table.rfind("| region | pixels | mse | pmse_s1 | mse ratio | pmse_s1 ratio |\n", 0), 0u) << r.table;
+    ASSERT_EQ(r.errors.size(), 1u);
+    EXPECT_EQ(r.errors[0].data, e.data);
+    EXPECT_EQ(r.input_error.data, ei.data);
+
+    const ba::AnalyzeSpectra s = ba::analyze_spectra(r);
+    EXPECT_EQ(s.tile, 64);
+    EXPECT_EQ(s.image.size(), s.input.size());
+    EXPECT_EQ(ba::spectra_csv(s).rfind("f_lo,f_hi,frequency,image,input\n0,0.015625,0.0078125,", 0), 0u);
+    EXPECT_EQ(ba::spectra_plot(s, 320, 200).size(), 320u * 200u * 3u);
+}
+
+TEST(AnalysisReport, SeedsRegionsAndWhitenedLf) {
+    const int w = 64, h = 64;
+    ba::AnalyzeInputs in;
+    in.reference = ImageF(w, h, 3, 0.5f);
+    for (std::uint64_t k = 0; k < 2; ++k) in.images.push_back(plus_noise(in.reference, 40 + k, 0.2));
+    in.input = plus_noise(in.reference, 50, 1.0);
+    ImageF nd(w, h, 4, 0.0f), em(w, h, 3, 0.0f);
+    for (std::size_t p = 0; p < nd.pixel_count(); ++p) {
+        nd.data[p * 4 + 2] = 1.0f;
+        nd.data[p * 4 + 3] = p % static_cast<std::size_t>(w) < 32 ? 1.0f : 2.0f;  // depth step at x = 32
+    }
+    for (int c = 0; c < 3; ++c) em.at(10, 10, c) = 1.0f;
+    in.normal_depth = nd;
+    in.emission = em;
+    in.reference_m2 = ImageF(w, h, 3, 0.5f * 0.5f + 0.01f);
+    ba::AnalyzeOptions o;
+    o.spp = 4.0;
+    const ba::AnalyzeResult r = ba::analyze(in, o);
+    EXPECT_NE(r.json.find("\"image\": [\"\", \"\"],\n  \"images\": 2,"), std::string::npos) << r.json;
+    EXPECT_EQ(json_field(r.json, {"spp"}), 4.0);
+    // Edge: columns 28..35 (radius 3 around the depth step at 31 | 32); outside the emitter: 5 x 5 off.
+    EXPECT_EQ(json_field(r.json, {"gbuffer_edges", "image", "pixels"}), 8.0 * h);
+    EXPECT_EQ(json_field(r.json, {"radiance_edges", "image", "pixels"}), 0.0);
+    EXPECT_EQ(json_field(r.json, {"flat", "image", "pixels"}), 56.0 * h);
+    EXPECT_EQ(json_field(r.json, {"outside_emitters", "image", "pixels"}), 4096.0 - 25.0);
+    EXPECT_TRUE(std::isfinite(json_field(r.json, {"all", "image", "wlf"})));
+    EXPECT_TRUE(std::isfinite(json_field(r.json, {"all", "ratio", "wlf"})));
+    const double bias = ba::bias_pmse(r.errors, 1.0);
+    EXPECT_NEAR(json_field(r.json, {"all", "bias", "pmse_s1"}), bias, 1e-8 * bias);
+    EXPECT_NEAR(json_field(r.json, {"all", "bias", "relative"}),
+                bias / ba::pmse(ba::luminance_error(*in.input, in.reference), 1.0), 1e-7);
+
+    // Bad inputs: a size mismatch, a missing spp with moments, names that do not match the images.
+    ba::AnalyzeInputs bad = in;
+    bad.input = ImageF(w, h + 1, 3, 0.5f);
+    expect_throws_invalid_input([&] { ba::analyze(bad); });
+    expect_throws_invalid_argument([&] { ba::analyze(in); });
+    bad = in;
+    bad.image_names = {"one"};
+    expect_throws_invalid_argument([&] { ba::analyze(bad, o); });
+    expect_throws_invalid_argument([&] { ba::analyze(ba::AnalyzeInputs{}); });
 }
 
 // ---- Image statistics, the emitter region (regions.cpp) ------------------------------------------------

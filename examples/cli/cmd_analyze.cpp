@@ -1,14 +1,14 @@
-// bnr analyze: the error metrics of an image against a reference (and of the MC input, with ratios).
+// bnr analyze: reads the images, picks their channels, and writes what analysis::analyze reports.
 #include <algorithm>
 #include <cctype>
 #include <cmath>
 #include <iostream>
-#include <limits>
 #include <memory>
-#include <sstream>
 #include <string>
+#include <utility>
 #include <vector>
 
+#include "bnr/analysis/analyze.hpp"
 #include "bnr/analysis/metrics.hpp"
 #include "bnr/error.hpp"
 #include "bnr/io/exr.hpp"
@@ -72,39 +72,6 @@ void check_match(const ImageF& a, const std::string& pa, const ImageF& b, const 
                                                  " has " + (b.channels == 3 ? "R,G,B" : "Y only"));
 }
 
-// The ratios image / input; "energy" is the signed relative change of the mean luminance,
-// mean_luminance(image) / mean_luminance(input) - 1, not a ratio; "energy_vs_ref_excess" how much
-// farther the image's mean luminance is from the reference's than the input's, over the reference's
-// (the quality bar: <= 0.003).
-std::string ratio_json(const analysis::ErrorMetrics& a, const analysis::ErrorMetrics& b, const analysis::ImageStats& sa,
-                       const analysis::ImageStats& sb, const analysis::ImageStats& sr) {
-    std::ostringstream s;
-    s << "{\"mse\": " << json_number(ratio(a.mse, b.mse)) << ", \"pmse_s1\": " << json_number(ratio(a.pmse_s1, b.pmse_s1))
-      << ", \"pmse_s1_48\": " << json_number(ratio(a.pmse_s1_48, b.pmse_s1_48))
-      << ", \"pmse_s2\": " << json_number(ratio(a.pmse_s2, b.pmse_s2))
-      << ", \"lf_010\": " << json_number(ratio(a.lf_010, b.lf_010))
-      << ", \"lf_025\": " << json_number(ratio(a.lf_025, b.lf_025))
-      << ", \"hf_lf_db\": " << json_number(a.hf_lf_db - b.hf_lf_db)
-      << ", \"energy\": " << json_number(ratio(sa.mean_luminance, sb.mean_luminance) - 1.0)
-      << ", \"energy_vs_ref_excess\": "
-      << json_number(ratio(std::abs(sa.mean_luminance - sr.mean_luminance) - std::abs(sb.mean_luminance - sr.mean_luminance),
-                           sr.mean_luminance))
-      << "}";
-    return s.str();
-}
-
-// metrics_json(m) with the image's own statistics and, when it was computed, the whitened LF added.
-std::string metrics_with_wlf(const analysis::ErrorMetrics& m, const analysis::ImageStats& st, double wlf,
-                             bool have_wlf) {
-    std::string s = metrics_json(m);
-    if (s.empty() || s.back() != '}') return s;
-    s.pop_back();
-    s += ", \"mean_luminance\": " + json_number(st.mean_luminance) +
-         ", \"negative_fraction\": " + json_number(st.negative_fraction);
-    if (have_wlf) s += ", \"wlf\": " + json_number(wlf);
-    return s + "}";
-}
-
 // Channels that look like an emission (emission.X, <prefix>.emit.X, ...; not second moments): used
 // to report an incomplete set instead of silently leaving out the region outside_emitters.
 std::vector<std::string> emission_like_channels(const io::ExrImage& exr) {
@@ -129,12 +96,6 @@ std::string join_names(const std::vector<std::string>& names) {
     return s;
 }
 
-std::string join_paths(const std::vector<std::string>& paths) {
-    std::string s = "[";
-    for (std::size_t i = 0; i < paths.size(); ++i) s += (i ? ", \"" : "\"") + json_string(paths[i]) + "\"";
-    return s + "]";
-}
-
 void run(const Options& o) {
     check_range("--edge-radius", o.edge_radius, 0, 64);
     check_range("--emitter-radius", o.emitter_radius, 0, 64);
@@ -145,28 +106,22 @@ void run(const Options& o) {
                    {"--error-exr", o.error_exr}},
                   inputs);
 
-    const ImageF reference = read_colour(o.reference, "--reference");
-    std::vector<ImageF> images;
+    analysis::AnalyzeInputs in;
+    in.reference = read_colour(o.reference, "--reference");
+    in.reference_name = o.reference;
+    const ImageF& reference = in.reference;
     for (const std::string& p : o.images) {
-        images.push_back(read_colour(p, "--image"));
-        check_match(images.back(), p, reference, o.reference);
+        in.images.push_back(read_colour(p, "--image"));
+        check_match(in.images.back(), p, reference, o.reference);
     }
-    const bool have_input = !o.input.empty();
-    ImageF input;
-    if (have_input) {
-        input = read_colour(o.input, "--input");
-        check_match(input, o.input, reference, o.reference);
+    in.image_names = o.images;
+    if (!o.input.empty()) {
+        in.input = read_colour(o.input, "--input");
+        check_match(*in.input, o.input, reference, o.reference);
+        in.input_name = o.input;
     }
-
-    // The signed luminance errors.
-    std::vector<ImageF> errors;
-    for (const ImageF& im : images) errors.push_back(analysis::luminance_error(im, reference));
-    ImageF input_error;
-    if (have_input) input_error = analysis::luminance_error(input, reference);
 
     // Whitened LF: sigma_MC from the reference's second moments and --spp.
-    bool have_wlf = false;
-    double wlf_image = 0.0, wlf_input = 0.0;
     {
         const io::ExrImage ref_exr = io::read_exr_header(o.reference);
         const bool moments = ref_exr.has("m2.R") && ref_exr.has("m2.G") && ref_exr.has("m2.B") && reference.channels == 3;
@@ -181,28 +136,14 @@ void run(const Options& o) {
                 const std::vector<float>& plane = full.channel(names[c]);
                 for (std::size_t i = 0; i < plane.size(); ++i) m2.data[i * 3 + static_cast<std::size_t>(c)] = plane[i];
             }
-            ImageF sigma;
-            try {
-                sigma = analysis::mc_sigma_luminance(reference, m2, o.spp);
-            } catch (const Error& e) {
-                throw Error(e.code(), o.reference + ": " + e.what());
-            }
-            for (const ImageF& e : errors) wlf_image += analysis::whitened_low_frequency_fraction(e, sigma);
-            wlf_image /= static_cast<double>(errors.size());
-            if (have_input) wlf_input = analysis::whitened_low_frequency_fraction(input_error, sigma);
-            have_wlf = true;
+            in.reference_m2 = std::move(m2);
         }
     }
 
-    // Regions: the whole image; with --gbuffer normal and depth the G-buffer edges (a G-buffer
-    // discontinuity within --edge-radius pixels; "edge" is the same region under its old name), the
-    // radiance-only edges (a step of the reference's luminance within --edge-radius pixels, not a
-    // G-buffer edge) and the flat rest (neither); with --gbuffer converged emission (emission.R/G/B)
-    // the pixels farther than --emitter-radius (Chebyshev) from any emitting pixel.
-    std::vector<std::pair<std::string, const ImageF*>> regions = {{"all", nullptr}};
-    ImageF edge, outside;
-    analysis::EdgeRegions split;
+    // Regions (analysis::analyze): with --gbuffer normal and depth the edge regions, with converged
+    // emission (emission.R/G/B) the region outside_emitters.
     if (!o.gbuffer.empty()) {
+        in.gbuffer_name = o.gbuffer;
         const io::ExrImage gb = io::read_exr(o.gbuffer);
         if (gb.width != reference.width || gb.height != reference.height)
             throw Error(ErrorCode::InvalidInput, "size mismatch: " + o.reference + " is " +
@@ -244,136 +185,47 @@ void run(const Options& o) {
                 for (int c = 0; c < 3; ++c) nd.data[i * 4 + static_cast<std::size_t>(c)] = n.data[i * 3 + static_cast<std::size_t>(c)];
                 nd.data[i * 4 + 3] = d.data[i];
             }
-            try {
-                edge = analysis::edge_mask(nd, o.edge_radius);
-            } catch (const Error& e) {
-                throw Error(e.code(), o.gbuffer + ": " + e.what());
-            }
-            split = analysis::edge_regions(edge, analysis::radiance_edge_mask(reference, o.edge_radius));
-            regions.push_back({"edge", &edge});
-            regions.push_back({"gbuffer_edges", &split.gbuffer_edges});
-            regions.push_back({"radiance_edges", &split.radiance_edges});
-            regions.push_back({"flat", &split.flat});
+            in.normal_depth = std::move(nd);
         } else {
             warn(o.gbuffer + ": no " + (layout.has(io::Role::Normal) ? "depth" : layout.has(io::Role::Depth) ? "normal" : "normal and depth") +
                  " channels: no regions 'edge' and 'flat' (nor 'gbuffer_edges', 'radiance_edges'), only 'outside_emitters'");
         }
-        if (have_emission) {
-            const ImageF em = io::gather(files, layout, io::Role::ConvergedEmission, 3);
-            try {
-                outside = analysis::outside_emitters_mask(em, o.emitter_radius);
-            } catch (const Error& e) {
-                throw Error(e.code(), o.gbuffer + ": " + e.what());
-            }
-            regions.push_back({"outside_emitters", &outside});
-        }
+        if (have_emission) in.emission = io::gather(files, layout, io::Role::ConvergedEmission, 3);
     }
 
-    std::ostringstream js;
-    js << "{\n  \"image\": " << (o.images.size() == 1 ? "\"" + json_string(o.images.front()) + "\"" : join_paths(o.images))
-       << ",\n  \"images\": " << o.images.size() << ",\n  \"reference\": \"" << json_string(o.reference) << "\"";
-    if (have_input) js << ",\n  \"input\": \"" << json_string(o.input) << "\"";
-    if (have_wlf) js << ",\n  \"spp\": " << json_number(o.spp);
-    struct Row {
-        std::string name;
-        std::size_t pixels = 0;
-        double mse = 0.0, pmse = 0.0, mse_ratio = 0.0, pmse_ratio = 0.0;
-    };
-    std::vector<Row> rows;
-    for (const auto& [name, region] : regions) {
-        std::vector<analysis::ErrorMetrics> per;
-        for (const ImageF& e : errors) per.push_back(analysis::error_metrics(e, ImageF(e.width, e.height, 1, 0.0f), region));
-        const analysis::ErrorMetrics mi = analysis::average(per);
-        // The images' own statistics, averaged over the images like every other metric.
-        std::vector<analysis::ImageStats> per_stats;
-        for (const ImageF& im : images) per_stats.push_back(analysis::image_stats(im, region));
-        const analysis::ImageStats si = analysis::average_stats(per_stats);
-        js << ",\n  \"" << name << "\": {\n    \"image\": " << metrics_with_wlf(mi, si, wlf_image, have_wlf);
-        analysis::ErrorMetrics mc;
-        rows.push_back({name, mi.pixels, mi.mse, mi.pmse_s1, 0.0, 0.0});
-        if (have_input) {
-            mc = analysis::error_metrics(input_error, ImageF(input_error.width, input_error.height, 1, 0.0f), region);
-            rows.back().mse_ratio = ratio(mi.mse, mc.mse);
-            rows.back().pmse_ratio = ratio(mi.pmse_s1, mc.pmse_s1);
-            const analysis::ImageStats sc = analysis::image_stats(input, region);
-            js << ",\n    \"input\": " << metrics_with_wlf(mc, sc, wlf_input, have_wlf) << ",\n    \"ratio\": ";
-            std::string r = ratio_json(mi, mc, si, sc, analysis::image_stats(reference, region));
-            if (have_wlf) {
-                r.pop_back();
-                r += ", \"wlf\": " + json_number(ratio(wlf_image, wlf_input)) + "}";
-            }
-            js << r;
-        }
-        if (errors.size() > 1) {
-            const double b = analysis::bias_pmse(errors, 1.0, region);
-            // An unbiased method's seeds still leave their mean with pMSE / K of noise.
-            const double floor = mi.pmse_s1 / static_cast<double>(errors.size());
-            js << ",\n    \"bias\": {\"pmse_s1\": " << json_number(b) << ", \"noise_floor\": " << json_number(floor);
-            if (have_input)
-                js << ", \"relative\": " << json_number(ratio(b, mc.pmse_s1))
-                   << ", \"noise_floor_relative\": " << json_number(ratio(floor, mc.pmse_s1));
-            js << "}";
-        }
-        js << "\n  }";
-    }
-    js << "\n}\n";
+    analysis::AnalyzeOptions ao;
+    ao.edge_radius = o.edge_radius;
+    ao.emitter_radius = o.emitter_radius;
+    ao.spp = o.spp;
+    const analysis::AnalyzeResult r = analysis::analyze(in, ao);
 
     // Spectra (64 px tiles, as lf_*): the image curve is the mean over the images.
     if (!o.spectrum_csv.empty() || !o.spectrum_png.empty()) {
-        const int tile = analysis::effective_tile(reference.width, reference.height, 64);
-        std::vector<double> spec_image;
-        for (const ImageF& e : errors) {
-            const std::vector<double> s = analysis::radial_power_spectrum(e, 64);
-            if (spec_image.empty()) spec_image.assign(s.size(), 0.0);
-            for (std::size_t b = 0; b < s.size(); ++b) spec_image[b] += s[b];
-        }
-        for (double& v : spec_image) v /= static_cast<double>(errors.size());
-        std::vector<double> spec_input;
-        if (have_input) spec_input = analysis::radial_power_spectrum(input_error, 64);
+        const analysis::AnalyzeSpectra spectra = analysis::analyze_spectra(r);
         if (!o.spectrum_csv.empty()) {
-            std::ostringstream csv;
-            csv.precision(9);
-            csv << "f_lo,f_hi,frequency,image" << (have_input ? ",input" : "") << "\n";
-            for (std::size_t b = 0; b < spec_image.size(); ++b) {
-                const double t = static_cast<double>(tile), fb = static_cast<double>(b);
-                csv << fb / t << "," << (fb + 1.0) / t << "," << (fb + 0.5) / t << "," << json_number(spec_image[b]);
-                if (have_input) csv << "," << json_number(spec_input[b]);
-                csv << "\n";
-            }
-            io::write_file_atomic(o.spectrum_csv, csv.str());
+            io::write_file_atomic(o.spectrum_csv, analysis::spectra_csv(spectra));
             info(o.quiet, "wrote " + o.spectrum_csv);
         }
         if (!o.spectrum_png.empty()) {
-            std::vector<analysis::PlotCurve> curves;
-            curves.push_back({spec_image, 31, 119, 180, "image"});  // blue
-            if (have_input) curves.push_back({spec_input, 214, 39, 40, "input"});  // red
             const int pw = 640, ph = 400;
-            io::write_png(o.spectrum_png, pw, ph, 3, analysis::plot_radial_spectra(curves, tile, pw, ph));
+            io::write_png(o.spectrum_png, pw, ph, 3, analysis::spectra_plot(spectra, pw, ph));
             info(o.quiet, "wrote " + o.spectrum_png);
         }
     }
     if (!o.error_exr.empty()) {
         io::ExrImage ex;
-        ex.add(errors.front(), {"Y"});
-        if (errors.size() > 1) ex.add(analysis::mean_image(errors), {"mean.Y"});
-        if (have_input) ex.add(input_error, {"input.Y"});
+        ex.add(r.errors.front(), {"Y"});
+        if (r.errors.size() > 1) ex.add(analysis::mean_image(r.errors), {"mean.Y"});
+        if (in.input) ex.add(r.input_error, {"input.Y"});
         io::write_exr(o.error_exr, ex);
         info(o.quiet, "wrote " + o.error_exr);
     }
-    if (!o.json.empty()) io::write_file_atomic(o.json, js.str());
+    if (!o.json.empty()) io::write_file_atomic(o.json, r.json);
     if (!o.quiet && o.table) {
         // The regions' MSE and pMSE (sigma 1 px), and ours / MC with --input, as a markdown table.
-        std::ostringstream t;
-        t << "| region | pixels | mse | pmse_s1 |" << (have_input ? " mse ratio | pmse_s1 ratio |" : "") << "\n"
-          << "|---|---|---|---|" << (have_input ? "---|---|" : "") << "\n";
-        for (const Row& r : rows) {
-            t << "| " << r.name << " | " << r.pixels << " | " << json_number(r.mse) << " | " << json_number(r.pmse) << " |";
-            if (have_input) t << " " << json_number(r.mse_ratio) << " | " << json_number(r.pmse_ratio) << " |";
-            t << "\n";
-        }
-        std::cout << t.str();
+        std::cout << r.table;
     } else if (!o.quiet) {
-        std::cout << js.str();
+        std::cout << r.json;
     }
 }
 

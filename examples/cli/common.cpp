@@ -7,6 +7,7 @@
 #include <iostream>
 #include <sstream>
 
+#include "bnr/analysis/json_text.hpp"
 #include "bnr/error.hpp"
 
 namespace bnr::cli {
@@ -208,12 +209,7 @@ std::size_t count_nonfinite(const ImageF& image, int channels) {
     return n;
 }
 
-std::string json_number(double v) {
-    if (!std::isfinite(v)) return "null";
-    char buf[64];
-    std::snprintf(buf, sizeof buf, "%.9g", v);
-    return buf;
-}
+std::string json_number(double v) { return analysis::json::number(v); }
 
 std::string fixed(double v, int precision) {
     if (!std::isfinite(v)) return "n/a";
@@ -222,33 +218,10 @@ std::string fixed(double v, int precision) {
     return buf;
 }
 
-std::string json_string(const std::string& s) {
-    std::string r;
-    for (const char ch : s) {
-        const auto u = static_cast<unsigned char>(ch);
-        if (ch == '"' || ch == '\\') {
-            r += '\\';
-            r += ch;
-        } else if (u < 0x20) {
-            char buf[8];
-            std::snprintf(buf, sizeof buf, "\\u%04x", u);
-            r += buf;
-        } else {
-            r += ch;
-        }
-    }
-    return r;
-}
+std::string json_string(const std::string& s) { return analysis::json::escape(s); }
 
-double ratio(double a, double b) { return b != 0.0 ? a / b : std::numeric_limits<double>::quiet_NaN(); }
+double ratio(double a, double b) { return analysis::json::ratio(a, b); }
 
-std::string metrics_json(const analysis::ErrorMetrics& m) {
-    std::ostringstream s;
-    s << "{\"mse\": " << json_number(m.mse) << ", \"pmse_s1\": " << json_number(m.pmse_s1)
-      << ", \"pmse_s1_48\": " << json_number(m.pmse_s1_48) << ", \"pmse_s2\": " << json_number(m.pmse_s2)
-      << ", \"lf_010\": " << json_number(m.lf_010) << ", \"lf_025\": " << json_number(m.lf_025)
-      << ", \"hf_lf_db\": " << json_number(m.hf_lf_db) << ", \"pixels\": " << m.pixels << "}";
-    return s.str();
-}
+std::string metrics_json(const analysis::ErrorMetrics& m) { return analysis::json::metrics(m); }
 
 }  // namespace bnr::cli

@@ -1,5 +1,5 @@
-# bnr_analysis: host-side quality metrics (pMSE, low-frequency fractions, spectra, edge masks) used by
-# the CLI, the examples and the test suite. No GPU, no external FFT.
+# bnr_analysis: host-side quality metrics (pMSE, low-frequency fractions, spectra, edge masks) and the
+# report of `bnr analyze` (analyze.hpp), used by the CLI, the examples and the test suite. No GPU, no external FFT.
 add_library(bnr_analysis STATIC
   src/fft.cpp
   src/blur.cpp
@@ -8,6 +8,9 @@ add_library(bnr_analysis STATIC
   src/edge.cpp
   src/report.cpp
   src/regions.cpp
+  src/json_text.cpp
+  src/analyze.cpp
+  src/analyze_spectra.cpp
 )
 add_library(bnr::analysis ALIAS bnr_analysis)
 target_include_directories(bnr_analysis PUBLIC
