@@ -6,6 +6,7 @@ packages=(
   libvulkan-dev mesa-vulkan-drivers vulkan-validationlayers glslang-tools
   libglm-dev libopenexr-dev libcli11-dev libgtest-dev libstb-dev
   libglfw3-dev libimgui-dev xvfb xauth
+  python3-dev python3-venv pybind11-dev python3-numpy python3-pytest
 )
 missing=()
 for p in "${packages[@]}"; do

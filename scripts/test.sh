@@ -7,3 +7,11 @@ bash scripts/install-deps.sh
 cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DBNR_WARNINGS_AS_ERRORS=ON
 cmake --build build
 ctest --test-dir build --output-on-failure -j2
+
+# The Python package as a user installs it (docs/python.md): pip install ./python into a fresh venv
+# (pip fetches scikit-build-core, pybind11 and numpy), then the same tests on that copy.
+rm -rf build/venv
+python3 -m venv build/venv
+build/venv/bin/pip install --quiet --disable-pip-version-check ./python pytest
+(cd build && VK_DRIVER_FILES=/usr/share/vulkan/icd.d/lvp_icd.x86_64.json BNR_CLI="$PWD/examples/cli/bnr" \
+   venv/bin/python -m pytest -q -p no:cacheprovider ../python/tests)
