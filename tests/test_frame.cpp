@@ -159,11 +159,11 @@ TEST(Frame, GenericLayoutWithGBufferFile) {
     EXPECT_EQ(seen[1].text, f.messages[1].text);
 
     const HostFrame h = f.host_frame();
-    EXPECT_EQ(h.mean, &f.mean);
-    EXPECT_EQ(h.second_moment, &f.second_moment);
-    EXPECT_EQ(h.normal_depth, &f.normal_depth);
-    EXPECT_EQ(h.albedo, &f.albedo);
-    EXPECT_EQ(h.spp_image, &f.spp_image);
+    EXPECT_EQ(h.mean.data, f.mean.data.data());
+    EXPECT_EQ(h.second_moment.data, f.second_moment.data.data());
+    EXPECT_EQ(h.normal_depth.data, f.normal_depth.data.data());
+    EXPECT_EQ(h.albedo.data, f.albedo.data.data());
+    EXPECT_EQ(h.spp_image.data, f.spp_image.data.data());
     EXPECT_EQ(h.spp, 0.0f);
     EXPECT_EQ(h.position, nullptr);
     EXPECT_EQ(h.emission, nullptr);
@@ -189,7 +189,7 @@ TEST(Frame, SppGivenOrFromAChannel) {
     const HostFrame ha = a.host_frame();
     EXPECT_EQ(ha.spp_image, nullptr);
     EXPECT_EQ(ha.spp, 4.0f);
-    EXPECT_EQ(ha.albedo, &a.albedo);
+    EXPECT_EQ(ha.albedo.data, a.albedo.data.data());
 
     // No channel: --spp without a warning; without --spp the channel is required.
     const ExrImage without = write_and_read(dir.file("without.exr"), generic_frame(std::nullopt));
@@ -257,8 +257,8 @@ TEST(Frame, MitsubaStockMomentLayoutIsSquaredOnly) {
     EXPECT_EQ(f.messages.back().text, "emission semantics: " + f.semantics_summary);
 
     const HostFrame h = f.host_frame();
-    EXPECT_EQ(h.emission, &f.emission);
-    EXPECT_EQ(h.emission_second_moment, &f.emission_second_moment);
+    EXPECT_EQ(h.emission.data, f.emission.data.data());
+    EXPECT_EQ(h.emission_second_moment.data, f.emission_second_moment.data.data());
     EXPECT_EQ(h.converged_emission, nullptr);
     EXPECT_EQ(h.spp_image, nullptr);
     EXPECT_EQ(h.spp, 16.0f);

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include "bnr/bnr.hpp"
+#include "bnr/reference.hpp"
 #include "bnr/synthetic/scene.hpp"
 #include "support/gpu_test.hpp"
 
@@ -58,6 +59,73 @@ TEST_F(HostOutputs, ColorOnlyLeavesTheOthersEmptyAndTheColorAlike) {
     f4.mean = &m1a;
     f4.second_moment = &m2a;
     EXPECT_EQ(rec.run(f3, s, bnr::HostOutputs::color_only()).color.data, rec.run(f4, s, bnr::HostOutputs::color_only()).color.data);
+}
+
+// HostFrame's images are views: rows with padding (row_stride), and the normal and the depth
+// apart instead of normal_depth, upload to the same frame: the same colour on the GPU and in the
+// CPU reference; wrong channel counts and both forms at once are refused by name.
+TEST_F(HostOutputs, ViewsWithRowStrideAndNormalDepthApartGiveTheSameImage) {
+    bnr::synthetic::SceneSpec spec;
+    spec.width = 37;
+    spec.height = 21;
+    spec.spp = 4;
+    const bnr::synthetic::Scene sc = bnr::synthetic::render(spec);
+    bnr::HostFrame f;
+    f.mean = &sc.mean;
+    f.second_moment = &sc.second_moment;
+    f.normal_depth = &sc.normal_depth;
+    f.spp = 4.0f;
+    bnr::Reconstructor rec(ctx, 37, 21);
+    const bnr::Settings s;
+    const std::vector<float> want = rec.run(f, s, bnr::HostOutputs::color_only()).color.data;
+
+    // The mean as 3 channels inside rows of 120 floats (111 used; the padding holds garbage).
+    const std::size_t stride = 120;
+    std::vector<float> padded(stride * 21, -1e30f);
+    for (int y = 0; y < 21; ++y)
+        for (int x = 0; x < 37; ++x)
+            for (int c = 0; c < 3; ++c) padded[y * stride + x * 3 + c] = sc.mean.at(x, y, c);
+    std::vector<float> normal(37 * 21 * 3), depth(37 * 21);
+    for (int y = 0; y < 21; ++y)
+        for (int x = 0; x < 37; ++x) {
+            for (int c = 0; c < 3; ++c) normal[(y * 37 + x) * 3 + c] = sc.normal_depth.at(x, y, c);
+            depth[y * 37 + x] = sc.normal_depth.at(x, y, 3);
+        }
+    bnr::HostFrame v = f;
+    v.mean = bnr::ImageView(padded.data(), 37, 21, 3, stride);
+    v.normal_depth = nullptr;
+    v.normal = bnr::ImageView(normal.data(), 37, 21, 3);
+    v.depth = bnr::ImageView(depth.data(), 37, 21, 1);
+    EXPECT_EQ(rec.run(v, s, bnr::HostOutputs::color_only()).color.data, want);
+    EXPECT_EQ(bnr::reference::reconstruct(v, s).color.data, bnr::reference::reconstruct(f, s).color.data);
+
+    bnr::HostFrame both = v;
+    both.normal_depth = &sc.normal_depth;
+    EXPECT_THROW(
+        {
+            try {
+                rec.run(both, s);
+            } catch (const bnr::Error& e) {
+                EXPECT_NE(std::string(e.what()).find("normal_depth, or normal and depth, not both"), std::string::npos) << e.what();
+                throw;
+            }
+        },
+        bnr::Error);
+    bnr::HostFrame bad_depth = v;
+    bad_depth.depth = bnr::ImageView(normal.data(), 37, 21, 3);
+    EXPECT_THROW(
+        {
+            try {
+                rec.run(bad_depth, s);
+            } catch (const bnr::Error& e) {
+                EXPECT_NE(std::string(e.what()).find("HostFrame::depth: 3 channels, expected 1"), std::string::npos) << e.what();
+                throw;
+            }
+        },
+        bnr::Error);
+    bnr::HostFrame short_rows = v;
+    short_rows.mean.row_stride = 30;  // less than 37 x 3 floats: rows would overlap
+    EXPECT_THROW(rec.run(short_rows, s), bnr::Error);
 }
 
 }  // namespace

@@ -184,7 +184,7 @@ void run(const Options& o) {
         const bool asks_within = settings.variance_estimate == VarianceEstimate::WithinPixel;
         for (int y = 0; y < within.height; ++y)
             for (int x = 0; x < within.width; ++x) {
-                const float n = frame.spp_image ? frame.spp_image->at(x, y, 0) : frame.spp;
+                const float n = frame.spp_image ? frame.spp_image.at(x, y, 0) : frame.spp;
                 within.at(x, y, 0) = asks_within && n >= 2.0f ? 1.0f : 0.0f;
             }
         out.add(within, {"debug.within"});

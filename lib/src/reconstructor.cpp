@@ -648,29 +648,60 @@ void Reconstructor::State::prepare_convenience() {
 
 namespace {
 
-void check_host_image(const ImageF* img, const char* role, std::uint32_t w, std::uint32_t h, bool rgb) {
+// `channels`: the counts allowed (3 or 4 for colours, 4 for normal_depth, 1 for depth).
+void check_host_image(const ImageView& img, const char* role, std::uint32_t w, std::uint32_t h,
+                      std::initializer_list<int> channels) {
     if (!img) throw Error(ErrorCode::InvalidInput, std::string(role) + ": image is required but not given");
-    if (img->width != static_cast<int>(w) || img->height != static_cast<int>(h))
-        throw Error(ErrorCode::InvalidInput, std::string(role) + ": size " + std::to_string(img->width) + "x" +
-                                                 std::to_string(img->height) + " does not match the reconstructor's " +
+    if (img.width != static_cast<int>(w) || img.height != static_cast<int>(h))
+        throw Error(ErrorCode::InvalidInput, std::string(role) + ": size " + std::to_string(img.width) + "x" +
+                                                 std::to_string(img.height) + " does not match the reconstructor's " +
                                                  std::to_string(w) + "x" + std::to_string(h));
-    bool ok = rgb ? (img->channels == 3 || img->channels == 4) : img->channels == 4;
+    bool ok = false;
+    std::string allowed;
+    for (int c : channels) {
+        ok = ok || img.channels == c;
+        allowed += (allowed.empty() ? "" : " or ") + std::to_string(c);
+    }
     if (!ok)
-        throw Error(ErrorCode::InvalidInput, std::string(role) + ": " + std::to_string(img->channels) + " channels, expected " +
-                                                 (rgb ? "3 or 4" : "4"));
-    if (img->data.size() != static_cast<std::size_t>(w) * h * img->channels)
-        throw Error(ErrorCode::InvalidInput, std::string(role) + ": data size does not match width x height x channels");
+        throw Error(ErrorCode::InvalidInput, std::string(role) + ": " + std::to_string(img.channels) + " channels, expected " +
+                                                 allowed);
+    if (img.row_stride != 0 && img.row_stride < static_cast<std::size_t>(img.width) * img.channels)
+        throw Error(ErrorCode::InvalidInput, std::string(role) + ": row stride " + std::to_string(img.row_stride) +
+                                                 " floats is less than width x channels");
 }
 
-// Writes `img` as RGBA32F into `dst` (alpha 1 when the image has 3 channels).
-void pack_rgba(const ImageF& img, float* dst) {
-    const std::size_t n = img.pixel_count();
-    if (img.channels == 4) {
-        std::memcpy(dst, img.data.data(), n * 4 * sizeof(float));
-        return;
+// Writes `img` as RGBA32F into `dst` (alpha 1 when the image has 3 channels), row by row.
+void pack_rgba(const ImageView& img, float* dst) {
+    const std::size_t w = static_cast<std::size_t>(img.width);
+    for (int y = 0; y < img.height; ++y) {
+        const float* src = img.row(y);
+        float* out = dst + static_cast<std::size_t>(y) * w * 4;
+        if (img.channels == 4) {
+            std::memcpy(out, src, w * 4 * sizeof(float));
+            continue;
+        }
+        for (std::size_t x = 0; x < w; ++x) {
+            out[x * 4 + 0] = src[x * 3 + 0];
+            out[x * 4 + 1] = src[x * 3 + 1];
+            out[x * 4 + 2] = src[x * 3 + 2];
+            out[x * 4 + 3] = 1.0f;
+        }
     }
-    for (std::size_t i = 0; i < n; ++i) {
-        for (int c = 0; c < 4; ++c) dst[i * 4 + c] = c < img.channels ? img.data[i * img.channels + c] : 1.0f;
+}
+
+// Normal XYZ and depth from two images into RGBA32F.
+void pack_normal_depth(const ImageView& normal, const ImageView& depth, float* dst) {
+    const std::size_t w = static_cast<std::size_t>(normal.width), nc = static_cast<std::size_t>(normal.channels);
+    for (int y = 0; y < normal.height; ++y) {
+        const float* n = normal.row(y);
+        const float* d = depth.row(y);
+        float* out = dst + static_cast<std::size_t>(y) * w * 4;
+        for (std::size_t x = 0; x < w; ++x) {
+            out[x * 4 + 0] = n[x * nc + 0];
+            out[x * 4 + 1] = n[x * nc + 1];
+            out[x * 4 + 2] = n[x * nc + 2];
+            out[x * 4 + 3] = d[x];
+        }
     }
 }
 
@@ -680,27 +711,38 @@ HostResult Reconstructor::run(const HostFrame& frame, const Settings& settings, 
     State& s = *state_;
     const ExclusiveUse exclusive(s.user);
     settings.validate();
-    check_host_image(frame.mean, "HostFrame::mean", s.width, s.height, true);
-    check_host_image(frame.second_moment, "HostFrame::second_moment", s.width, s.height, true);
-    check_host_image(frame.normal_depth, "HostFrame::normal_depth", s.width, s.height, false);
-    if (frame.albedo) check_host_image(frame.albedo, "HostFrame::albedo", s.width, s.height, true);
-    if (frame.position) check_host_image(frame.position, "HostFrame::position", s.width, s.height, true);
+    const std::initializer_list<int> rgb = {3, 4};
+    check_host_image(frame.mean, "HostFrame::mean", s.width, s.height, rgb);
+    check_host_image(frame.second_moment, "HostFrame::second_moment", s.width, s.height, rgb);
+    if (frame.normal_depth || !(frame.normal || frame.depth)) {
+        if (frame.normal || frame.depth)
+            throw Error(ErrorCode::InvalidInput, "HostFrame: give normal_depth, or normal and depth, not both");
+        check_host_image(frame.normal_depth, "HostFrame::normal_depth", s.width, s.height, {4});
+    } else {
+        check_host_image(frame.normal, "HostFrame::normal", s.width, s.height, rgb);
+        check_host_image(frame.depth, "HostFrame::depth", s.width, s.height, {1});
+    }
+    if (frame.albedo) check_host_image(frame.albedo, "HostFrame::albedo", s.width, s.height, rgb);
+    if (frame.position) check_host_image(frame.position, "HostFrame::position", s.width, s.height, rgb);
     emission_inputs(frame.emission != nullptr, frame.emission_second_moment != nullptr, frame.converged_emission != nullptr,
                     "HostFrame");
-    if (frame.emission) check_host_image(frame.emission, "HostFrame::emission", s.width, s.height, true);
+    if (frame.emission) check_host_image(frame.emission, "HostFrame::emission", s.width, s.height, rgb);
     if (frame.emission_second_moment)
-        check_host_image(frame.emission_second_moment, "HostFrame::emission_second_moment", s.width, s.height, true);
+        check_host_image(frame.emission_second_moment, "HostFrame::emission_second_moment", s.width, s.height, rgb);
     if (frame.converged_emission)
-        check_host_image(frame.converged_emission, "HostFrame::converged_emission", s.width, s.height, true);
-    if (frame.host_mean) check_host_image(frame.host_mean, "HostFrame::host_mean", s.width, s.height, true);
+        check_host_image(frame.converged_emission, "HostFrame::converged_emission", s.width, s.height, rgb);
+    if (frame.host_mean) check_host_image(frame.host_mean, "HostFrame::host_mean", s.width, s.height, rgb);
     float spp_bound = frame.spp;
     if (frame.spp_image) {
-        const ImageF& n = *frame.spp_image;
+        const ImageView& n = frame.spp_image;
         if (n.width != static_cast<int>(s.width) || n.height != static_cast<int>(s.height) || n.channels != 1)
             throw Error(ErrorCode::InvalidInput, "HostFrame::spp_image: must be a 1-channel image of the reconstructor's size");
         float lo = INFINITY;
-        for (float v : n.data)
-            if (std::isfinite(v) && v > 0.0f) lo = std::min(lo, v);
+        for (int y = 0; y < n.height; ++y)
+            for (int x = 0; x < n.width; ++x) {
+                const float v = n.row(y)[x];
+                if (std::isfinite(v) && v > 0.0f) lo = std::min(lo, v);
+            }
         spp_bound = std::isfinite(lo) ? std::max(lo, 1.0f) : 1.0f;
     } else if (!(std::isfinite(frame.spp) && frame.spp >= 1.0f)) {
         throw Error(ErrorCode::InvalidArgument, "HostFrame::spp: the sample count N must be finite and >= 1, got " +
@@ -712,16 +754,21 @@ HostResult Reconstructor::run(const HostFrame& frame, const Settings& settings, 
 
     const std::size_t plane = s.pixels();
     float* up = static_cast<float*>(s.conv.upload.mapped);
-    pack_rgba(*frame.mean, up);
-    pack_rgba(*frame.second_moment, up + plane * 4);
-    pack_rgba(*frame.normal_depth, up + plane * 8);
-    if (frame.albedo) pack_rgba(*frame.albedo, up + plane * 12);
-    if (frame.position) pack_rgba(*frame.position, up + plane * 16);
-    if (frame.emission) pack_rgba(*frame.emission, up + plane * 20);
-    if (frame.emission_second_moment) pack_rgba(*frame.emission_second_moment, up + plane * 24);
-    if (frame.converged_emission) pack_rgba(*frame.converged_emission, up + plane * 28);
-    if (frame.host_mean) pack_rgba(*frame.host_mean, up + plane * 32);
-    if (frame.spp_image) std::memcpy(up + plane * 36, frame.spp_image->data.data(), plane * sizeof(float));
+    pack_rgba(frame.mean, up);
+    pack_rgba(frame.second_moment, up + plane * 4);
+    if (frame.normal_depth)
+        pack_rgba(frame.normal_depth, up + plane * 8);
+    else
+        pack_normal_depth(frame.normal, frame.depth, up + plane * 8);
+    if (frame.albedo) pack_rgba(frame.albedo, up + plane * 12);
+    if (frame.position) pack_rgba(frame.position, up + plane * 16);
+    if (frame.emission) pack_rgba(frame.emission, up + plane * 20);
+    if (frame.emission_second_moment) pack_rgba(frame.emission_second_moment, up + plane * 24);
+    if (frame.converged_emission) pack_rgba(frame.converged_emission, up + plane * 28);
+    if (frame.host_mean) pack_rgba(frame.host_mean, up + plane * 32);
+    if (frame.spp_image)
+        for (int y = 0; y < frame.spp_image.height; ++y)
+            std::memcpy(up + plane * 36 + static_cast<std::size_t>(y) * s.width, frame.spp_image.row(y), s.width * sizeof(float));
 
     check_vk(fn.vkWaitForFences(dev, 1, &s.conv.fence, VK_TRUE, UINT64_MAX), "vkWaitForFences");
     check_vk(fn.vkResetFences(dev, 1, &s.conv.fence), "vkResetFences");

@@ -18,6 +18,69 @@ using namespace bnr::math;
 
 namespace {
 
+// The frame as images the reference owns (it reads pixels through ImageF): HostFrame's views
+// copied once, normal and depth joined where they come apart. The pointers are null for absent
+// images, as HostFrame's views are.
+struct RefFrame {
+    RefFrame() = default;
+    RefFrame(const RefFrame&) = delete;  // the pointers point into images
+    RefFrame& operator=(const RefFrame&) = delete;
+    ImageF images[10];
+    const ImageF* mean = nullptr;
+    const ImageF* second_moment = nullptr;
+    const ImageF* normal_depth = nullptr;
+    const ImageF* albedo = nullptr;
+    const ImageF* spp_image = nullptr;
+    const ImageF* position = nullptr;
+    const ImageF* emission = nullptr;
+    const ImageF* emission_second_moment = nullptr;
+    const ImageF* converged_emission = nullptr;
+    const ImageF* host_mean = nullptr;
+    float spp = 0.0f;
+};
+
+ImageF copy_of(const ImageView& v) {
+    ImageF im(v.width, v.height, v.channels);
+    const std::size_t row = static_cast<std::size_t>(v.width) * v.channels;
+    for (int y = 0; y < v.height; ++y)
+        std::copy(v.row(y), v.row(y) + row, im.data.begin() + static_cast<std::ptrdiff_t>(row * y));
+    return im;
+}
+
+void own(const HostFrame& f, RefFrame& r) {
+    r.spp = f.spp;
+    int next = 0;
+    auto take = [&](const ImageView& v) -> const ImageF* {
+        if (!v) return nullptr;
+        r.images[next] = copy_of(v);
+        return &r.images[next++];
+    };
+    r.mean = take(f.mean);
+    r.second_moment = take(f.second_moment);
+    if (f.normal_depth || !(f.normal || f.depth)) {
+        if (f.normal || f.depth) throw Error(ErrorCode::InvalidInput, "HostFrame: give normal_depth, or normal and depth, not both");
+        r.normal_depth = take(f.normal_depth);
+    } else {
+        if (!f.normal || !f.depth || f.depth.channels != 1 || f.normal.channels < 3 || f.normal.width != f.depth.width ||
+            f.normal.height != f.depth.height)
+            throw Error(ErrorCode::InvalidInput, "HostFrame: normal (3 or 4 channels) and depth (1) must both be given, of one size");
+        ImageF& nd = r.images[next] = ImageF(f.normal.width, f.normal.height, 4);
+        for (int y = 0; y < nd.height; ++y)
+            for (int x = 0; x < nd.width; ++x) {
+                for (int c = 0; c < 3; ++c) nd.at(x, y, c) = f.normal.at(x, y, c);
+                nd.at(x, y, 3) = f.depth.at(x, y, 0);
+            }
+        r.normal_depth = &r.images[next++];
+    }
+    r.albedo = take(f.albedo);
+    r.spp_image = take(f.spp_image);
+    r.position = take(f.position);
+    r.emission = take(f.emission);
+    r.emission_second_moment = take(f.emission_second_moment);
+    r.converged_emission = take(f.converged_emission);
+    r.host_mean = take(f.host_mean);
+}
+
 constexpr double kStateValid = 1.0;
 constexpr double kStateFilled = 0.25;
 constexpr double kStateHole = 0.0;
@@ -88,20 +151,20 @@ double gradient_1d(const Params& p, const ImageF& nd, double u, int x, int y, in
 }
 
 // What is taken out of M1 at (x, y) before filtering (prepare.comp, subtracted_at).
-real3 subtracted_at(const Params& p, const HostFrame& f, int x, int y) {
+real3 subtracted_at(const Params& p, const RefFrame& f, int x, int y) {
     const bool converged = (p.emission_inputs & kEmissionConverged) != 0;
     return subtracted_emission(real3(load(*f.emission, x, y)), converged ? real3(load(*f.converged_emission, x, y)) : real3(0.0),
                                semantics_code(p.s.emission_semantics), converged);
 }
 
 // Luminance of the non-emitted mean at (x, y), 0 where it is not finite (prepare.comp).
-double filtered_luminance(const Params& p, const HostFrame& f, int x, int y) {
+double filtered_luminance(const Params& p, const RefFrame& f, int x, int y) {
     real3 m1(load(*f.mean, x, y));
     if (p.emission_inputs & kEmissionOfFrame) m1 = non_emitted_mean(m1, subtracted_at(p, f, x, y));
     return finite3(m1) ? luminance(m1) : 0.0;
 }
 
-bool is_firefly(const Params& p, const HostFrame& f, int x, int y, double yq) {
+bool is_firefly(const Params& p, const RefFrame& f, int x, int y, double yq) {
     if (!(yq > 0.0)) return false;
     int darker = 0;
     for (int dy = -1; dy <= 1; ++dy)
@@ -114,7 +177,7 @@ bool is_firefly(const Params& p, const HostFrame& f, int x, int y, double yq) {
 }
 
 // Mirrors shaders/prepare.comp.
-void prepare(const Params& p, const HostFrame& f, Level& out, Plane& guide, Plane& aux, Plane& position_guide, RiskPlanes& risk) {
+void prepare(const Params& p, const RefFrame& f, Level& out, Plane& guide, Plane& aux, Plane& position_guide, RiskPlanes& risk) {
     for (int y = 0; y < p.height; ++y)
         for (int x = 0; x < p.width; ++x) {
             real4 m1v = load(*f.mean, x, y), m2v = load(*f.second_moment, x, y);
@@ -185,7 +248,7 @@ void store(const Params& p, int level, bool trial, int x, int y, Level& dst, rea
 }
 
 // Mirrors shaders/atrous.comp; `trial`: the trial run of the level (FLAG_TRIAL).
-void atrous_level(const Params& p, const HostFrame& f, int level, bool trial, const Level& src, Level& dst, const Plane& guide,
+void atrous_level(const Params& p, const RefFrame& f, int level, bool trial, const Level& src, Level& dst, const Plane& guide,
                   const Plane& aux, const Plane& position_guide, RiskPlanes& risk) {
     const int step = level_step(level);
     const EdgeSettings& e = p.s.edges;
@@ -388,7 +451,7 @@ double mask_for_channel(const Mask& m, const Settings& s, int x, int y, int c, d
 }
 
 // Mirrors shaders/remap.comp.
-void remap(const Params& p, const HostFrame& f, const Mask& m, const Level& src, const Plane& aux, RiskPlanes& risk,
+void remap(const Params& p, const RefFrame& f, const Mask& m, const Level& src, const Plane& aux, RiskPlanes& risk,
            HostResult& out) {
     const float nan = std::numeric_limits<float>::quiet_NaN();
     const bool balance = p.emission_inputs == (kEmissionOfFrame | kEmissionConverged) && p.s.emission_balance_levels > 0;
@@ -571,8 +634,11 @@ void check(const ImageF* img, const char* role, int w, int h, bool rgb) {
 
 }  // namespace
 
-HostResult reconstruct(const HostFrame& f, const Settings& settings, const Mask& mask) {
+HostResult reconstruct(const HostFrame& frame, const Settings& settings, const Mask& mask) {
     settings.validate();
+    RefFrame rf;
+    own(frame, rf);
+    const RefFrame& f = rf;
     if (!f.mean) throw Error(ErrorCode::InvalidInput, "HostFrame::mean: image is required but not given");
     const int w = f.mean->width, h = f.mean->height;
     check(f.mean, "HostFrame::mean", w, h, true);

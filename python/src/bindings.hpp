@@ -26,6 +26,14 @@ void bind_analysis(py::module_& m);        // analyze
 ImageF image_from_array(const py::handle& array, const std::string& argument, std::initializer_list<int> channels,
                         int width = 0, int height = 0);
 
+// The same checks, returning the C-contiguous float32 array itself (a copy only where the given
+// one is not C-contiguous) instead of copying it into an image.
+py::array checked_array(const py::handle& array, const std::string& argument, std::initializer_list<int> channels,
+                        int width = 0, int height = 0);
+
+// Channel `c` of an (H, W, C) array as an (H, W) view sharing its memory.
+py::array channel_view(const py::array& array, int c);
+
 // A host image as an array of shape (H, W, channels) (or (H, W) for 1), a view of `image`'s first
 // `channels` channels that owns it (no copy).
 py::array array_from_image(ImageF&& image, int channels);

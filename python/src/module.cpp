@@ -53,7 +53,7 @@ def __init__(self, message, code="InvalidArgument"):
     });
 }
 
-ImageF image_from_array(const py::handle& object, const std::string& argument, std::initializer_list<int> channels,
+py::array checked_array(const py::handle& object, const std::string& argument, std::initializer_list<int> channels,
                         int width, int height) {
     auto fail = [&](const std::string& what) { throw Error(ErrorCode::InvalidInput, argument + ": " + what); };
     if (!py::isinstance<py::array>(object)) fail("expected a numpy array (or anything numpy.asarray accepts)");
@@ -77,9 +77,21 @@ ImageF image_from_array(const py::handle& object, const std::string& argument, s
              std::to_string(width) + " x " + std::to_string(height));
     auto packed = py::array_t<float, py::array::c_style>::ensure(array);  // copies only when not C-contiguous
     if (!packed) fail("could not read the array as C-contiguous float32");
+    return packed;
+}
+
+ImageF image_from_array(const py::handle& object, const std::string& argument, std::initializer_list<int> channels,
+                        int width, int height) {
+    const py::array packed = checked_array(object, argument, channels, width, height);
+    const int h = static_cast<int>(packed.shape(0)), w = static_cast<int>(packed.shape(1));
+    const int c = packed.ndim() == 3 ? static_cast<int>(packed.shape(2)) : 1;
     ImageF image(w, h, c);
     std::memcpy(image.data.data(), packed.data(), image.data.size() * sizeof(float));
     return image;
+}
+
+py::array channel_view(const py::array& array, int c) {
+    return array[py::make_tuple(py::ellipsis(), c)];
 }
 
 py::array array_from_image(ImageF&& image, int channels) {

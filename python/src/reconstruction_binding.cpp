@@ -52,53 +52,39 @@ struct PyReconstructor {
     double last_run_ms = 0.0;  // the library's Reconstructor::run alone, in the last _run
 };
 
-// The named inputs of run(), converted and checked here (the library checks them again).
-struct FrameArrays {
-    ImageF mean, second_moment, normal_depth, albedo, position, spp_image, emission, emission_m2, converged, host_mean;
-};
-
-ImageF optional_image(const py::dict& in, const char* name, std::initializer_list<int> channels, int w, int h) {
+// One input of run() as a view of a C-contiguous float32 array (copied only when the given one is
+// not), the array kept alive in `keep`; an empty view when absent. Checked here, naming the
+// argument; the library checks again.
+ImageView input_view(const py::dict& in, const char* name, std::initializer_list<int> channels, int w, int h,
+                     py::list& keep) {
     if (!in.contains(name) || in[name].is_none()) return {};
-    return image_from_array(in[name], std::string("run(") + name + "=...)", channels, w, h);
+    const std::string argument = std::string("run(") + name + "=...)";
+    py::array array = checked_array(in[name], argument, channels, w, h);
+    keep.append(array);
+    const int c = array.ndim() == 3 ? static_cast<int>(array.shape(2)) : 1;
+    return ImageView(static_cast<const float*>(array.data()), w, h, c);
 }
 
-py::tuple run(PyReconstructor& self, const py::dict& in, const py::object& spp,
-              const Settings& settings, bool debug_layers) {
+py::tuple run(PyReconstructor& self, const py::dict& in, const py::object& spp, const Settings& settings,
+              bool debug_layers) {
     const int w = static_cast<int>(self.rec->width()), h = static_cast<int>(self.rec->height());
-    FrameArrays a;
-    a.mean = optional_image(in, "mean", {3, 4}, w, h);
-    a.second_moment = optional_image(in, "second_moment", {3, 4}, w, h);
-    if (a.mean.empty()) throw Error(ErrorCode::InvalidInput, "run(mean=...): required");
-    if (a.second_moment.empty()) throw Error(ErrorCode::InvalidInput, "run(second_moment=...): required");
-    const ImageF normal = optional_image(in, "normal", {3}, w, h);
-    const ImageF depth = optional_image(in, "depth", {1}, w, h);
-    if (normal.empty()) throw Error(ErrorCode::InvalidInput, "run(normal=...): required, (H, W, 3) shading normals");
-    if (depth.empty()) throw Error(ErrorCode::InvalidInput, "run(depth=...): required, (H, W) linear depth");
-    a.normal_depth = ImageF(w, h, 4);
-    for (std::size_t i = 0; i < a.normal_depth.pixel_count(); ++i) {
-        for (int c = 0; c < 3; ++c) a.normal_depth.data[i * 4 + c] = normal.data[i * 3 + c];
-        a.normal_depth.data[i * 4 + 3] = depth.data[i];
-    }
-    a.albedo = optional_image(in, "albedo", {3, 4}, w, h);
-    a.position = optional_image(in, "position", {3, 4}, w, h);
-    a.spp_image = optional_image(in, "spp_image", {1}, w, h);
-    a.emission = optional_image(in, "emission", {3, 4}, w, h);
-    a.emission_m2 = optional_image(in, "emission_second_moment", {3, 4}, w, h);
-    a.converged = optional_image(in, "converged_emission", {3, 4}, w, h);
-    a.host_mean = optional_image(in, "host_mean", {3, 4}, w, h);
-
+    py::list keep;
     HostFrame f;
-    f.mean = &a.mean;
-    f.second_moment = &a.second_moment;
-    f.normal_depth = &a.normal_depth;
-    auto ptr = [](const ImageF& i) { return i.empty() ? nullptr : &i; };
-    f.albedo = ptr(a.albedo);
-    f.position = ptr(a.position);
-    f.spp_image = ptr(a.spp_image);
-    f.emission = ptr(a.emission);
-    f.emission_second_moment = ptr(a.emission_m2);
-    f.converged_emission = ptr(a.converged);
-    f.host_mean = ptr(a.host_mean);
+    f.mean = input_view(in, "mean", {3, 4}, w, h, keep);
+    f.second_moment = input_view(in, "second_moment", {3, 4}, w, h, keep);
+    if (!f.mean) throw Error(ErrorCode::InvalidInput, "run(mean=...): required");
+    if (!f.second_moment) throw Error(ErrorCode::InvalidInput, "run(second_moment=...): required");
+    f.normal = input_view(in, "normal", {3}, w, h, keep);
+    f.depth = input_view(in, "depth", {1}, w, h, keep);
+    if (!f.normal) throw Error(ErrorCode::InvalidInput, "run(normal=...): required, (H, W, 3) shading normals");
+    if (!f.depth) throw Error(ErrorCode::InvalidInput, "run(depth=...): required, (H, W) linear depth");
+    f.albedo = input_view(in, "albedo", {3, 4}, w, h, keep);
+    f.position = input_view(in, "position", {3, 4}, w, h, keep);
+    f.spp_image = input_view(in, "spp_image", {1}, w, h, keep);
+    f.emission = input_view(in, "emission", {3, 4}, w, h, keep);
+    f.emission_second_moment = input_view(in, "emission_second_moment", {3, 4}, w, h, keep);
+    f.converged_emission = input_view(in, "converged_emission", {3, 4}, w, h, keep);
+    f.host_mean = input_view(in, "host_mean", {3, 4}, w, h, keep);
     if (spp.is_none()) {
         if (!f.spp_image) throw Error(ErrorCode::InvalidInput, "run(): give spp= (the frame's sample count) or spp_image=");
         f.spp = 0.0f;
@@ -119,10 +105,10 @@ py::tuple run(PyReconstructor& self, const py::dict& in, const py::object& spp,
     }
     py::object debug = py::none();
     if (debug_layers) debug = array_from_image(std::move(r.debug), 4);
-    ImageF kappa(w, h, 1);
-    for (std::size_t i = 0; i < kappa.pixel_count(); ++i) kappa.data[i] = r.variance.data[i * 4 + 3];
+    py::array variance = array_from_image(std::move(r.variance), 4);
+    py::array kappa = channel_view(variance, 3);
     return py::make_tuple(array_from_image(std::move(r.color), 3), array_from_image(std::move(r.mean), 3),
-                          array_from_image(std::move(r.variance), 3), array_from_image(std::move(kappa), 1), debug);
+                          variance[py::make_tuple(py::ellipsis(), py::slice(0, 3, 1))], kappa, debug);
 }
 
 }  // namespace

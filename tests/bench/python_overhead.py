@@ -1,9 +1,10 @@
 """The Python layer's own cost over the C++ Reconstructor::run (issue 13's bar: <= 15 ms at 1080p).
 
 Run from a build: PYTHONPATH=build/python python3 tests/bench/python_overhead.py [W H N RUNS]
-Each call's total time (bnr.Reconstructor.run: argument checks, numpy conversion and copies, the
-library's run, the result arrays) against the library's own run in the same call
-(Reconstructor.last_library_ms), medians over RUNS calls after one warm-up, in one process.
+Each call's total time (bnr.Reconstructor.run: argument checks, the inputs viewed in place (copied
+only where not C-contiguous float32), the library's run, the result arrays wrapped without a copy)
+against the library's own run in the same call (Reconstructor.last_library_ms), medians over RUNS
+calls after one warm-up, in one process. Freeing each result is left out of the timing.
 """
 import statistics
 import sys
@@ -30,9 +31,10 @@ def main():
     total, library = [], []
     for _ in range(runs):
         t0 = time.perf_counter()
-        rec.run(**frame, spp=n)
+        result = rec.run(**frame, spp=n)
         total.append((time.perf_counter() - t0) * 1e3)
         library.append(rec.last_library_ms)
+        del result  # freeing the result arrays is not timed (a C++ host frees its HostResult too)
     over = [t - l for t, l in zip(total, library)]
     print(f"device: {ctx.device_name}")
     print(f"{w} x {h}, N = {n}, positions given, {runs} runs after a warm-up (medians)")

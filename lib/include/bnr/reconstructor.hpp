@@ -73,21 +73,26 @@ struct Outputs {
     VkImageLayout final_layout = VK_IMAGE_LAYOUT_GENERAL;
 };
 
-// Host images for the convenience path. Sizes must match the reconstructor; channels as above
-// (mean / second moment / albedo: 3 or 4 channels, normal_depth: 4, spp_image: 1).
+// Host images for the convenience path: views of the host's pixels, read once into the staging
+// buffer (an ImageF converts implicitly: f.mean = &image). Sizes must match the reconstructor;
+// channels as above (mean / second moment / albedo / position / emission / host mean: 3 or 4
+// channels, normal_depth: 4, spp_image: 1). The normal and the depth may come apart instead of
+// normal_depth: `normal` (3 or 4 channels, XYZ used) and `depth` (1 channel).
 struct HostFrame {
-    const ImageF* mean = nullptr;
-    const ImageF* second_moment = nullptr;
-    const ImageF* normal_depth = nullptr;
-    const ImageF* albedo = nullptr;
-    const ImageF* spp_image = nullptr;
+    ImageView mean;
+    ImageView second_moment;
+    ImageView normal_depth;
+    ImageView albedo;
+    ImageView spp_image;
     float spp = 0.0f;
-    const ImageF* position = nullptr;  // 3 or 4 channels
-    // Optional directly visible emission, as Inputs::emission etc. (3 or 4 channels each).
-    const ImageF* emission = nullptr;
-    const ImageF* emission_second_moment = nullptr;
-    const ImageF* converged_emission = nullptr;
-    const ImageF* host_mean = nullptr;  // as Inputs::host_mean, 3 or 4 channels
+    ImageView position;
+    // Optional directly visible emission, as Inputs::emission etc.
+    ImageView emission;
+    ImageView emission_second_moment;
+    ImageView converged_emission;
+    ImageView host_mean;  // as Inputs::host_mean
+    ImageView normal;     // with depth, in place of normal_depth
+    ImageView depth;
 };
 
 // What run() brings back besides the colour (the passes skip what is not wanted).
