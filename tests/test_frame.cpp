@@ -14,6 +14,7 @@
 #include "bnr/error.hpp"
 #include "bnr/io/exr.hpp"
 #include "bnr/io/frame.hpp"
+#include "support/error_text.hpp"
 
 namespace fs = std::filesystem;
 using namespace bnr;
@@ -93,21 +94,8 @@ std::vector<LayoutFile> files_of(const std::vector<std::pair<std::string, const 
     return files;
 }
 
-std::string error_text(const std::function<void()>& f, ErrorCode expected) {
-    try {
-        f();
-    } catch (const Error& e) {
-        EXPECT_EQ(e.code(), expected) << e.what();
-        return e.what();
-    } catch (const std::exception& e) {
-        ADD_FAILURE() << "not a bnr::Error: " << e.what();
-        return e.what();
-    }
-    ADD_FAILURE() << "no error thrown";
-    return {};
-}
-
-bool contains(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
+using bnr::test::contains;
+using bnr::test::error_text;
 
 }  // namespace
 

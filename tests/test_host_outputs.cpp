@@ -13,17 +13,26 @@ using bnr::test::GpuTest;
 
 class HostOutputs : public GpuTest {};
 
-TEST_F(HostOutputs, ColorOnlyLeavesTheOthersEmptyAndTheColorAlike) {
+bnr::synthetic::Scene scene(int width, int height) {
     bnr::synthetic::SceneSpec spec;
-    spec.width = 40;
-    spec.height = 32;
+    spec.width = width;
+    spec.height = height;
     spec.spp = 4;
-    const bnr::synthetic::Scene sc = bnr::synthetic::render(spec);
+    return bnr::synthetic::render(spec);
+}
+
+bnr::HostFrame frame_of(const bnr::synthetic::Scene& sc) {
     bnr::HostFrame f;
     f.mean = &sc.mean;
     f.second_moment = &sc.second_moment;
     f.normal_depth = &sc.normal_depth;
     f.spp = 4.0f;
+    return f;
+}
+
+TEST_F(HostOutputs, ColorOnlyLeavesTheOthersEmptyAndTheColorAlike) {
+    const bnr::synthetic::Scene sc = scene(40, 32);
+    const bnr::HostFrame f = frame_of(sc);
     bnr::Reconstructor rec(ctx, 40, 32);
     const bnr::Settings s;
     const bnr::HostResult all = rec.run(f, s);
@@ -65,16 +74,8 @@ TEST_F(HostOutputs, ColorOnlyLeavesTheOthersEmptyAndTheColorAlike) {
 // apart instead of normal_depth, upload to the same frame: the same colour on the GPU and in the
 // CPU reference; wrong channel counts and both forms at once are refused by name.
 TEST_F(HostOutputs, ViewsWithRowStrideAndNormalDepthApartGiveTheSameImage) {
-    bnr::synthetic::SceneSpec spec;
-    spec.width = 37;
-    spec.height = 21;
-    spec.spp = 4;
-    const bnr::synthetic::Scene sc = bnr::synthetic::render(spec);
-    bnr::HostFrame f;
-    f.mean = &sc.mean;
-    f.second_moment = &sc.second_moment;
-    f.normal_depth = &sc.normal_depth;
-    f.spp = 4.0f;
+    const bnr::synthetic::Scene sc = scene(37, 21);
+    const bnr::HostFrame f = frame_of(sc);
     bnr::Reconstructor rec(ctx, 37, 21);
     const bnr::Settings s;
     const std::vector<float> want = rec.run(f, s, bnr::HostOutputs::color_only()).color.data;

@@ -28,6 +28,7 @@
 #include "bnr/io/exr.hpp"
 #include "bnr/io/layout.hpp"
 #include "bnr/io/png.hpp"
+#include "support/error_text.hpp"
 
 namespace fs = std::filesystem;
 using namespace bnr;
@@ -89,21 +90,8 @@ std::vector<std::string> names_of(const Layout& layout, Role role) {
     return n;
 }
 
-std::string error_text(const std::function<void()>& f, ErrorCode expected) {
-    try {
-        f();
-    } catch (const Error& e) {
-        EXPECT_EQ(e.code(), expected) << e.what();
-        return e.what();
-    } catch (const std::exception& e) {
-        ADD_FAILURE() << "not a bnr::Error: " << e.what();
-        return e.what();
-    }
-    ADD_FAILURE() << "no error thrown";
-    return {};
-}
-
-bool contains(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
+using bnr::test::contains;
+using bnr::test::error_text;
 
 // --- Mitsuba 3 channel names, exactly as Mitsuba 3.9.1 wrote them (hdrfilm, box filter, scalar_rgb and
 // llvm_ad_rgb alike; film.bitmap().write(...)). ---
