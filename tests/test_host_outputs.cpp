@@ -6,6 +6,7 @@
 #include "bnr/reference.hpp"
 #include "bnr/synthetic/scene.hpp"
 #include "support/gpu_test.hpp"
+#include "support/synthetic_frame.hpp"
 
 namespace {
 
@@ -13,22 +14,9 @@ using bnr::test::GpuTest;
 
 class HostOutputs : public GpuTest {};
 
-bnr::synthetic::Scene scene(int width, int height) {
-    bnr::synthetic::SceneSpec spec;
-    spec.width = width;
-    spec.height = height;
-    spec.spp = 4;
-    return bnr::synthetic::render(spec);
-}
+using bnr::test::frame_of;
 
-bnr::HostFrame frame_of(const bnr::synthetic::Scene& sc) {
-    bnr::HostFrame f;
-    f.mean = &sc.mean;
-    f.second_moment = &sc.second_moment;
-    f.normal_depth = &sc.normal_depth;
-    f.spp = 4.0f;
-    return f;
-}
+bnr::synthetic::Scene scene(int width, int height) { return bnr::test::small_scene(width, height); }
 
 TEST_F(HostOutputs, ColorOnlyLeavesTheOthersEmptyAndTheColorAlike) {
     const bnr::synthetic::Scene sc = scene(40, 32);

@@ -11,6 +11,7 @@
 #include "bnr/bnr.hpp"
 #include "bnr/synthetic/scene.hpp"
 #include "support/gpu_test.hpp"
+#include "support/synthetic_frame.hpp"
 
 namespace {
 
@@ -18,23 +19,9 @@ using bnr::test::GpuTest;
 
 class Threads : public GpuTest {};
 
-bnr::synthetic::Scene scene(std::uint64_t seed) {
-    bnr::synthetic::SceneSpec spec;
-    spec.width = 64;
-    spec.height = 48;
-    spec.spp = 4;
-    spec.seed = seed;
-    return bnr::synthetic::render(spec);
-}
+using bnr::test::frame_of;
 
-bnr::HostFrame frame_of(const bnr::synthetic::Scene& sc) {
-    bnr::HostFrame f;
-    f.mean = &sc.mean;
-    f.second_moment = &sc.second_moment;
-    f.normal_depth = &sc.normal_depth;
-    f.spp = 4.0f;
-    return f;
-}
+bnr::synthetic::Scene scene(std::uint64_t seed) { return bnr::test::small_scene(64, 48, seed); }
 
 TEST_F(Threads, TwoReconstructorsOnOneContextRunAtOnce) {
     const bnr::synthetic::Scene a = scene(1), b = scene(2);
