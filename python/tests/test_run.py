@@ -119,3 +119,19 @@ def test_a_one_pixel_frame(ctx):
     f = make_frame(1, 1)
     r = rec.run(**f)
     assert r.color.shape == (1, 1, 3) and np.isfinite(r.color).all()
+
+
+def test_mitsuba_tensors_go_in_as_they_are(ctx):
+    mi = pytest.importorskip("mitsuba", reason="Mitsuba 3 is not installed: its TensorXf is not tested")
+    variant = next((v for v in ("llvm_ad_rgb", "scalar_rgb") if v in mi.variants()), None)
+    if variant is None:
+        pytest.skip("no llvm_ad_rgb or scalar_rgb variant")
+    mi.set_variant(variant)
+    scene = mi.cornell_box()
+    scene["sensor"]["film"].update({"width": W, "height": H})
+    image = mi.render(mi.load_dict(scene), spp=2)  # a TensorXf (H, W, 3), float32
+    f = make_frame(W, H)
+    rec = bnr.Reconstructor(ctx, W, H)
+    want = rec.run(**{**f, "mean": np.array(image)}).color
+    assert np.array_equal(rec.run(**{**f, "mean": image}).color, want)
+    assert bnr.analyze(image, np.array(image))["all"]["image"]["mse"] == 0
