@@ -1,6 +1,8 @@
 // bnr_io: EXR reading/writing, channel layouts (generic, Mitsuba 3, overrides), PNG previews.
 #include <gtest/gtest.h>
 
+#include <cstdio>
+
 #include <ImfChannelList.h>
 #include <ImfFrameBuffer.h>
 #include <ImfHeader.h>
@@ -744,3 +746,48 @@ TEST(CliFixture, DebugLayersAreNamed) {
     EXPECT_GT(levels, 0.0) << "some pixel must have taken a level";
     EXPECT_GT(kept, 0.0) << "some pixel must have kept bnr's output";
 }
+
+namespace {
+
+// Names read from files are printed escaped: printable ASCII and well-formed UTF-8 as they are,
+// every other byte as \xNN (a corrupted file's names would otherwise reach the terminal raw).
+TEST(Printable, KeepsTextAndEscapesEveryOtherByte) {
+    EXPECT_EQ(bnr::io::printable("m2_nested.img.R"), "m2_nested.img.R");
+    EXPECT_EQ(bnr::io::printable("caf\xc3\xa9 \xe2\x82\xac \xf0\x9f\x98\x80"), "caf\xc3\xa9 \xe2\x82\xac \xf0\x9f\x98\x80");
+    EXPECT_EQ(bnr::io::printable("R\xff"), "R\\xff");
+    EXPECT_EQ(bnr::io::printable("\x1b[31mred"), "\\x1b[31mred");
+    EXPECT_EQ(bnr::io::printable(std::string("a\0b", 3)), "a\\x00b");
+    EXPECT_EQ(bnr::io::printable("\x7f"), "\\x7f");
+    EXPECT_EQ(bnr::io::printable("\xc0\xaf"), "\\xc0\\xaf") << "overlong";
+    EXPECT_EQ(bnr::io::printable("\xed\xa0\x80"), "\\xed\\xa0\\x80") << "a surrogate";
+    EXPECT_EQ(bnr::io::printable("\xc2\x85"), "\\xc2\\x85") << "a C1 control";
+    EXPECT_EQ(bnr::io::printable("\xe2\x82"), "\\xe2\\x82") << "cut short";
+}
+
+TEST(Printable, ChannelNamesFromAFileAreEscapedInMessages) {
+    const std::string dir = ::testing::TempDir();
+    const std::string path = dir + "/bnr_io_raw_names.exr";
+    bnr::io::ExrImage im;
+    im.width = 2;
+    im.height = 2;
+    im.set("R\xff", std::vector<float>(4, 1.0f));
+    im.set("\x1b[31mG", std::vector<float>(4, 1.0f));
+    bnr::io::write_exr(path, im);
+    const bnr::io::ExrImage back = bnr::io::read_exr(path);
+    ASSERT_TRUE(back.has("R\xff")) << "names are read as they are: an override can still name them";
+    try {
+        bnr::io::resolve_layout({{path, bnr::io::FileKind::Input, &back}});
+        ADD_FAILURE() << "a frame without its roles was accepted";
+    } catch (const bnr::Error& e) {
+        const std::string m = e.what();
+        EXPECT_NE(m.find("R\\xff"), std::string::npos) << m;
+        EXPECT_NE(m.find("\\x1b[31mG"), std::string::npos) << m;
+        for (char c : m) {
+            const auto u = static_cast<unsigned char>(c);
+            EXPECT_TRUE(u == '\n' || (u >= 0x20 && u < 0x7f)) << "raw byte " << static_cast<int>(u) << " in: " << m;
+        }
+    }
+    std::remove(path.c_str());
+}
+
+}  // namespace

@@ -41,7 +41,7 @@ ImageF read_colour(const std::string& path, const std::string& option) {
         names = {"Y"};
     else {
         std::string have;
-        for (const std::string& n : exr.channel_names()) have += (have.empty() ? "" : ", ") + n;
+        for (const std::string& n : exr.channel_names()) have += (have.empty() ? "" : ", ") + io::printable(n);
         throw Error(ErrorCode::InvalidInput, path + " (" + option + "): needs channels R,G,B or Y; the file has " + have);
     }
     ImageF im(exr.width, exr.height, static_cast<int>(names.size()));
@@ -92,7 +92,7 @@ std::vector<std::string> emission_like_channels(const io::ExrImage& exr) {
 
 std::string join_names(const std::vector<std::string>& names) {
     std::string s;
-    for (const std::string& n : names) s += (s.empty() ? "" : ", ") + n;
+    for (const std::string& n : names) s += (s.empty() ? "" : ", ") + io::printable(n);
     return s;
 }
 

@@ -41,7 +41,7 @@ Mask read_mask(const std::string& path) {
     if (names.empty() && exr.has("Y")) names.push_back("Y");
     if (names.empty()) {
         std::string have;
-        for (const std::string& n : exr.channel_names()) have += (have.empty() ? "" : ", ") + n;
+        for (const std::string& n : exr.channel_names()) have += (have.empty() ? "" : ", ") + io::printable(n);
         throw Error(ErrorCode::InvalidInput,
                     path + ": a mask needs channels R[,G[,B[,A]]] or Y; the file has " + have);
     }
@@ -62,7 +62,7 @@ ImageF read_host_mean(const std::string& path, int width, int height, bool repai
     const io::ExrImage exr = io::read_exr(path);
     if (!exr.has("R") || !exr.has("G") || !exr.has("B")) {
         std::string have;
-        for (const std::string& n : exr.channel_names()) have += (have.empty() ? "" : ", ") + n;
+        for (const std::string& n : exr.channel_names()) have += (have.empty() ? "" : ", ") + io::printable(n);
         throw Error(ErrorCode::InvalidInput, "--mean " + path + ": needs channels R, G, B; the file has " + have);
     }
     if (exr.width != width || exr.height != height)

@@ -147,7 +147,7 @@ ExrImage read_impl(const std::string& path, bool pixels) {
             const Imf::Channel& c = it.channel();
             if (c.xSampling != 1 || c.ySampling != 1)
                 throw Error(ErrorCode::Unsupported,
-                            path + ": channel '" + it.name() + "' is subsampled (" + std::to_string(c.xSampling) +
+                            path + ": channel '" + printable(it.name()) + "' is subsampled (" + std::to_string(c.xSampling) +
                                 " x " + std::to_string(c.ySampling) + "); subsampled channels are not supported");
             ++count;
         }
@@ -189,7 +189,7 @@ std::string errno_text() { return std::strerror(errno); }
 
 const std::vector<float>& ExrImage::channel(const std::string& name) const {
     auto it = channels.find(name);
-    if (it == channels.end()) throw Error(ErrorCode::InvalidInput, "no channel '" + name + "'");
+    if (it == channels.end()) throw Error(ErrorCode::InvalidInput, "no channel '" + printable(name) + "'");
     return it->second;
 }
 
@@ -203,7 +203,7 @@ std::vector<std::string> ExrImage::channel_names() const {
 void ExrImage::set(const std::string& name, std::vector<float> plane) {
     if (name.empty()) throw Error(ErrorCode::InvalidArgument, "EXR channel names must not be empty");
     if (plane.size() != pixel_count())
-        throw Error(ErrorCode::InvalidArgument, "channel '" + name + "' has " + std::to_string(plane.size()) +
+        throw Error(ErrorCode::InvalidArgument, "channel '" + printable(name) + "' has " + std::to_string(plane.size()) +
                                                     " values, the image has " + std::to_string(pixel_count()) +
                                                     " pixels");
     channels[name] = std::move(plane);
@@ -230,6 +230,43 @@ void ExrImage::add(const ImageF& image, const std::vector<std::string>& names) {
     }
 }
 
+std::string printable(std::string_view text) {
+    std::string out;
+    out.reserve(text.size());
+    const auto* b = reinterpret_cast<const unsigned char*>(text.data());
+    const std::size_t n = text.size();
+    auto escape = [&](unsigned char c) {
+        static const char* hex = "0123456789abcdef";
+        out += "\\x";
+        out += hex[c >> 4];
+        out += hex[c & 15];
+    };
+    for (std::size_t i = 0; i < n;) {
+        const unsigned char c = b[i];
+        if (c >= 0x20 && c < 0x7f) {
+            out += static_cast<char>(c);
+            ++i;
+            continue;
+        }
+        // A well-formed UTF-8 sequence of 2-4 bytes (no overlongs, no surrogates, <= U+10FFFF),
+        // not a C1 control character.
+        std::size_t len = c >= 0xc2 && c <= 0xdf ? 2 : c >= 0xe0 && c <= 0xef ? 3 : c >= 0xf0 && c <= 0xf4 ? 4 : 0;
+        bool ok = len > 0 && i + len <= n;
+        for (std::size_t k = 1; ok && k < len; ++k) ok = (b[i + k] & 0xc0) == 0x80;
+        if (ok && len == 3) ok = !(c == 0xe0 && b[i + 1] < 0xa0) && !(c == 0xed && b[i + 1] >= 0xa0);
+        if (ok && len == 4) ok = !(c == 0xf0 && b[i + 1] < 0x90) && !(c == 0xf4 && b[i + 1] >= 0x90);
+        if (ok && len == 2) ok = !(c == 0xc2 && b[i + 1] < 0xa0);  // U+0080-U+009F: C1 controls
+        if (ok) {
+            out.append(text.substr(i, len));
+            i += len;
+        } else {
+            escape(c);
+            ++i;
+        }
+    }
+    return out;
+}
+
 ExrImage read_exr(const std::string& path) { return read_impl(path, true); }
 
 ExrImage read_exr_header(const std::string& path) { return read_impl(path, false); }
@@ -242,7 +279,7 @@ void write_exr(const std::string& path, const ExrImage& image) {
         if (name.size() > 255)
             throw Error(ErrorCode::InvalidArgument, path + ": channel name longer than 255 characters");
         if (plane.size() != image.pixel_count())
-            throw Error(ErrorCode::InvalidArgument, path + ": channel '" + name + "' has " +
+            throw Error(ErrorCode::InvalidArgument, path + ": channel '" + printable(name) + "' has " +
                                                         std::to_string(plane.size()) + " values, expected " +
                                                         std::to_string(image.pixel_count()));
     }

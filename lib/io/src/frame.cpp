@@ -34,8 +34,8 @@ EmissionUse emission_use(const Layout& layout, const std::vector<LayoutFile>& fi
                          int balance_levels) {
     auto where = [&](Role r) {
         const ChannelRef& c = layout.binding(r).channels.front();
-        return files[c.file].path + ": " + c.name.substr(0, c.name.rfind('.') == std::string::npos ? c.name.size()
-                                                                                                   : c.name.rfind('.')) +
+        return files[c.file].path + ": " +
+               printable(c.name.substr(0, c.name.rfind('.') == std::string::npos ? c.name.size() : c.name.rfind('.'))) +
                ".*";
     };
     EmissionUse u;
@@ -180,7 +180,7 @@ FrameImages read_frame(const std::vector<LayoutFile>& files, const FrameReadOpti
     for (const std::string& n : layout.notes) warn(n);
     if (!use_spp_image && layout.has(Role::Spp))
         warn("--spp " + value_text(*options.spp) + " given: the per-pixel sample count channel '" +
-             layout.binding(Role::Spp).channels[0].name + "' is ignored");
+             printable(layout.binding(Role::Spp).channels[0].name) + "' is ignored");
     bool emission_off = false;
     for (const ChannelOverride& c : options.overrides)
         emission_off = c.role == Role::Emission ? c.names.empty() : emission_off;
@@ -239,7 +239,7 @@ FrameImages read_frame(const std::vector<LayoutFile>& files, const FrameReadOpti
     if (emission.converged) f.converged_emission = gather(files, layout, Role::ConvergedEmission, 4, 1.0f);
     if (use_spp_image) {
         f.spp_image = gather(files, layout, Role::Spp, 1);
-        check_spp(f.spp_image, layout.binding(Role::Spp).channels[0].name);
+        check_spp(f.spp_image, printable(layout.binding(Role::Spp).channels[0].name));
     } else {
         f.spp = *options.spp;
     }

@@ -23,11 +23,12 @@ std::string lower(std::string_view s) {
 
 bool starts_with(std::string_view s, std::string_view p) { return s.substr(0, p.size()) == p; }
 
+// The names as printed in messages (bnr::io::printable: a file's names may hold any bytes).
 std::string join(const Names& names, const char* sep = ",") {
     std::string r;
     for (std::size_t i = 0; i < names.size(); ++i) {
         if (i) r += sep;
-        r += names[i];
+        r += printable(names[i]);
     }
     return r;
 }
@@ -383,7 +384,7 @@ std::string Layout::describe(const std::vector<LayoutFile>& files) const {
             } else {
                 out << ", ";
             }
-            out << c.name;
+            out << printable(c.name);
         }
         out << " (" << b->source << ")\n";
     }
@@ -536,7 +537,7 @@ Layout resolve_layout(const std::vector<LayoutFile>& files, const LayoutOptions&
     if (layout.has(Role::Depth) && !layout.has(Role::Position)) {
         const std::string& n = layout.binding(Role::Depth).channels.front().name;
         if (n.size() > 2 && n.compare(n.size() - 2, 2, ".T") == 0)
-            layout.notes.push_back("depth '" + n +
+            layout.notes.push_back("depth '" + printable(n) +
                                    "' looks like Mitsuba's depth AOV: the distance along the camera ray, not planar "
                                    "depth; the depth-fit term treats it as planar depth (give positions to use the plane term)");
     }
@@ -556,7 +557,7 @@ ImageF gather(const std::vector<LayoutFile>& files, const Layout& layout, Role r
         const ExrImage& im = *files[ref.file].image;
         const std::vector<float>& plane = im.channel(ref.name);
         if (plane.size() != image.pixel_count())
-            throw Error(ErrorCode::InvalidInput, files[ref.file].path + ": channel '" + ref.name +
+            throw Error(ErrorCode::InvalidInput, files[ref.file].path + ": channel '" + printable(ref.name) +
                                                      "' has no pixel data (" + std::to_string(plane.size()) +
                                                      " values for " + std::to_string(image.pixel_count()) +
                                                      " pixels)");

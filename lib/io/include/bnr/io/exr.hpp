@@ -51,6 +51,11 @@ struct ExrImage {
     void add(const ImageF& image, const std::vector<std::string>& names);
 };
 
+// A name or string read from a file, made safe to print: printable ASCII and well-formed UTF-8
+// stay, every other byte (control characters, DEL, bytes of malformed UTF-8) becomes \xNN. Every
+// message of bnr's tools that quotes a channel name passes it through this.
+std::string printable(std::string_view text);
+
 // Reads the first part of an EXR file. Throws bnr::Error(IoError) for a missing, unreadable,
 // truncated or corrupt file, bnr::Error(Unsupported) for deep data or subsampled channels.
 ExrImage read_exr(const std::string& path);
