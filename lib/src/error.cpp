@@ -10,6 +10,7 @@ const char* to_string(ErrorCode code) noexcept {
         case ErrorCode::DeviceNotFound: return "device not found";
         case ErrorCode::VulkanError: return "Vulkan error";
         case ErrorCode::IoError: return "I/O error";
+        case ErrorCode::OutOfMemory: return "out of memory";
     }
     return "unknown error";
 }

@@ -1,5 +1,8 @@
 #include "gpu_resources.hpp"
 
+#include <algorithm>
+#include <string>
+
 #include <string>
 
 #include "bnr/context.hpp"
@@ -17,7 +20,32 @@ std::uint32_t find_memory_type(const Context& ctx, std::uint32_t type_bits, VkMe
     throw Error(ErrorCode::Unsupported, "the device has no memory type with the properties bnr needs");
 }
 
+// vkAllocateMemory, with running out of memory reported as such (and how much was asked for).
+void allocate(const Context& ctx, const VkMemoryAllocateInfo& info, VkDeviceMemory& memory, const char* what) {
+    const VkResult r = ctx.functions().vkAllocateMemory(ctx.device(), &info, nullptr, &memory);
+    if (r == VK_ERROR_OUT_OF_DEVICE_MEMORY || r == VK_ERROR_OUT_OF_HOST_MEMORY)
+        throw Error(ErrorCode::OutOfMemory, std::string("vkAllocateMemory (") + what + "): out of " +
+                                                (r == VK_ERROR_OUT_OF_DEVICE_MEMORY ? "device" : "host") + " memory for " +
+                                                std::to_string(info.allocationSize >> 20) + " MiB (" +
+                                                std::to_string(info.allocationSize) + " bytes)");
+    check_vk(r, "vkAllocateMemory");
+}
+
+std::string mib(VkDeviceSize bytes) { return std::to_string((bytes + (1u << 20) - 1) >> 20) + " MiB"; }
+
 }  // namespace
+
+void check_fits_device_memory(const Context& ctx, VkDeviceSize bytes, const std::string& what) {
+    VkPhysicalDeviceMemoryProperties props;
+    ctx.functions().vkGetPhysicalDeviceMemoryProperties(ctx.physical_device(), &props);
+    VkDeviceSize largest = 0;
+    for (std::uint32_t i = 0; i < props.memoryHeapCount; ++i)
+        if (props.memoryHeaps[i].flags & VK_MEMORY_HEAP_DEVICE_LOCAL_BIT) largest = std::max(largest, props.memoryHeaps[i].size);
+    if (largest > 0 && bytes > largest)
+        throw Error(ErrorCode::OutOfMemory, what + " needs " + mib(bytes) + " of device memory, more than the " + mib(largest) +
+                                                " of the device's largest device-local heap (" +
+                                                ctx.device_name() + ")");
+}
 
 GpuImage create_storage_image(const Context& ctx, std::uint32_t width, std::uint32_t height, VkFormat format) {
     const DeviceFunctions& fn = ctx.functions();
@@ -49,7 +77,7 @@ GpuImage create_storage_image(const Context& ctx, std::uint32_t width, std::uint
         VkMemoryAllocateInfo mai{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
         mai.allocationSize = req.size;
         mai.memoryTypeIndex = find_memory_type(ctx, req.memoryTypeBits, VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT);
-        check_vk(fn.vkAllocateMemory(dev, &mai, nullptr, &img.memory), "vkAllocateMemory (image)");
+        allocate(ctx, mai, img.memory, "image");
         check_vk(fn.vkBindImageMemory(dev, img.image, img.memory, 0), "vkBindImageMemory");
         VkImageViewCreateInfo vci{VK_STRUCTURE_TYPE_IMAGE_VIEW_CREATE_INFO};
         vci.image = img.image;
@@ -89,7 +117,7 @@ GpuBuffer create_host_buffer(const Context& ctx, VkDeviceSize size, VkBufferUsag
         mai.allocationSize = req.size;
         mai.memoryTypeIndex = find_memory_type(ctx, req.memoryTypeBits,
                                                VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | VK_MEMORY_PROPERTY_HOST_COHERENT_BIT);
-        check_vk(fn.vkAllocateMemory(dev, &mai, nullptr, &buf.memory), "vkAllocateMemory (buffer)");
+        allocate(ctx, mai, buf.memory, "buffer");
         check_vk(fn.vkBindBufferMemory(dev, buf.buffer, buf.memory, 0), "vkBindBufferMemory");
         check_vk(fn.vkMapMemory(dev, buf.memory, 0, VK_WHOLE_SIZE, 0, &buf.mapped), "vkMapMemory");
     } catch (...) {

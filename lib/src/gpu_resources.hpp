@@ -2,6 +2,7 @@
 // Images and buffers that bnr allocates itself (one allocation each: bnr needs only a handful).
 #include <cstddef>
 #include <cstdint>
+#include <string>
 
 #include <vulkan/vulkan.h>
 
@@ -27,7 +28,12 @@ struct GpuBuffer {
     void* mapped = nullptr;  // host-visible buffers stay mapped
 };
 
-// A 2D storage image (also a transfer source and destination), device-local.
+// Throws Error(OutOfMemory) before anything is allocated when `bytes` of device-local images cannot
+// fit the device's largest device-local heap, naming `what`, the memory it needs and the heap.
+void check_fits_device_memory(const Context& ctx, VkDeviceSize bytes, const std::string& what);
+
+// A 2D storage image (also a transfer source and destination), device-local. An allocation the
+// device refuses for lack of memory is Error(OutOfMemory) with the size asked for.
 GpuImage create_storage_image(const Context& ctx, std::uint32_t width, std::uint32_t height, VkFormat format);
 void destroy_image(const Context& ctx, GpuImage& image);
 

@@ -78,6 +78,25 @@ private:
 
 struct FramePlan;
 
+namespace {
+
+// Device memory of the images a Reconstructor allocates (Reconstructor::Reconstructor and
+// State::prepare_convenience allocate exactly these).
+constexpr VkDeviceSize kRecordImages = 15;       // guide, aux, positions, 3 ping-pong pairs, risk (3), remap (2), fallback
+constexpr VkDeviceSize kConvenienceImages = 13;  // run()'s nine inputs, colour and three debug outputs (+ spp, R32F)
+VkDeviceSize record_path_bytes(std::uint32_t w, std::uint32_t h) {
+    const VkDeviceSize px = static_cast<VkDeviceSize>(w) * h;
+    const VkDeviceSize blocks = static_cast<VkDeviceSize>((w + BNR_BALANCE_BLOCK - 1) / BNR_BALANCE_BLOCK) *
+                                ((h + BNR_BALANCE_BLOCK - 1) / BNR_BALANCE_BLOCK);
+    return (kRecordImages * px + 2 * blocks) * 16;
+}
+VkDeviceSize convenience_bytes(std::uint32_t w, std::uint32_t h) {
+    const VkDeviceSize px = static_cast<VkDeviceSize>(w) * h;
+    return kConvenienceImages * px * 16 + px * 4;
+}
+
+}  // namespace
+
 struct Reconstructor::State {
     std::shared_ptr<Context> ctx;
     std::uint32_t width = 0;
@@ -155,6 +174,11 @@ Reconstructor::Reconstructor(std::shared_ptr<Context> context, std::uint32_t wid
     s.ctx = std::move(context);
     s.width = width;
     s.height = height;
+    // Before any allocation: the record path's images (kRecordImages RGBA32F of the frame size, the
+    // balance's block grids) must fit the device (lavapipe, for one, allocates lazily and would fail
+    // later, in the middle of a frame).
+    check_fits_device_memory(*s.ctx, record_path_bytes(width, height),
+                             "Reconstructor " + std::to_string(width) + " x " + std::to_string(height));
     try {
         s.pipes = create_pipelines(*s.ctx);
         s.guide = create_storage_image(*s.ctx, width, height, kRgba32f);
@@ -711,6 +735,10 @@ HostResult Reconstructor::run(const HostFrame& frame, const Settings& settings, 
     State& s = *state_;
     const ExclusiveUse exclusive(s.user);
     settings.validate();
+    if (!s.conv.ready)  // before the first run() allocates its own images
+        check_fits_device_memory(*s.ctx, record_path_bytes(s.width, s.height) + convenience_bytes(s.width, s.height),
+                                 "Reconstructor::run at " + std::to_string(s.width) + " x " + std::to_string(s.height) +
+                                     " (the record path's images and run()'s own)");
     const std::initializer_list<int> rgb = {3, 4};
     check_host_image(frame.mean, "HostFrame::mean", s.width, s.height, rgb);
     check_host_image(frame.second_moment, "HostFrame::second_moment", s.width, s.height, rgb);

@@ -20,6 +20,7 @@ const char* code_name(ErrorCode code) {
         case ErrorCode::DeviceNotFound: return "DeviceNotFound";
         case ErrorCode::VulkanError: return "VulkanError";
         case ErrorCode::IoError: return "IoError";
+        case ErrorCode::OutOfMemory: return "OutOfMemory";
     }
     return "Unknown";
 }
@@ -31,7 +32,7 @@ void bind_errors(py::module_& m) {
     py::object builtins = py::module_::import("builtins");
     py::dict ns;
     ns["__doc__"] = "Every failure of bnr: .code is the library's error code (InvalidArgument, InvalidInput, "
-                    "Unsupported, DeviceNotFound, VulkanError, IoError), str(e) the message naming the problem.";
+                    "Unsupported, DeviceNotFound, VulkanError, IoError, OutOfMemory), str(e) the message naming the problem.";
     ns["__module__"] = "bnr";
     py::exec(R"(
 def __init__(self, message, code="InvalidArgument"):

@@ -14,6 +14,7 @@ enum class ErrorCode {
     DeviceNotFound,   // no Vulkan device matched the request
     VulkanError,      // a Vulkan call failed
     IoError,          // a file could not be read or written
+    OutOfMemory,      // the device (or the host) could not hold what was asked for; the message says how much
 };
 
 const char* to_string(ErrorCode code) noexcept;
