@@ -16,7 +16,8 @@ add_executable(bnr_gpu_tests
   ${CMAKE_CURRENT_LIST_DIR}/test_pass_timing.cpp
   ${CMAKE_CURRENT_LIST_DIR}/test_host_outputs.cpp
   ${CMAKE_CURRENT_LIST_DIR}/test_threads.cpp
-  ${CMAKE_CURRENT_LIST_DIR}/test_device_memory.cpp)
+  ${CMAKE_CURRENT_LIST_DIR}/test_device_memory.cpp
+  ${CMAKE_CURRENT_LIST_DIR}/test_device_wait.cpp)
 # The marginal test calls the shared math header (shaders/bnr_math.h) directly.
 target_include_directories(bnr_gpu_tests PRIVATE ${CMAKE_CURRENT_LIST_DIR} ${PROJECT_SOURCE_DIR}/shaders)
 target_compile_definitions(bnr_gpu_tests PRIVATE BNR_TEST_SHADER_CACHE="${BNR_TEST_SHADER_CACHE}")

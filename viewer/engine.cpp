@@ -235,7 +235,7 @@ void Engine::run_batch(std::unique_lock<std::mutex>& lock) {
     const std::uint64_t source_version = source_->version(), recon_version = recon_->version();
     const std::uint64_t reference_version = source_->reference_version();
     lock.unlock();
-    const VkResult wait = vkWaitForFences(device_, 1, &fence_, VK_TRUE, UINT64_MAX);
+    const VkResult wait = vkWaitForFences(device_, 1, &fence_, VK_TRUE, kDeviceWaitTimeoutNs);
     std::shared_ptr<EngineOutput> out;
     if (wait == VK_SUCCESS && publish) {
         out = std::make_shared<EngineOutput>();
@@ -247,6 +247,9 @@ void Engine::run_batch(std::unique_lock<std::mutex>& lock) {
         if (ref) out->reference = readback_->image(kRef);
     }
     lock.lock();
+    if (wait == VK_TIMEOUT)
+        throw std::runtime_error("the device did not finish a frame within " +
+                                 std::to_string(kDeviceWaitTimeoutNs / 1000000000ull) + " s: it looks hung");
     check(wait, "vkWaitForFences");
     timer_->collect();
     source_->frame_done();

@@ -1,5 +1,8 @@
 #include "gpu_commands.hpp"
 
+#include <stdexcept>
+#include <string>
+
 #include "vk_util.hpp"
 
 namespace bnr::viewer {
@@ -37,6 +40,14 @@ void copy_image_to_buffer(VkCommandBuffer cmd, VkImage image, VkImageLayout layo
     region.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
     region.imageExtent = {width, height, 1};
     vkCmdCopyImageToBuffer(cmd, image, layout, buffer, 1, &region);
+}
+
+void wait_for_fence(VkDevice device, VkFence fence, const char* what) {
+    const VkResult r = vkWaitForFences(device, 1, &fence, VK_TRUE, kDeviceWaitTimeoutNs);
+    if (r == VK_TIMEOUT)
+        throw std::runtime_error(std::string("the device did not finish ") + what + " within " +
+                                 std::to_string(kDeviceWaitTimeoutNs / 1000000000ull) + " s: it looks hung");
+    bnr::pt::check(r, "vkWaitForFences");
 }
 
 void submit_and_wait(VkDevice device, VkQueue queue, VkCommandPool pool, const std::function<void(VkCommandBuffer)>& fn) {

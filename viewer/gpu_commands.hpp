@@ -8,6 +8,14 @@
 
 namespace bnr::viewer {
 
+// How long the viewer waits for the device before it reports it as hung instead of waiting on
+// (10 minutes: far more than any frame takes, even on lavapipe).
+inline constexpr std::uint64_t kDeviceWaitTimeoutNs = 600ull * 1000 * 1000 * 1000;
+
+// vkWaitForFences on one fence, at most kDeviceWaitTimeoutNs: a timeout is thrown as "the device
+// did not finish <what> within 600 s", any other failure as a Vulkan error.
+void wait_for_fence(VkDevice device, VkFence fence, const char* what);
+
 // Every earlier command's writes visible to every later command (used once at the start of each
 // frame: with one frame in flight it costs nothing and orders this frame after the last one).
 void full_barrier(VkCommandBuffer cmd);

@@ -487,7 +487,7 @@ void ViewerApp::Impl::check_automation() {
 }
 
 void ViewerApp::Impl::frame() {
-    check(vkWaitForFences(vk->device, 1, &fence, VK_TRUE, UINT64_MAX), "vkWaitForFences");
+    wait_for_fence(vk->device, fence, "the last frame");
     const bool measured = in_flight;
     after_fence();
     if (measured) {

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <atomic>
+#include <chrono>
 #include <cmath>
 #include <cstring>
 #include <map>
@@ -76,6 +77,21 @@ private:
 
 }  // namespace
 
+// Waits for run()'s fence, at most `timeout`: a timeout or a lost device is an Error saying so.
+void wait_for_device(const DeviceFunctions& fn, VkDevice dev, VkFence fence, std::chrono::nanoseconds timeout,
+                     const char* what) {
+    const VkResult r = fn.vkWaitForFences(dev, 1, &fence, VK_TRUE, static_cast<std::uint64_t>(timeout.count()));
+    if (r == VK_TIMEOUT)
+        throw Error(ErrorCode::VulkanError,
+                    std::string("Reconstructor::run: the device did not finish ") + what + " within " +
+                        std::to_string(std::chrono::duration<double>(timeout).count()) +
+                        " s (Reconstructor::set_wait_timeout); it may still be running: the next run() waits for it first");
+    if (r == VK_ERROR_DEVICE_LOST)
+        throw Error(ErrorCode::VulkanError, std::string("Reconstructor::run: the device was lost waiting for ") + what +
+                                                " (VK_ERROR_DEVICE_LOST): nothing more can run on this Context; create a new one");
+    check_vk(r, "vkWaitForFences");
+}
+
 struct FramePlan;
 
 namespace {
@@ -117,6 +133,7 @@ struct Reconstructor::State {
     bool timing = false;
     bool run_is_recording = false;  // run() has begun the timed frame (its upload is timed too)
     std::atomic<std::thread::id> user{};  // the thread inside record() or run() (ExclusiveUse)
+    std::chrono::nanoseconds wait_timeout = std::chrono::minutes(10);  // run()'s fence waits
 
     // Convenience path (run): device images for host data, staging, one command buffer.
     struct Convenience {
@@ -627,6 +644,15 @@ void Reconstructor::record(VkCommandBuffer cmd, const Inputs& in, const Outputs&
     if (own_timing) s.timer.close();
 }
 
+void Reconstructor::set_wait_timeout(std::chrono::nanoseconds timeout) {
+    if (timeout.count() < 1000)
+        throw Error(ErrorCode::InvalidArgument, "Reconstructor::set_wait_timeout: at least 1 microsecond, got " +
+                                                    std::to_string(timeout.count()) + " ns");
+    state_->wait_timeout = timeout;
+}
+
+std::chrono::nanoseconds Reconstructor::wait_timeout() const { return state_->wait_timeout; }
+
 void Reconstructor::set_pass_timing(bool enabled) {
     State& s = *state_;
     if (enabled) s.timer.create(*s.ctx);
@@ -779,6 +805,8 @@ HostResult Reconstructor::run(const HostFrame& frame, const Settings& settings, 
     s.prepare_convenience();
     const DeviceFunctions& fn = s.fn();
     VkDevice dev = s.ctx->device();
+    // A run() that timed out may still be reading the staging buffer: wait for it before writing.
+    wait_for_device(fn, dev, s.conv.fence, s.wait_timeout, "the previous run()");
 
     const std::size_t plane = s.pixels();
     float* up = static_cast<float*>(s.conv.upload.mapped);
@@ -798,7 +826,6 @@ HostResult Reconstructor::run(const HostFrame& frame, const Settings& settings, 
         for (int y = 0; y < frame.spp_image.height; ++y)
             std::memcpy(up + plane * 36 + static_cast<std::size_t>(y) * s.width, frame.spp_image.row(y), s.width * sizeof(float));
 
-    check_vk(fn.vkWaitForFences(dev, 1, &s.conv.fence, VK_TRUE, UINT64_MAX), "vkWaitForFences");
     check_vk(fn.vkResetFences(dev, 1, &s.conv.fence), "vkResetFences");
     check_vk(fn.vkResetCommandBuffer(s.conv.cmd, 0), "vkResetCommandBuffer");
     VkCommandBufferBeginInfo begin{VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO};
@@ -908,7 +935,7 @@ HostResult Reconstructor::run(const HostFrame& frame, const Settings& settings, 
     si.commandBufferCount = 1;
     si.pCommandBuffers = &cmd;
     check_vk(s.ctx->submit(si, s.conv.fence), "vkQueueSubmit");
-    check_vk(fn.vkWaitForFences(dev, 1, &s.conv.fence, VK_TRUE, UINT64_MAX), "vkWaitForFences");
+    wait_for_device(fn, dev, s.conv.fence, s.wait_timeout, "the reconstruction");
 
     HostResult result;
     const float* down = static_cast<const float*>(s.conv.readback.mapped);

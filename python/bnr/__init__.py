@@ -109,6 +109,16 @@ class Reconstructor:
         return self._rec.height
 
     @property
+    def wait_timeout(self) -> float:
+        """Seconds run() waits for the device before raising bnr.Error ("did not finish within");
+        default 600. The next run() waits for an unfinished one first."""
+        return self._rec.wait_timeout
+
+    @wait_timeout.setter
+    def wait_timeout(self, seconds: float):
+        self._rec.wait_timeout = float(seconds)
+
+    @property
     def last_library_ms(self) -> float:
         """Wall time of the library's own Reconstructor::run (upload, passes, download) in the last
         run(): the rest of run()'s time is the Python layer's (checks, copies, conversion)."""

@@ -100,6 +100,7 @@ class Reconstructor:
     width: int
     height: int
     last_library_ms: float
+    wait_timeout: float
     def __init__(self, ctx: Context, width: int, height: int, mask: Optional[ArrayLike] = None) -> None: ...
     def run(self, mean: ArrayLike = None, second_moment: ArrayLike = None, normal: ArrayLike = None,
             depth: ArrayLike = None, position: Optional[ArrayLike] = None, albedo: Optional[ArrayLike] = None,

@@ -146,6 +146,15 @@ Create one and reuse it for every Reconstructor: creating a device is the slow p
         .def_property_readonly("width", [](const PyReconstructor& r) { return r.rec->width(); })
         .def_property_readonly("height", [](const PyReconstructor& r) { return r.rec->height(); })
         .def_property_readonly("_last_run_ms", [](const PyReconstructor& r) { return r.last_run_ms; })
+        .def_property(
+            "wait_timeout",
+            [](const PyReconstructor& r) { return std::chrono::duration<double>(r.rec->wait_timeout()).count(); },
+            [](PyReconstructor& r, double seconds) {
+                if (!(seconds >= 1e-6 && seconds <= 1e9))
+                    throw Error(ErrorCode::InvalidArgument, "Reconstructor.wait_timeout: seconds in [1e-6, 1e9], got " +
+                                                                std::to_string(seconds));
+                r.rec->set_wait_timeout(std::chrono::nanoseconds(static_cast<std::int64_t>(seconds * 1e9)));
+            })
         .def("_run", &run, py::arg("inputs"), py::arg("spp"), py::arg("settings"),
              py::arg("debug_layers"));
 

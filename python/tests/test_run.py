@@ -135,3 +135,17 @@ def test_mitsuba_tensors_go_in_as_they_are(ctx):
     want = rec.run(**{**f, "mean": np.array(image)}).color
     assert np.array_equal(rec.run(**{**f, "mean": image}).color, want)
     assert bnr.analyze(image, np.array(image))["all"]["image"]["mse"] == 0
+
+
+def test_a_run_that_does_not_finish_in_time_is_an_error_and_the_next_waits(ctx):
+    f = make_frame(128, 128)
+    rec = bnr.Reconstructor(ctx, 128, 128)
+    want = rec.run(**f).color
+    assert rec.wait_timeout == 600
+    rec.wait_timeout = 1e-6
+    with pytest.raises(bnr.Error, match="did not finish the reconstruction within"):
+        rec.run(**f)
+    rec.wait_timeout = 600
+    assert np.array_equal(rec.run(**f).color, want)
+    with pytest.raises(bnr.Error, match="wait_timeout"):
+        rec.wait_timeout = 0

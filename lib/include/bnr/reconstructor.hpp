@@ -1,6 +1,7 @@
 #pragma once
 // The reconstructor: sized for one resolution, it records every pass of one frame's reconstruction
 // into a command buffer (embedded mode), or runs it on host images (convenience mode).
+#include <chrono>
 #include <cstdint>
 #include <memory>
 
@@ -141,8 +142,16 @@ public:
     void forget_image_views();
 
     // Uploads, runs on the context's queue, waits, downloads the colour and what `outputs` asks
-    // for. Needs a context with a queue.
+    // for. Needs a context with a queue. A device that does not finish within wait_timeout() is
+    // Error(VulkanError) "did not finish within ..." (the work may still be running: the next run()
+    // waits for it first, under the same timeout); a lost device is Error(VulkanError) naming
+    // VK_ERROR_DEVICE_LOST. run() never waits forever.
     HostResult run(const HostFrame& frame, const Settings& settings, const HostOutputs& outputs = {});
+
+    // How long run() waits for the device (default 10 minutes: a 4K frame on a slow CPU device
+    // takes well under one). At least 1 microsecond.
+    void set_wait_timeout(std::chrono::nanoseconds timeout);
+    std::chrono::nanoseconds wait_timeout() const;
 
     // Pass timing (off by default): every later record() (and run(), with its upload and download)
     // also writes GPU timestamps between its passes into a query pool of this reconstructor. Throws
