@@ -126,6 +126,13 @@ TEST_P(GpuVsReference, MatchesCpuReference) {
 INSTANTIATE_TEST_SUITE_P(
     Sizes, GpuVsReference,
     ::testing::Values(Case{1, 1, 8.0f, 1.0f, false, false, false, false},
+                      // One pixel wide or high, and odd sizes (issue 14's limits): most taps leave the image.
+                      // Not here yet: 97 x 1 with albedo and positions, where the fallback's share differs
+                      // between GPU and CPU by 1 at 12 of the 97 pixels (docs/reliability.md, open).
+                      Case{1, 97, 8.0f, 4.0f, false, false, false, 2},
+                      Case{97, 1, 8.0f, 4.0f, false, false, false, 2},
+                      Case{97, 2, 8.0f, 4.0f, true, false, false, 2, true},
+                      Case{251, 3, 8.0f, 1.0f, false, false, false, 2, false, 2},
                       Case{7, 5, 8.0f, 1.0f, true, false, false, false},
                       Case{7, 5, 2.0f, 4.0f, false, true, false, true},
                       Case{13, 9, 16.0f, 2.0f, true, false, true, false},
