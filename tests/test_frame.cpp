@@ -15,6 +15,7 @@
 #include "bnr/io/exr.hpp"
 #include "bnr/io/frame.hpp"
 #include "support/error_text.hpp"
+#include "support/temp_dir.hpp"
 
 namespace fs = std::filesystem;
 using namespace bnr;
@@ -25,23 +26,8 @@ namespace {
 constexpr int kW = 5, kH = 3;
 
 // A fresh, empty folder per test.
-class TempDir {
-public:
-    TempDir() {
-        const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-        path_ = fs::temp_directory_path() / ("bnr_frame_" + std::string(info->test_suite_name()) + "_" +
-                                             info->name() + "_" + std::to_string(std::random_device{}()));
-        fs::remove_all(path_);
-        fs::create_directories(path_);
-    }
-    ~TempDir() {
-        std::error_code ec;
-        fs::remove_all(path_, ec);
-    }
-    std::string file(const std::string& name) const { return (path_ / name).string(); }
-
-private:
-    fs::path path_;
+struct TempDir : bnr::test::TempDir {
+    TempDir() : bnr::test::TempDir("bnr_frame_") {}
 };
 
 // Plane values by channel name: f(pixel index).

@@ -31,6 +31,7 @@
 #include "bnr/io/layout.hpp"
 #include "bnr/io/png.hpp"
 #include "support/error_text.hpp"
+#include "support/temp_dir.hpp"
 
 namespace fs = std::filesystem;
 using namespace bnr;
@@ -39,30 +40,8 @@ using namespace bnr::io;
 namespace {
 
 // A fresh, empty folder per test.
-class TempDir {
-public:
-    TempDir() {
-        const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-        path_ = fs::temp_directory_path() /
-                ("bnr_io_" + std::string(info->test_suite_name()) + "_" + info->name() + "_" +
-                 std::to_string(std::random_device{}()));
-        fs::remove_all(path_);
-        fs::create_directories(path_);
-    }
-    ~TempDir() {
-        std::error_code ec;
-        fs::remove_all(path_, ec);
-    }
-    std::string file(const std::string& name) const { return (path_ / name).string(); }
-    std::vector<std::string> entries() const {
-        std::vector<std::string> names;
-        for (const auto& e : fs::directory_iterator(path_)) names.push_back(e.path().filename().string());
-        std::sort(names.begin(), names.end());
-        return names;
-    }
-
-private:
-    fs::path path_;
+struct TempDir : bnr::test::TempDir {
+    TempDir() : bnr::test::TempDir("bnr_io_") {}
 };
 
 // An image whose channels have the given names and distinct, recognisable values.
