@@ -14,6 +14,7 @@ option(BNR_BUILD_IO "Build bnr_io and bnr_analysis (EXR files, metrics) without 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(GNUInstallDirs)
 include(BnrWarnings)
+include(BnrSanitizers)
 
 find_package(Vulkan REQUIRED)
 find_package(glm REQUIRED)
@@ -71,4 +72,8 @@ endif()
 if(BNR_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+
+if(BNR_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()

@@ -16,6 +16,7 @@
 
 #include <Iex.h>
 #include <ImfChannelList.h>
+#include <ImfCompression.h>
 #include <ImfFrameBuffer.h>
 #include <ImfHeader.h>
 #include <ImfIO.h>
@@ -23,6 +24,7 @@
 #include <ImfMultiPartInputFile.h>
 #include <ImfOutputFile.h>
 #include <ImfPartType.h>
+#include <ImfTileDescription.h>
 
 #include "bnr/error.hpp"
 
@@ -36,6 +38,8 @@ namespace {
 // with an absurd data window is refused before anything is allocated.
 constexpr std::uint64_t kMaxValues = std::uint64_t{1} << 30;
 constexpr int kMaxDimension = 1 << 20;
+// Values decoded per band of rows (16 MiB of floats) when reading pixels.
+constexpr std::int64_t kBandValues = std::int64_t{1} << 22;
 
 [[noreturn]] void io_error(const std::string& path, const std::string& what) {
     throw Error(ErrorCode::IoError, path + ": " + what);
@@ -118,6 +122,54 @@ std::vector<char> read_whole_file(const std::string& path) {
     return data;
 }
 
+// Rows of one chunk (a scanline block or a row of tiles): how OpenEXR groups the rows it compresses
+// together (the compressions' line counts, from the OpenEXR file layout).
+std::int64_t rows_per_chunk(const Imf::Header& header) {
+    if (header.hasTileDescription()) return std::max(1u, header.tileDescription().ySize);
+    switch (header.compression()) {
+        case Imf::NO_COMPRESSION:
+        case Imf::RLE_COMPRESSION:
+        case Imf::ZIPS_COMPRESSION: return 1;
+        case Imf::ZIP_COMPRESSION:
+        case Imf::PXR24_COMPRESSION: return 16;
+        case Imf::PIZ_COMPRESSION:
+        case Imf::B44_COMPRESSION:
+        case Imf::B44A_COMPRESSION:
+        case Imf::DWAA_COMPRESSION: return 32;
+        default: return 256;  // DWAB and anything newer: the most rows a chunk holds (fewest chunks)
+    }
+}
+
+// Refuses, before anything is allocated, a header whose image cannot fit in the file: every chunk
+// takes at least its offset-table entry and its own header (scanline: row and size, 8 bytes; tile:
+// four coordinates and size, 20 bytes), and uncompressed pixels take their full size.
+void check_the_file_can_hold(const std::string& path, const Imf::Header& header, std::size_t file_bytes,
+                             std::int64_t w, std::int64_t h) {
+    const bool tiled = header.hasTileDescription();
+    std::uint64_t chunks = 0;
+    if (tiled) {
+        const Imf::TileDescription& td = header.tileDescription();
+        const std::uint64_t tx = (static_cast<std::uint64_t>(w) + std::max(1u, td.xSize) - 1) / std::max(1u, td.xSize);
+        const std::uint64_t ty = (static_cast<std::uint64_t>(h) + std::max(1u, td.ySize) - 1) / std::max(1u, td.ySize);
+        chunks = tx * ty;  // the full-resolution level alone
+    } else {
+        const std::uint64_t rows = static_cast<std::uint64_t>(rows_per_chunk(header));
+        chunks = (static_cast<std::uint64_t>(h) + rows - 1) / rows;
+    }
+    std::uint64_t needed = chunks * (8 + (tiled ? 20 : 8));
+    if (header.compression() == Imf::NO_COMPRESSION) {
+        std::uint64_t pixel_bytes = 0;
+        for (auto it = header.channels().begin(); it != header.channels().end(); ++it)
+            pixel_bytes += it.channel().type == Imf::HALF ? 2 : 4;
+        needed += pixel_bytes * static_cast<std::uint64_t>(w) * static_cast<std::uint64_t>(h);
+    }
+    if (needed > file_bytes)
+        io_error(path, "the header claims " + std::to_string(w) + " x " + std::to_string(h) + " pixels in " +
+                           std::to_string(chunks) + (tiled ? " tiles" : " chunks") + ", which need at least " +
+                           std::to_string(needed) + " bytes, but the file holds " + std::to_string(file_bytes) +
+                           " (truncated or corrupt)");
+}
+
 ExrImage read_impl(const std::string& path, bool pixels) {
     try {
         const std::vector<char> data = read_whole_file(path);
@@ -160,17 +212,32 @@ ExrImage read_impl(const std::string& path, bool pixels) {
             return image;
         }
 
-        Imf::FrameBuffer fb;
+        check_the_file_can_hold(path, header, data.size(), w64, h64);
+
+        // Decoded in bands of rows, each plane growing as its rows arrive: resident memory follows
+        // the data actually decoded, so a header that claims more than the file holds fails at the first
+        // missing chunk instead of after allocating the whole claimed image.
+        const std::int64_t chunk_rows = rows_per_chunk(header);
+        const std::int64_t rows_wanted =
+            std::max<std::int64_t>(1, kBandValues / (w64 * static_cast<std::int64_t>(count)));
+        const std::int64_t band_rows = chunk_rows * std::max<std::int64_t>(1, rows_wanted / chunk_rows);
         const std::size_t xs = sizeof(float);
         const std::size_t ys = sizeof(float) * static_cast<std::size_t>(w64);
-        for (auto it = list.begin(); it != list.end(); ++it) {
-            std::vector<float>& plane = image.channels[it.name()];
-            plane.assign(image.pixel_count(), 0.0f);
-            fb.insert(it.name(), Imf::Slice::Make(Imf::FLOAT, plane.data(), dw, xs, ys));
-        }
+        // Reserved, not touched: address space, whose pages become memory only as rows are decoded.
+        for (auto it = list.begin(); it != list.end(); ++it) image.channels[it.name()].reserve(image.pixel_count());
         Imf::InputPart part(file, 0);
-        part.setFrameBuffer(fb);
-        part.readPixels(dw.min.y, dw.max.y);
+        for (std::int64_t y0 = dw.min.y; y0 <= dw.max.y; y0 += band_rows) {
+            const std::int64_t y1 = std::min<std::int64_t>(dw.max.y, y0 + band_rows - 1);
+            const std::size_t values = static_cast<std::size_t>(y1 - dw.min.y + 1) * static_cast<std::size_t>(w64);
+            Imf::FrameBuffer fb;
+            for (auto it = list.begin(); it != list.end(); ++it) {
+                std::vector<float>& plane = image.channels[it.name()];
+                plane.resize(values, 0.0f);
+                fb.insert(it.name(), Imf::Slice::Make(Imf::FLOAT, plane.data(), dw, xs, ys));
+            }
+            part.setFrameBuffer(fb);
+            part.readPixels(static_cast<int>(y0), static_cast<int>(y1));
+        }
         return image;
     } catch (const Error&) {
         throw;
