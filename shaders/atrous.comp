@@ -129,7 +129,7 @@ void main() {
         float fc = 1.0 - sum_w;
         store(q, vec4(fc * aq.rgb + sum_mean, fc * fc * aq.a + sum_kappa), vec4(fc * bq.rgb + sum_m2, STATE_VALID),
               fc * cq + sum_c, fc, auxq.w);
-    } else if (sum_w > 0.0) {
+    } else if (sum_w >= BNR_HOLE_FILL_MIN_WEIGHT) {
         store(q, vec4(sum_mean / sum_w, sum_kappa / (sum_w * sum_w)), vec4(sum_m2 / sum_w, STATE_FILLED), sum_c / sum_w, 1.0,
               auxq.w);
     } else {

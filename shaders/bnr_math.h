@@ -34,6 +34,24 @@ inline real3 max3(real3 a, real3 b) { return glm::max(a, b); }
 #define BNR_FN
 #endif
 
+// An input value bnr can use: finite, and small enough that its square (second moments, variances,
+// sums of squares over a kernel) stays finite in float (up to 3.4e38). Larger values are treated
+// like NaN and Inf: the pixel is a hole (docs/api.md, "Bad pixels").
+#define BNR_LARGEST_INPUT 1e19
+#ifdef __cplusplus
+inline bool usable_value(real v) { return std::isfinite(v) && std::abs(v) <= real(BNR_LARGEST_INPUT); }
+inline bool usable3(real3 v) { return usable_value(v.x) && usable_value(v.y) && usable_value(v.z); }
+#else
+bool usable_value(float v) { return !isnan(v) && abs(v) <= BNR_LARGEST_INPUT; }
+bool usable3(vec3 v) { return !any(isnan(v)) && all(lessThanEqual(abs(v), vec3(BNR_LARGEST_INPUT))); }
+#endif
+
+// A hole is filled from its neighbours only where their weights sum to at least this: below it, every
+// neighbour differs so much from the hole's G-buffer that the weights are mere float underflow
+// (exp(-87) is float's smallest normal number), and float and double would disagree on whether
+// anything is there.
+#define BNR_HOLE_FILL_MIN_WEIGHT 1e-6
+
 // Rec. 709 luminance of linear RGB.
 BNR_FN real luminance(real3 c) {
     return real(0.2126) * c.x + real(0.7152) * c.y + real(0.0722) * c.z;
@@ -139,8 +157,9 @@ BNR_FN real depth_weight(real uq, real2 gq, real up, real2 gp, real2 d, real sig
     return exp(-e * e);
 }
 
+// An unusable albedo (NaN, Inf, huge) on either side tells nothing: the term is left out (1).
 BNR_FN real albedo_weight(real3 aq, real3 ap, real sigma) {
-    if (sigma <= real(0.0)) return real(1.0);
+    if (sigma <= real(0.0) || !usable3(aq) || !usable3(ap)) return real(1.0);
     real3 da = aq - ap;
     return exp(-dot(da, da) / (sigma * sigma));
 }

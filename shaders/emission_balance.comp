@@ -27,9 +27,6 @@ layout(set = 0, binding = 12, rgba32f) uniform image2D color_io;  // APPLY_NOISE
 layout(set = 0, binding = 29, rgba32f) uniform readonly image2D remap_value_in;
 layout(set = 0, binding = 30, rgba32f) uniform readonly image2D remap_expected_in;
 
-bool finite3(vec3 v) {
-    return !any(isnan(v)) && !any(isinf(v));
-}
 
 ivec2 grid_size() {
     return (ivec2(params.width, params.height) + BNR_BALANCE_BLOCK - 1) / BNR_BALANCE_BLOCK;
@@ -50,10 +47,10 @@ void block_sums(ivec2 b, out vec3 converged_sum, out vec3 d_sum) {
             if (!inside(p)) continue;
             bool noise = has(FLAG_NOISE_BALANCE);
             vec3 conv = noise ? imageLoad(remap_value_in, p).rgb : imageLoad(converged_emission_in, p).rgb;
-            if (!finite3(conv)) continue;
+            if (!usable3(conv)) continue;
             vec3 frame = noise ? imageLoad(remap_expected_in, p).rgb : imageLoad(emission_in, p).rgb;
             converged_sum += conv;
-            if (finite3(frame)) d_sum += frame - conv;
+            if (usable3(frame)) d_sum += frame - conv;
         }
     }
 }

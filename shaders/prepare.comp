@@ -36,10 +36,6 @@ layout(set = 0, binding = 25, rgba32f) uniform writeonly image2D origin_out;
 layout(set = 0, binding = 27, rgba32f) uniform writeonly image2D allowance_out;
 layout(set = 0, binding = 31, rgba32f) uniform writeonly image2D fallback_base_out;
 
-bool finite3(vec3 v) {
-    return !any(isnan(v)) && !any(isinf(v));
-}
-
 // What is taken out of M1 at p before filtering (bnr_math.h, subtracted_emission).
 vec3 subtracted_at(ivec2 p) {
     bool converged = (params.emission_inputs & EMISSION_CONVERGED) != 0;
@@ -51,7 +47,7 @@ vec3 subtracted_at(ivec2 p) {
 float filtered_luminance(ivec2 p) {
     vec3 m1 = imageLoad(mean_in, p).rgb;
     if ((params.emission_inputs & EMISSION_OF_FRAME) != 0) m1 = non_emitted_mean(m1, subtracted_at(p));
-    return finite3(m1) ? luminance(m1) : 0.0;
+    return usable3(m1) ? luminance(m1) : 0.0;
 }
 
 bool is_firefly(ivec2 q, float yq) {
@@ -66,10 +62,10 @@ bool is_firefly(ivec2 q, float yq) {
     return darker >= BNR_FIREFLY_DARKER_NEIGHBOURS;
 }
 
-// Inverse depth of pixel p, 0 for background (no geometry, or a non-finite G-buffer).
+// Inverse depth of pixel p, 0 for background (no geometry, or an unusable G-buffer value).
 float inverse_depth(ivec2 p) {
     vec4 nd = imageLoad(normal_depth_in, p);
-    if (!finite3(nd.xyz) || isnan(nd.w) || isinf(nd.w) || nd.w <= 0.0 || dot(nd.xyz, nd.xyz) < 1e-12) return 0.0;
+    if (!usable3(nd.xyz) || !usable_value(nd.w) || nd.w <= 0.0 || dot(nd.xyz, nd.xyz) < 1e-12) return 0.0;
     return 1.0 / nd.w;
 }
 
@@ -99,14 +95,14 @@ void main() {
     vec3 m1 = imageLoad(mean_in, q).rgb;
     vec3 m2 = imageLoad(m2_in, q).rgb;
     float n = has(FLAG_SPP_IMAGE) ? imageLoad(spp_in, q).r : params.spp;
-    bool valid = finite3(m1) && finite3(m2) && !isnan(n) && !isinf(n) && n > 0.0;
+    bool valid = usable3(m1) && usable3(m2) && usable_value(n) && n > 0.0;
     if ((params.emission_inputs & EMISSION_OF_FRAME) != 0) {
         vec3 e = imageLoad(emission_in, q).rgb;
         vec3 e2 = imageLoad(emission_m2_in, q).rgb;
         vec3 sub = subtracted_at(q);
         bool converged_subtracted = params.emission_semantics == BNR_EMISSION_INDEPENDENT &&
                                     (params.emission_inputs & EMISSION_CONVERGED) != 0;
-        valid = valid && finite3(e) && finite3(e2) && finite3(sub);
+        valid = valid && usable3(e) && usable3(e2) && usable3(sub);
         m2 = rest_second_moment(m1, m2, e, e2, sub, params.emission_semantics, converged_subtracted);
         m1 = non_emitted_mean(m1, sub);
     }
@@ -138,7 +134,7 @@ void main() {
     }
     if (has(FLAG_POSITION)) {
         vec3 x = imageLoad(position_in, q).xyz;
-        if (!finite3(x)) {  // no usable position: background for the filter
+        if (!usable3(x)) {  // no usable position: background for the filter
             x = vec3(0.0);
             imageStore(guide_out, q, vec4(0.0));
         }

@@ -87,23 +87,23 @@ void main() {
     if ((params.emission_inputs & EMISSION_OF_FRAME) != 0) {
         e = (params.emission_inputs & EMISSION_CONVERGED) != 0 ? imageLoad(converged_emission_in, q).rgb
                                                                : imageLoad(emission_in, q).rgb;
-        bool finite = !any(isnan(e)) && !any(isinf(e));
-        if (has(FLAG_EMISSION_BALANCE) && finite) {
+        bool usable_emission = usable3(e);
+        if (has(FLAG_EMISSION_BALANCE) && usable_emission) {
             // The converged emission with the frame's energy: the block's gain, or the pixel's own
             // difference where its block keeps it in place.
             vec3 frame = imageLoad(emission_in, q).rgb;
-            vec3 d = !any(isnan(frame)) && !any(isinf(frame)) ? frame - e : vec3(0.0);
+            vec3 d = usable3(frame) ? frame - e : vec3(0.0);
             vec4 gain = imageLoad(balance_in, q / BNR_BALANCE_BLOCK);
             int in_place = int(gain.a);
             for (int c = 0; c < 3; ++c) e[c] = balanced_emission(e[c], d[c], gain[c], (in_place & (1 << c)) != 0);
         }
-        if (!finite) b.a = STATE_HOLE;
+        if (!usable_emission) b.a = STATE_HOLE;
     }
     vec3 mean = a.rgb + e;
     if (has(FLAG_HOST_MEAN)) {
         // The host's mean is of the whole radiance; the remap works on its non-emitted part.
         mean = imageLoad(host_mean_in, q).rgb;
-        if (any(isnan(mean)) || any(isinf(mean))) b.a = STATE_HOLE;
+        if (!usable3(mean)) b.a = STATE_HOLE;
         a.rgb = mean - e;
     }
     bool total = params.emission_semantics == BNR_EMISSION_INDEPENDENT && (params.emission_inputs & EMISSION_OF_FRAME) != 0;

@@ -256,12 +256,12 @@ bnr_cli_test(spp_nan RC 2 REQUIRES cli_demo
 
 bnr_cli_test(nonfinite_default_is_error RC 1 REQUIRES cli_demo cli_nonfinite
   ARGS reconstruct --input ${BNR_CLI_DIR}/input_nan.exr --gbuffer ${BNR_CLI_DEMO}/gbuffer.exr --spp 4 -o ${BNR_CLI_DIR}/x.exr
-  REGEX "bnr: error: 2 pixels have NaN or Inf values \\(the first: [^\n]*input_nan.exr, channel m2.G at pixel \\(x=5, y=3\\) = nan\\); .*--nonfinite repair")
+  REGEX "bnr: error: 2 pixels have NaN, Inf or huge \\(\\|x\\| > 1e19\\) values \\(the first: [^\n]*input_nan.exr, channel m2.G at pixel \\(x=5, y=3\\) = nan\\); .*--nonfinite repair")
 
 bnr_cli_test(nonfinite_repair RC 0 REQUIRES cli_demo cli_nonfinite
   ARGS reconstruct --input ${BNR_CLI_DIR}/input_nan.exr --gbuffer ${BNR_CLI_DEMO}/gbuffer.exr --spp 4
        --nonfinite repair -o ${BNR_CLI_DIR}/out_repaired.exr
-  REGEX "bnr: warning: 2 pixels have NaN or Inf values")
+  REGEX "bnr: warning: 2 pixels have NaN, Inf or huge \\(\\|x\\| > 1e19\\) values")
 
 # --- directly visible emission: the generic layout's channels, found by name and used ---
 add_test(NAME cli.make_emission COMMAND bnr_io_tests --gtest_filter=CliFixture.WriteEmissionCopies)

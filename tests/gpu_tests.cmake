@@ -3,6 +3,7 @@ add_executable(bnr_gpu_tests
   ${CMAKE_CURRENT_LIST_DIR}/test_gpu_vs_reference.cpp
   ${CMAKE_CURRENT_LIST_DIR}/test_kernel.cpp
   ${CMAKE_CURRENT_LIST_DIR}/test_bad_input.cpp
+  ${CMAKE_CURRENT_LIST_DIR}/test_bad_pixels.cpp
   ${CMAKE_CURRENT_LIST_DIR}/test_emission.cpp
   ${CMAKE_CURRENT_LIST_DIR}/test_emission_balance.cpp
   ${CMAKE_CURRENT_LIST_DIR}/test_marginal.cpp

@@ -272,7 +272,7 @@ TEST(Frame, NonFiniteAndSecondMomentChecks) {
     std::vector<FrameMessage> seen;
     const std::string msg = error_text([&] { read_frame(files, {}, 0, [&](const FrameMessage& m) { seen.push_back(m); }); },
                                        ErrorCode::InvalidInput);
-    EXPECT_EQ(msg, "1 pixel has NaN or Inf values (the first: frame.exr, channel G at pixel (x=1, y=1) = inf); fix "
+    EXPECT_EQ(msg, "1 pixel has NaN, Inf or huge (|x| > 1e19) values (the first: frame.exr, channel G at pixel (x=1, y=1) = inf); fix "
                    "the render, or pass --nonfinite repair to treat these pixels as holes");
     ASSERT_EQ(seen.size(), 2u);  // the messages before the error
     EXPECT_EQ(seen[1].text, "emission: none separated (the frame has no emission channels)");
@@ -282,7 +282,7 @@ TEST(Frame, NonFiniteAndSecondMomentChecks) {
     const FrameImages f = read_frame(files, repair, 0);
     EXPECT_TRUE(std::isinf(f.mean.data[6 * 4 + 1]));
     EXPECT_EQ(f.warnings(), std::vector<std::string>{
-                                "1 pixel has NaN or Inf values (the first: frame.exr, channel G at pixel (x=1, y=1) "
+                                "1 pixel has NaN, Inf or huge (|x| > 1e19) values (the first: frame.exr, channel G at pixel (x=1, y=1) "
                                 "= inf); --nonfinite repair: they are treated as holes"});
 
     // M2 < M1^2 in G: a warning naming the first pixel and the share of the image.

@@ -132,7 +132,7 @@ int semantics_code(EmissionSemantics s) {
 double inverse_depth(const ImageF& nd, int x, int y) {
     real4 v = load(nd, x, y);
     real3 n(v.x, v.y, v.z);
-    if (!finite3(n) || !std::isfinite(v.w) || v.w <= 0.0 || dot(n, n) < 1e-12) return 0.0;
+    if (!usable3(n) || !usable_value(v.w) || v.w <= 0.0 || dot(n, n) < 1e-12) return 0.0;
     return 1.0 / v.w;
 }
 
@@ -161,7 +161,7 @@ real3 subtracted_at(const Params& p, const RefFrame& f, int x, int y) {
 double filtered_luminance(const Params& p, const RefFrame& f, int x, int y) {
     real3 m1(load(*f.mean, x, y));
     if (p.emission_inputs & kEmissionOfFrame) m1 = non_emitted_mean(m1, subtracted_at(p, f, x, y));
-    return finite3(m1) ? luminance(m1) : 0.0;
+    return usable3(m1) ? luminance(m1) : 0.0;
 }
 
 bool is_firefly(const Params& p, const RefFrame& f, int x, int y, double yq) {
@@ -183,13 +183,13 @@ void prepare(const Params& p, const RefFrame& f, Level& out, Plane& guide, Plane
             real4 m1v = load(*f.mean, x, y), m2v = load(*f.second_moment, x, y);
             real3 m1(m1v), m2(m2v);
             double n = p.use_spp_image ? static_cast<double>(f.spp_image->at(x, y, 0)) : p.spp;
-            bool valid = finite3(m1) && finite3(m2) && std::isfinite(n) && n > 0.0;
+            bool valid = usable3(m1) && usable3(m2) && usable_value(n) && n > 0.0;
             if (p.emission_inputs & kEmissionOfFrame) {
                 real3 e(load(*f.emission, x, y)), e2(load(*f.emission_second_moment, x, y));
                 const real3 sub = subtracted_at(p, f, x, y);
                 const bool converged_subtracted = p.s.emission_semantics == EmissionSemantics::Independent &&
                                                   (p.emission_inputs & kEmissionConverged) != 0;
-                valid = valid && finite3(e) && finite3(e2) && finite3(sub);
+                valid = valid && usable3(e) && usable3(e2) && usable3(sub);
                 m2 = rest_second_moment(m1, m2, e, e2, sub, semantics_code(p.s.emission_semantics), converged_subtracted);
                 m1 = non_emitted_mean(m1, sub);
             }
@@ -216,7 +216,7 @@ void prepare(const Params& p, const RefFrame& f, Level& out, Plane& guide, Plane
             risk.allowance.at(x, y) = real4(1.0, 0.0, 0.0, 0.0);
             if (p.use_position) {
                 real3 xw(load(*f.position, x, y));
-                if (!finite3(xw)) {
+                if (!usable3(xw)) {
                     xw = real3(0.0);
                     guide.at(x, y) = real4(0.0);
                 }
@@ -309,7 +309,7 @@ void atrous_level(const Params& p, const RefFrame& f, int level, bool trial, con
                 double fc = 1.0 - sum_w;
                 store(p, level, trial, x, y, dst, real4(fc * real3(aq) + sum_mean, fc * fc * aq.w + sum_kappa),
                       real4(fc * real3(bq) + sum_m2, kStateValid), fc * src.c.at(x, y) + sum_c, fc, auxq.w, risk);
-            } else if (sum_w > 0.0) {
+            } else if (sum_w >= BNR_HOLE_FILL_MIN_WEIGHT) {
                 store(p, level, trial, x, y, dst, real4(sum_mean / sum_w, sum_kappa / (sum_w * sum_w)),
                       real4(sum_m2 / sum_w, kStateFilled), sum_c / sum_w, 1.0, auxq.w, risk);
             } else {
@@ -400,9 +400,9 @@ Plane balance_gains(const Params& p, int levels, const Base& base, const Frame& 
     for (int y = 0; y < p.height; ++y)
         for (int x = 0; x < p.width; ++x) {
             real3 conv = base(x, y), frame = frame_at(x, y);
-            if (!finite3(conv)) continue;  // adds nothing; the remap makes the pixel a hole
+            if (!usable3(conv)) continue;  // adds nothing; the remap makes the pixel a hole
             converged_sum.at(x / block, y / block) += real4(conv, 0.0);
-            if (finite3(frame)) d_sum.at(x / block, y / block) += real4(frame - conv, 0.0);
+            if (usable3(frame)) d_sum.at(x / block, y / block) += real4(frame - conv, 0.0);
         }
     a = converged_sum;
     for (int i = 0; i < levels; ++i) {  // D = K^T P e_conv
@@ -481,9 +481,9 @@ void remap(const Params& p, const RefFrame& f, const Mask& m, const Level& src, 
             real3 e(0.0);  // the emission to add back
             if (p.emission_inputs & kEmissionOfFrame)
                 e = real3(load((p.emission_inputs & kEmissionConverged) ? *f.converged_emission : *f.emission, x, y));
-            if (balance && finite3(e)) {  // the converged emission with the frame's energy
+            if (balance && usable3(e)) {  // the converged emission with the frame's energy
                 const real3 frame(load(*f.emission, x, y));
-                const real3 d = finite3(frame) ? frame - e : real3(0.0);
+                const real3 d = usable3(frame) ? frame - e : real3(0.0);
                 const real4 gain = gains.at(x / BNR_BALANCE_BLOCK, y / BNR_BALANCE_BLOCK);
                 const int in_place = static_cast<int>(gain.w);
                 for (int c = 0; c < 3; ++c) e[c] = balanced_emission(e[c], d[c], gain[c], (in_place & (1 << c)) != 0);
@@ -493,7 +493,7 @@ void remap(const Params& p, const RefFrame& f, const Mask& m, const Level& src, 
                 mean = real3(load(*f.host_mean, x, y));
                 a = real4(mean - e, a.w);
             }
-            bool hole = b.w == kStateHole || !finite3(e) || !finite3(mean);
+            bool hole = b.w == kStateHole || !usable3(e) || !usable3(mean);
             // Independent emission estimates: the marginal applies to the whole radiance.
             const bool total = p.s.emission_semantics == EmissionSemantics::Independent && (p.emission_inputs & kEmissionOfFrame);
             real3 value(0.0), mean_of_value(0.0);

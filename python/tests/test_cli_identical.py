@@ -89,7 +89,7 @@ def test_nonfinite_pixels_are_an_error_or_repaired_with_a_warning(ctx, tmp_path)
     with pytest.raises(bnr.Error, match=r"x=5, y=3"):
         bnr.read_frame(tmp_path / "nan.exr", spp=4)
     frame = bnr.read_frame(tmp_path / "nan.exr", spp=4, nonfinite="repair")
-    assert any("NaN or Inf" in t for t in frame.warnings)
+    assert any("NaN, Inf or huge" in t for t in frame.warnings)
     r = bnr.Reconstructor(ctx, w, h).run(**frame)
     assert np.isfinite(r.color).all(), "a hole is filled from its neighbours"
 

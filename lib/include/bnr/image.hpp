@@ -1,9 +1,17 @@
 #pragma once
 // A plain host-side float image: row-major, channels interleaved, (0,0) at the top left.
+#include <cmath>
 #include <cstddef>
 #include <vector>
 
 namespace bnr {
+
+// The largest magnitude of a pixel value bnr uses: squares of inputs (second moments, variances,
+// sums over a kernel) must stay finite in float. A larger value counts like NaN or Inf: the pixel
+// is a hole (docs/api.md, "Bad pixels"). The shaders use the same bound (shaders/bnr_math.h).
+inline constexpr float kLargestInputValue = 1e19f;
+// Finite and at most kLargestInputValue in magnitude.
+inline bool usable_input_value(float v) { return std::isfinite(v) && std::fabs(v) <= kLargestInputValue; }
 
 struct ImageF {
     int width = 0;

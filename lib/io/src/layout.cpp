@@ -585,7 +585,7 @@ NonFiniteReport scan_nonfinite(const std::vector<LayoutFile>& files, const Layou
         for (const Plane& p : planes) {
             if (i >= p.data->size()) continue;
             const float v = (*p.data)[i];
-            if (std::isfinite(v)) continue;
+            if (usable_input_value(v)) continue;
             if (report.pixels == 0) {
                 report.x = static_cast<int>(i % static_cast<std::size_t>(layout.width));
                 report.y = static_cast<int>(i / static_cast<std::size_t>(layout.width));

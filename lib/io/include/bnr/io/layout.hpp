@@ -141,7 +141,8 @@ struct EmissionSemanticsChoice {
 EmissionSemanticsChoice choose_emission_semantics(const std::vector<LayoutFile>& files, const Layout& layout,
                                                   std::optional<EmissionSemantics> requested);
 
-// Pixels where any channel of any bound role (or of the roles listed, if not empty) is NaN or Inf.
+// Pixels where any channel of any bound role (or of the roles listed, if not empty) is NaN, Inf or
+// huge (|x| > 1e19, bnr::kLargestInputValue).
 struct NonFiniteReport {
     std::size_t pixels = 0;  // number of pixels with at least one non-finite value
     int x = -1, y = -1;      // the first such pixel, in row-major order
