@@ -437,3 +437,14 @@ add_test(NAME cli.no_stray_outputs
 set_tests_properties(cli.no_stray_outputs PROPERTIES LABELS "cli"
   DEPENDS "cli.missing_file;cli.missing_channel;cli.missing_spp;cli.output_is_input;cli.spp_zero;cli.spp_nan;cli.nonfinite_default_is_error;cli.truncated_input;cli.size_mismatch;cli.bad_override;cli.override_missing_channel;cli.bad_setting;cli.reconstruct;cli.nonfinite_repair;cli.emission_without_second_moment;cli.emission_missing_channel;cli.emission_size_mismatch;cli.host_mean_size_mismatch;cli.host_mean_missing_channels"
   FIXTURES_REQUIRED cli_demo)
+
+# Killed while writing (SIGKILL on the temporary file's creation, and at random times): the output
+# path holds the earlier file or the complete new one, inputs are unchanged, and the next write
+# removes the leftovers (docs/reliability.md).
+if(BNR_PYTHON3)
+  add_test(NAME cli.kill_mid_write
+           COMMAND ${BNR_PYTHON3} ${CMAKE_CURRENT_LIST_DIR}/cli_kill_mid_write.py $<TARGET_FILE:bnr_cli> ${BNR_CLI_DIR}/kill)
+  set_tests_properties(cli.kill_mid_write PROPERTIES LABELS "cli" TIMEOUT 300
+    ENVIRONMENT "VK_DRIVER_FILES=/usr/share/vulkan/icd.d/lvp_icd.x86_64.json;BNR_DEVICE="
+    FIXTURES_REQUIRED cli_clean PASS_REGULAR_EXPRESSION "OK: the output was always")
+endif()

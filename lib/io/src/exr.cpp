@@ -1,6 +1,7 @@
 #include "bnr/io/exr.hpp"
 
 #include <fcntl.h>
+#include <signal.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -252,6 +253,27 @@ ExrImage read_impl(const std::string& path, bool pixels) {
 
 std::string errno_text() { return std::strerror(errno); }
 
+// A writer killed between creating its temporary file and the rename (SIGKILL, a power cut) leaves
+// ".<name>.tmp-<pid>-..." behind. After a successful write of <name>, those of processes that no
+// longer exist are removed; a live process's (another writer of the same file) is left alone.
+void remove_stale_temporaries(const fs::path& dir, const std::string& name) {
+    const std::string prefix = "." + name + ".tmp-";
+    std::error_code ec;
+    for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
+        const std::string entry = it->path().filename().string();
+        if (entry.rfind(prefix, 0) != 0) continue;
+        const std::size_t dash = entry.find('-', prefix.size());
+        if (dash == std::string::npos || dash == prefix.size()) continue;
+        const std::string digits = entry.substr(prefix.size(), dash - prefix.size());
+        if (digits.size() > 9 || digits.find_first_not_of("0123456789") != std::string::npos) continue;
+        const pid_t pid = static_cast<pid_t>(std::stol(digits));
+        if (pid == ::getpid() || pid <= 0) continue;
+        if (::kill(pid, 0) == 0 || errno != ESRCH) continue;  // alive, or not ours to judge
+        std::error_code ignored;
+        fs::remove(it->path(), ignored);
+    }
+}
+
 }  // namespace
 
 const std::vector<float>& ExrImage::channel(const std::string& name) const {
@@ -427,6 +449,7 @@ void write_file_atomic(const std::string& path, std::string_view bytes) {
         ::unlink(tmp.c_str());
         io_error(path, "cannot rename the temporary file into place: " + why);
     }
+    remove_stale_temporaries(dir, target.filename().string());
 }
 
 bool same_file(const std::string& a, const std::string& b) {

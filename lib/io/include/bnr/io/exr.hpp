@@ -69,8 +69,11 @@ void write_exr(const std::string& path, const ExrImage& image);
 
 // --- file helpers shared by the io writers and the tools ---
 
-// Writes `bytes` to `path` through a temporary file in the same folder and a rename. Throws
-// bnr::Error(IoError) naming the path; the temporary file is removed on failure.
+// Writes `bytes` to `path` through a temporary file in the same folder (".<name>.tmp-<pid>-...")
+// and a rename: the destination holds the old bytes or the new ones, never a part, even when the
+// process is killed. Throws bnr::Error(IoError) naming the path; the temporary file is removed on
+// failure, and after a successful write the temporaries that killed writers of the same file left
+// behind are removed too (those of processes still running stay).
 void write_file_atomic(const std::string& path, std::string_view bytes);
 
 // True if both paths name the same file (an existing file reached through different spellings or
