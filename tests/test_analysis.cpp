@@ -962,8 +962,10 @@ double json_field(const std::string& js, const std::vector<std::string>& keys) {
     return end == js.c_str() + pos ? std::numeric_limits<double>::quiet_NaN() : v;
 }
 
+// `base` plus white noise in every channel (a noise image of one channel per channel of `base`:
+// found by AddressSanitizer, this once read past a one-channel noise image).
 ImageF plus_noise(const ImageF& base, std::uint64_t seed, double scale) {
-    const ImageF n = white_noise(base.width, base.height, seed, scale);
+    const ImageF n = white_noise(base.width * base.channels, base.height, seed, scale);
     ImageF out = base;
     for (std::size_t i = 0; i < out.data.size(); ++i) out.data[i] += n.data[i];
     return out;

@@ -309,6 +309,7 @@ TEST(ExrFormats, MissingBlocksPastTheFirstBandFailWithoutAllocatingTheClaimedIma
     const std::string msg = error_text([&] { read_exr(path); }, ErrorCode::IoError);
     EXPECT_TRUE(contains(msg, path + ": cannot read EXR: ")) << msg;
     const long grown = resident_peak_mib() - before;
-    // 1024 rows decoded (64 MiB) and one band (16 MiB) at most; the claimed image is 1024 MiB.
-    EXPECT_LT(grown, 200) << "peak resident memory grew by " << grown << " MiB";
+    // 1024 rows decoded (64 MiB) and one band (16 MiB) at most (212 MiB measured under
+    // AddressSanitizer, whose quarantine keeps freed blocks); the claimed image is 1024 MiB.
+    EXPECT_LT(grown, 400) << "peak resident memory grew by " << grown << " MiB";
 }
