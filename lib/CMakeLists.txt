@@ -12,6 +12,11 @@ add_library(bnr STATIC
   src/reconstructor.cpp
   src/reference.cpp
   src/settings.cpp)
+# A static library built with the sanitizers (cmake/BnrSanitizers.cmake) needs their runtime in
+# whatever links it, the installed package's consumers included.
+if(BNR_SANITIZE)
+  target_link_options(bnr INTERFACE -fsanitize=${BNR_SANITIZE})
+endif()
 add_library(bnr::bnr ALIAS bnr)
 target_include_directories(bnr
   PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>

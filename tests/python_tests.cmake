@@ -3,15 +3,15 @@
 # for the interpreter the module is built for (Debian: python3-numpy, python3-pytest). The same
 # tests also run on a pip-installed copy in a fresh venv (scripts/test.sh).
 # A sanitizer build (cmake/BnrSanitizers.cmake): the interpreter is not built with AddressSanitizer
-# but the module is, so the ASan runtime is preloaded (with scripts/test-sanitizers.sh's
-# keep_vulkan_loaded.so); CPython and numpy keep memory until exit by design, so leak checking is
+# but the module is, so the ASan runtime is preloaded (with libstdc++, which ASan's exception
+# interceptor must find at start, and scripts/test-sanitizers.sh's keep_vulkan_loaded.so); CPython and numpy keep memory until exit by design, so leak checking is
 # off for these tests (the C++ tests check bnr's leaks).
 set(BNR_PYTHON_TEST_ENVIRONMENT "")
 if(BNR_BUILD_PYTHON AND BNR_SANITIZE MATCHES "address" AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
   execute_process(COMMAND ${CMAKE_CXX_COMPILER} -print-file-name=libasan.so OUTPUT_VARIABLE bnr_libasan
                   OUTPUT_STRIP_TRAILING_WHITESPACE)
   set(BNR_PYTHON_TEST_ENVIRONMENT
-      "LD_PRELOAD=set:${bnr_libasan}:${CMAKE_BINARY_DIR}/keep_vulkan_loaded.so;ASAN_OPTIONS=set:verify_asan_link_order=0:detect_leaks=0:halt_on_error=1:abort_on_error=1")
+      "LD_PRELOAD=set:${bnr_libasan}:libstdc++.so.6:${CMAKE_BINARY_DIR}/keep_vulkan_loaded.so;ASAN_OPTIONS=set:verify_asan_link_order=0:detect_leaks=0:halt_on_error=1:abort_on_error=1")
 endif()
 
 if(BNR_BUILD_PYTHON)

@@ -85,6 +85,9 @@ def resident_mb():
 
 
 @pytest.mark.skipif(not __import__("os").path.exists("/proc/self/statm"), reason="needs /proc (Linux)")
+@pytest.mark.skipif("libasan" in __import__("os").environ.get("LD_PRELOAD", ""),
+                    reason="under AddressSanitizer (scripts/test-sanitizers.sh) resident memory is no measure of "
+                           "leaks: its allocator keeps freed blocks; LeakSanitizer checks the C++ tests instead")
 def test_no_leak_over_200_calls(ctx):
     f = make_frame(128, 128)
     rec = bnr.Reconstructor(ctx, 128, 128)
