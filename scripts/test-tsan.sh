@@ -11,8 +11,11 @@ cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DBNR_SANITIZE
   -DBNR_WARNINGS_AS_ERRORS=ON -DBNR_BUILD_PYTHON=OFF
 cmake --build "$build" --target bnr_viewer bnr_gpu_tests bnr_embedding_tests
 # halt_on_error: the first report fails the run. Mesa's lavapipe and the X libraries are not
-# instrumented; tsan.supp names what TSan cannot see through in them, and says why.
-export TSAN_OPTIONS="halt_on_error=1:exitcode=66:second_deadlock_stack=1:suppressions=$PWD/scripts/sanitizers/tsan.supp"
+# instrumented: ignore_noninstrumented_modules and tsan.supp, which says why for each. The loader
+# must not unload lavapipe while TSan tracks it (keep_vulkan_loaded.c).
+cc -shared -fPIC -O1 -o "$build/keep_vulkan_loaded.so" scripts/sanitizers/keep_vulkan_loaded.c -ldl
+export LD_PRELOAD="$PWD/$build/keep_vulkan_loaded.so"
+export TSAN_OPTIONS="ignore_noninstrumented_modules=1:halt_on_error=1:exitcode=66:second_deadlock_stack=1:suppressions=$PWD/scripts/sanitizers/tsan.supp"
 export VK_DRIVER_FILES=/usr/share/vulkan/icd.d/lvp_icd.x86_64.json
 export MESA_SHADER_CACHE_DIR="$PWD/$build/mesa-shader-cache"
 "$build/tests/bnr_gpu_tests" --gtest_filter='Threads.*'
