@@ -123,6 +123,44 @@ std::vector<char> read_whole_file(const std::string& path) {
     return data;
 }
 
+// Walks the header attributes (name, type, size, value) before OpenEXR does, so that an attribute
+// claiming more bytes than the file has left is refused here: OpenEXR would allocate the claimed
+// size first (found by fuzzing: a 112-byte file whose one attribute claimed 1.5 GiB).
+void check_attribute_sizes(const std::string& path, const std::vector<char>& data) {
+    std::size_t pos = 8;  // magic number and version
+    if (data.size() < pos) io_error(path, "the file ends inside its version field (truncated)");
+    std::uint32_t version = 0;
+    std::memcpy(&version, data.data() + 4, 4);  // OpenEXR files are little-endian, as this machine
+    const bool multi_part = (version & 0x1000u) != 0;
+    auto read_string = [&](const char* what) {
+        const std::size_t start = pos;
+        while (pos < data.size() && data[pos] != 0 && pos - start < 256) ++pos;
+        if (pos >= data.size() || data[pos] != 0)
+            io_error(path, std::string("the header ends inside an attribute's ") + what + " (truncated or corrupt)");
+        return std::string(data.data() + start, pos++ - start);
+    };
+    for (;;) {  // one header; a multi-part file's list of headers ends with an empty one
+        if (pos >= data.size()) io_error(path, "the file ends inside its header (truncated)");
+        if (multi_part && data[pos] == 0) return;
+        while (data[pos] != 0) {
+            const std::string name = read_string("name");
+            read_string("type");
+            if (data.size() - pos < 4) io_error(path, "the header ends inside attribute '" + printable(name) + "'");
+            std::int32_t size = 0;
+            std::memcpy(&size, data.data() + pos, 4);
+            pos += 4;
+            if (size < 0 || static_cast<std::uint64_t>(size) > data.size() - pos)
+                io_error(path, "header attribute '" + printable(name) + "' claims " + std::to_string(size) +
+                                   " bytes, more than the " + std::to_string(data.size() - pos) +
+                                   " left in the file (truncated or corrupt)");
+            pos += static_cast<std::size_t>(size);
+            if (pos >= data.size()) io_error(path, "the file ends inside its header (truncated)");
+        }
+        ++pos;  // the header's terminating zero
+        if (!multi_part) return;
+    }
+}
+
 // Rows of one chunk (a scanline block or a row of tiles): how OpenEXR groups the rows it compresses
 // together (the compressions' line counts, from the OpenEXR file layout).
 std::int64_t rows_per_chunk(const Imf::Header& header) {
@@ -164,6 +202,20 @@ void check_the_file_can_hold(const std::string& path, const Imf::Header& header,
             pixel_bytes += it.channel().type == Imf::HALF ? 2 : 4;
         needed += pixel_bytes * static_cast<std::uint64_t>(w) * static_cast<std::uint64_t>(h);
     }
+    // OpenEXR decodes a chunk into a buffer of its rows (a scanline block or a tile): a huge width
+    // in a tiny file would make it allocate that first (found by fuzzing: 784 MiB for a 1232-byte
+    // PIZ file). Refused where the buffer is over 256 MiB and over 1024 times the file.
+    std::uint64_t pixel_size = 0;
+    for (auto it = header.channels().begin(); it != header.channels().end(); ++it)
+        pixel_size += it.channel().type == Imf::HALF ? 2 : 4;
+    const std::uint64_t chunk_w = tiled ? std::min<std::uint64_t>(static_cast<std::uint64_t>(w), header.tileDescription().xSize)
+                                        : static_cast<std::uint64_t>(w);
+    const std::uint64_t chunk_h = std::min<std::uint64_t>(static_cast<std::uint64_t>(h), static_cast<std::uint64_t>(rows_per_chunk(header)));
+    const std::uint64_t chunk_bytes = chunk_w * chunk_h * pixel_size;
+    if (chunk_bytes > (std::uint64_t{256} << 20) && chunk_bytes / 1024 > file_bytes)
+        io_error(path, "one chunk of the image (" + std::to_string(chunk_w) + " x " + std::to_string(chunk_h) +
+                           " pixels) would take " + std::to_string(chunk_bytes >> 20) + " MiB to decode, from a file of " +
+                           std::to_string(file_bytes) + " bytes (corrupt?)");
     if (needed > file_bytes)
         io_error(path, "the header claims " + std::to_string(w) + " x " + std::to_string(h) + " pixels in " +
                            std::to_string(chunks) + (tiled ? " tiles" : " chunks") + ", which need at least " +
@@ -174,6 +226,7 @@ void check_the_file_can_hold(const std::string& path, const Imf::Header& header,
 ExrImage read_impl(const std::string& path, bool pixels) {
     try {
         const std::vector<char> data = read_whole_file(path);
+        check_attribute_sizes(path, data);
         MemoryIStream stream(path, data);
         Imf::MultiPartInputFile file(stream);
         if (file.parts() < 1) io_error(path, "the file has no parts");
@@ -224,8 +277,12 @@ ExrImage read_impl(const std::string& path, bool pixels) {
         const std::int64_t band_rows = chunk_rows * std::max<std::int64_t>(1, rows_wanted / chunk_rows);
         const std::size_t xs = sizeof(float);
         const std::size_t ys = sizeof(float) * static_cast<std::size_t>(w64);
-        // Reserved, not touched: address space, whose pages become memory only as rows are decoded.
-        for (auto it = list.begin(); it != list.end(); ++it) image.channels[it.name()].reserve(image.pixel_count());
+        // Reserved where the file can plausibly hold the image (at most 64 times compressed), so that
+        // the planes are not copied as they grow; otherwise they grow with the rows actually decoded
+        // (found by fuzzing: a data window that reserved 4 GiB in a 521-byte file).
+        const std::uint64_t image_bytes = count * static_cast<std::uint64_t>(w64) * static_cast<std::uint64_t>(h64) * 4;
+        if (image_bytes / 64 <= data.size())
+            for (auto it = list.begin(); it != list.end(); ++it) image.channels[it.name()].reserve(image.pixel_count());
         Imf::InputPart part(file, 0);
         for (std::int64_t y0 = dw.min.y; y0 <= dw.max.y; y0 += band_rows) {
             const std::int64_t y1 = std::min<std::int64_t>(dw.max.y, y0 + band_rows - 1);
