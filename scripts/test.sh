@@ -15,3 +15,7 @@ python3 -m venv build/venv
 build/venv/bin/pip install --quiet --disable-pip-version-check ./python pytest
 (cd build && VK_DRIVER_FILES=/usr/share/vulkan/icd.d/lvp_icd.x86_64.json BNR_CLI="$PWD/examples/cli/bnr" \
    venv/bin/python -m pytest -q -p no:cacheprovider ../python/tests)
+
+# The fuzz targets (tests/fuzz, docs/reliability.md): clang + libFuzzer with ASan and UBSan, their
+# saved findings replayed and 20,000 executions each from the seed corpus.
+bash scripts/fuzz.sh 20000

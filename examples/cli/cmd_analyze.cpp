@@ -96,7 +96,7 @@ std::string join_names(const std::vector<std::string>& names) {
     return s;
 }
 
-void run(const Options& o) {
+void run(const Options& o, bool parse_only) {
     check_range("--edge-radius", o.edge_radius, 0, 64);
     check_range("--emitter-radius", o.emitter_radius, 0, 64);
     if (o.spp_given) check_range("--spp", o.spp, 1, 1e9);
@@ -105,6 +105,7 @@ void run(const Options& o) {
     check_outputs({{"--json", o.json}, {"--spectrum-csv", o.spectrum_csv}, {"--spectrum-png", o.spectrum_png},
                    {"--error-exr", o.error_exr}},
                   inputs);
+    if (parse_only) return;
 
     analysis::AnalyzeInputs in;
     in.reference = read_colour(o.reference, "--reference");
@@ -231,7 +232,7 @@ void run(const Options& o) {
 
 }  // namespace
 
-void add_analyze(CLI::App& app) {
+void add_analyze(CLI::App& app, bool parse_only) {
     auto o = std::make_shared<Options>();
     CLI::App* sub = app.add_subcommand("analyze", "Error metrics of an image against a reference (JSON)");
     sub->add_option("--image", o->images,
@@ -263,9 +264,9 @@ void add_analyze(CLI::App& app) {
                   "Print a markdown table of every region's MSE and pMSE (and ratios with --input) instead of the "
                   "JSON (--json still writes the JSON)");
     sub->add_flag("--quiet,-q", o->quiet, "Do not print the JSON (nor the table)");
-    sub->callback([o, spp] {
+    sub->callback([o, spp, parse_only] {
         o->spp_given = spp->count() > 0;
-        run(*o);
+        run(*o, parse_only);
     });
 }
 

@@ -45,11 +45,12 @@ std::string g(double v) {
     return buf;
 }
 
-void run(const Options& o) {
+void run(const Options& o, bool parse_only) {
     check_range("--size", o.size, 16, 4096);
     if (o.spp.empty()) throw UsageError("--spp needs at least one sample count");
     for (int n : o.spp) check_range("--spp", n, 1, 1 << 20);
     const Settings settings = make_settings(o.settings);
+    if (parse_only) return;
 
     std::error_code ec;
     fs::create_directories(o.out, ec);
@@ -143,7 +144,7 @@ void run(const Options& o) {
 
 }  // namespace
 
-void add_demo(CLI::App& app) {
+void add_demo(CLI::App& app, bool parse_only) {
     auto o = std::make_shared<Options>();
     CLI::App* sub = app.add_subcommand("demo", "Render the built-in synthetic scene, reconstruct it, report metrics");
     sub->add_option("--spp", o->spp, "Sample counts, comma-separated")->delimiter(',')->capture_default_str();
@@ -156,7 +157,7 @@ void add_demo(CLI::App& app) {
     add_settings_options(*sub, o->settings);
     sub->add_option("--device", o->device, "Vulkan device: case-insensitive substring of its name");
     sub->add_flag("--quiet,-q", o->quiet, "Print nothing but warnings and errors");
-    sub->callback([o] { run(*o); });
+    sub->callback([o, parse_only] { run(*o, parse_only); });
 }
 
 }  // namespace bnr::cli

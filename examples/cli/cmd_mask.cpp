@@ -18,11 +18,12 @@ struct Options {
     bool quiet = false;
 };
 
-void run(const Options& o) {
+void run(const Options& o, bool parse_only) {
     check_range("--size", o.size, 4, 1024);
     check_range("--channels", o.channels, 1, 4);
     check_range("--sigma", o.sigma, 1e-3, 1e3);
     check_outputs({{"-o", o.output}}, {});
+    if (parse_only) return;
     MaskSpec spec;
     spec.size = o.size;
     spec.channels = o.channels;
@@ -47,7 +48,7 @@ void run(const Options& o) {
 
 }  // namespace
 
-void add_mask(CLI::App& app) {
+void add_mask(CLI::App& app, bool parse_only) {
     auto o = std::make_shared<Options>();
     CLI::App* sub = app.add_subcommand("mask", "Generate a tileable blue-noise mask (void and cluster)");
     sub->add_option("--output,-o", o->output, "Output EXR (channels R,G,B,A; Y for one channel)")->required();
@@ -56,7 +57,7 @@ void add_mask(CLI::App& app) {
     sub->add_option("--seed", o->seed, "Random seed (same seed, same mask on every platform)")->capture_default_str();
     sub->add_option("--sigma", o->sigma, "Std of the Gaussian energy, in texels")->capture_default_str();
     sub->add_flag("--quiet,-q", o->quiet, "Print nothing but warnings and errors");
-    sub->callback([o] { run(*o); });
+    sub->callback([o, parse_only] { run(*o, parse_only); });
 }
 
 }  // namespace bnr::cli

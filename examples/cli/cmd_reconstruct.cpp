@@ -30,7 +30,8 @@ struct Options {
     SettingsOptions settings;
 };
 
-// Reads a user's mask from the EXR channels R,G,B,A (or the first of them present) or Y.
+}  // namespace
+
 Mask read_mask(const std::string& path) {
     const io::ExrImage exr = io::read_exr(path);
     std::vector<std::string> names;
@@ -57,6 +58,8 @@ Mask read_mask(const std::string& path) {
     }
 }
 
+namespace {
+
 // The host's own mean (--mean): channels R, G, B of an EXR of the frame's size.
 ImageF read_host_mean(const std::string& path, int width, int height, bool repair) {
     const io::ExrImage exr = io::read_exr(path);
@@ -75,18 +78,18 @@ ImageF read_host_mean(const std::string& path, int width, int height, bool repai
         const std::vector<float>& plane = exr.channel(std::string(1, "RGB"[c]));
         for (std::size_t i = 0; i < plane.size(); ++i) {
             im.data[i * 4 + c] = plane[i];
-            if (!std::isfinite(plane[i])) ++bad;
+            if (!usable_input_value(plane[i])) ++bad;
         }
     }
     if (bad > 0) {
-        const std::string what = "--mean " + path + ": " + std::to_string(bad) + " values are NaN or Inf";
+        const std::string what = "--mean " + path + ": " + std::to_string(bad) + " values are NaN, Inf or huge (|x| > 1e19)";
         if (!repair) throw Error(ErrorCode::InvalidInput, what + "; pass --nonfinite repair to leave those pixels NaN");
         warn(what + "; those output pixels are NaN");
     }
     return im;
 }
 
-void run(const Options& o) {
+void run(const Options& o, bool parse_only) {
     // Everything about the command line first, before any file is read.
     if (o.o_spp->count()) check_range("--spp", o.spp, 1.0, 1e9);
     if (o.o_exposure->count()) check_range("--exposure", o.exposure, -100.0, 100.0);
@@ -106,6 +109,7 @@ void run(const Options& o) {
     if (!o.mask.empty()) inputs.push_back({"--mask", o.mask});
     if (!o.host_mean.empty()) inputs.push_back({"--mean", o.host_mean});
     check_outputs({{"-o", o.output}, {"--preview", o.preview}}, inputs);
+    if (parse_only) return;
 
     // Read the files, then the frame (bnr/io/frame.hpp).
     std::vector<io::ExrImage> images;
@@ -199,7 +203,7 @@ void run(const Options& o) {
 
 }  // namespace
 
-void add_reconstruct(CLI::App& app) {
+void add_reconstruct(CLI::App& app, bool parse_only) {
     auto o = std::make_shared<Options>();
     CLI::App* sub = app.add_subcommand("reconstruct", "Reconstruct a render's MC noise as blue noise");
     sub->add_option("--input,-i", o->inputs,
@@ -244,7 +248,7 @@ void add_reconstruct(CLI::App& app) {
     o->o_exposure = sub->add_option("--exposure", o->exposure, "Preview exposure in EV (the image is scaled by 2^EV)");
     sub->add_option("--device", o->device, "Vulkan device: case-insensitive substring of its name");
     sub->add_flag("--quiet,-q", o->quiet, "Print nothing but warnings and errors");
-    sub->callback([o] { run(*o); });
+    sub->callback([o, parse_only] { run(*o, parse_only); });
 }
 
 }  // namespace bnr::cli

@@ -10,6 +10,7 @@
 #include "bnr/analysis/metrics.hpp"
 #include "bnr/image.hpp"
 #include "bnr/io/exr.hpp"
+#include "bnr/mask.hpp"
 #include "bnr/settings.hpp"
 
 namespace bnr::cli {
@@ -64,11 +65,14 @@ std::string metrics_json(const analysis::ErrorMetrics& m);
 std::string fixed(double v, int precision);
 std::string json_string(const std::string& s);  // escaped, without the quotes
 
-// The subcommands.
+// Reads a user's mask (--mask) from the EXR channels R,G,B,A (or the first of them present) or Y.
+Mask read_mask(const std::string& path);
+
+// The subcommands. parse_only: the callback validates the options and returns (app.hpp).
 struct ReconstructOptions;
-void add_reconstruct(CLI::App& app);
-void add_mask(CLI::App& app);
-void add_demo(CLI::App& app);
-void add_analyze(CLI::App& app);
+void add_reconstruct(CLI::App& app, bool parse_only = false);
+void add_mask(CLI::App& app, bool parse_only = false);
+void add_demo(CLI::App& app, bool parse_only = false);
+void add_analyze(CLI::App& app, bool parse_only = false);
 
 }  // namespace bnr::cli
