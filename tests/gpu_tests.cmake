@@ -27,8 +27,8 @@ bnr_set_warnings(bnr_gpu_tests)
 gtest_discover_tests(bnr_gpu_tests PROPERTIES ENVIRONMENT "${BNR_TEST_DRIVER}" DISCOVERY_TIMEOUT 60)
 
 # The embedding test is its own process: it owns its instance and device like a real host.
-add_executable(bnr_embedding_tests ${CMAKE_CURRENT_LIST_DIR}/test_embedding.cpp)
-target_link_libraries(bnr_embedding_tests PRIVATE bnr GTest::gtest_main)
+add_executable(bnr_embedding_tests ${CMAKE_CURRENT_LIST_DIR}/test_embedding.cpp ${CMAKE_CURRENT_LIST_DIR}/test_device_faults.cpp)
+target_link_libraries(bnr_embedding_tests PRIVATE bnr bnr_synthetic GTest::gtest_main)
 target_include_directories(bnr_embedding_tests PRIVATE ${CMAKE_CURRENT_LIST_DIR})
 target_compile_definitions(bnr_embedding_tests PRIVATE BNR_TEST_SHADER_CACHE="${BNR_TEST_SHADER_CACHE}")
 bnr_set_warnings(bnr_embedding_tests)

@@ -26,8 +26,10 @@ void allocate(const Context& ctx, const VkMemoryAllocateInfo& info, VkDeviceMemo
     if (r == VK_ERROR_OUT_OF_DEVICE_MEMORY || r == VK_ERROR_OUT_OF_HOST_MEMORY)
         throw Error(ErrorCode::OutOfMemory, std::string("vkAllocateMemory (") + what + "): out of " +
                                                 (r == VK_ERROR_OUT_OF_DEVICE_MEMORY ? "device" : "host") + " memory for " +
-                                                std::to_string(info.allocationSize >> 20) + " MiB (" +
-                                                std::to_string(info.allocationSize) + " bytes)");
+                                                (info.allocationSize >= (VkDeviceSize{1} << 20)
+                                                     ? std::to_string(info.allocationSize >> 20) + " MiB"
+                                                     : std::to_string(info.allocationSize >> 10) + " KiB") +
+                                                " (" + std::to_string(info.allocationSize) + " bytes)");
     check_vk(r, "vkAllocateMemory");
 }
 

@@ -37,6 +37,7 @@ struct VulkanHost {
         ext.physical_device = physical;
         ext.device = device;
         ext.queue_family = family;
+        ext.queue = queue;
         ext.get_instance_proc_addr = vkGetInstanceProcAddr;
         ext.get_device_proc_addr = vkGetDeviceProcAddr;
         return ext;

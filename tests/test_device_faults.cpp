@@ -1,0 +1,106 @@
+// Device failures lavapipe cannot produce on demand, simulated where bnr meets the device: the
+// host's vkGetDeviceProcAddr (ExternalDevice) hands bnr a vkAllocateMemory that refuses for lack of
+// device memory, or a vkWaitForFences that reports a lost device (docs/reliability.md).
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cstdio>
+#include <cstring>
+#include <string>
+
+#include <vulkan/vulkan.h>
+
+#include "bnr/reconstructor.hpp"
+#include "support/synthetic_frame.hpp"
+#include "support/vulkan_host.hpp"
+
+namespace {
+
+std::atomic<bool> g_refuse_allocations{false};
+std::atomic<bool> g_lose_device{false};
+PFN_vkAllocateMemory g_allocate = nullptr;
+PFN_vkWaitForFences g_wait = nullptr;
+
+VKAPI_ATTR VkResult VKAPI_CALL refusing_allocate(VkDevice device, const VkMemoryAllocateInfo* info,
+                                                 const VkAllocationCallbacks* allocator, VkDeviceMemory* memory) {
+    if (g_refuse_allocations) return VK_ERROR_OUT_OF_DEVICE_MEMORY;
+    return g_allocate(device, info, allocator, memory);
+}
+
+VKAPI_ATTR VkResult VKAPI_CALL losing_wait(VkDevice device, uint32_t count, const VkFence* fences, VkBool32 all,
+                                           uint64_t timeout) {
+    const VkResult r = g_wait(device, count, fences, all, timeout);  // the work itself finishes
+    return g_lose_device ? VK_ERROR_DEVICE_LOST : r;
+}
+
+VKAPI_ATTR PFN_vkVoidFunction VKAPI_CALL faulty_device_proc_addr(VkDevice device, const char* name) {
+    if (std::strcmp(name, "vkAllocateMemory") == 0) {
+        g_allocate = reinterpret_cast<PFN_vkAllocateMemory>(vkGetDeviceProcAddr(device, name));
+        return reinterpret_cast<PFN_vkVoidFunction>(refusing_allocate);
+    }
+    if (std::strcmp(name, "vkWaitForFences") == 0) {
+        g_wait = reinterpret_cast<PFN_vkWaitForFences>(vkGetDeviceProcAddr(device, name));
+        return reinterpret_cast<PFN_vkVoidFunction>(losing_wait);
+    }
+    return vkGetDeviceProcAddr(device, name);
+}
+
+std::string error_of(bnr::ErrorCode want, const auto& fn) {
+    try {
+        fn();
+    } catch (const bnr::Error& e) {
+        EXPECT_EQ(e.code(), want) << e.what();
+        return e.what();
+    }
+    ADD_FAILURE() << "no bnr::Error";
+    return "";
+}
+
+bool contains(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
+
+}  // namespace
+
+TEST(DeviceFaults, AnAllocationTheDeviceRefusesIsAnOutOfMemoryErrorWithItsSize) {
+    bnr::test::VulkanHost h;
+    bnr::test::create_host(h);
+    ASSERT_FALSE(HasFatalFailure());
+    {
+        bnr::ExternalDevice ext = h.external();
+        ext.get_device_proc_addr = faulty_device_proc_addr;
+        auto ctx = bnr::Context::borrow(ext);
+        g_refuse_allocations = true;
+        const std::string msg = error_of(bnr::ErrorCode::OutOfMemory, [&] { bnr::Reconstructor rec(ctx, 64, 48); });
+        g_refuse_allocations = false;
+        EXPECT_TRUE(contains(msg, "vkAllocateMemory (")) << msg;
+        EXPECT_TRUE(contains(msg, "out of device memory for ")) << msg;
+        EXPECT_TRUE(contains(msg, " bytes)")) << msg;
+        std::printf("%s\n", msg.c_str());
+        // Nothing was left half-made (the validation layer reports undestroyed objects at
+        // vkDestroyDevice), and the Context is still usable once the device has memory again.
+        const bnr::synthetic::Scene sc = bnr::test::small_scene(64, 48);
+        bnr::Reconstructor rec(ctx, 64, 48);
+        EXPECT_EQ(rec.run(bnr::test::frame_of(sc), bnr::Settings{}).color.width, 64);
+    }
+    bnr::test::destroy_host(h);
+}
+
+TEST(DeviceFaults, ALostDeviceIsAnErrorNamingIt) {
+    bnr::test::VulkanHost h;
+    bnr::test::create_host(h);
+    ASSERT_FALSE(HasFatalFailure());
+    {
+        bnr::ExternalDevice ext = h.external();
+        ext.get_device_proc_addr = faulty_device_proc_addr;
+        auto ctx = bnr::Context::borrow(ext);
+        const bnr::synthetic::Scene sc = bnr::test::small_scene(40, 30);
+        bnr::Reconstructor rec(ctx, 40, 30);
+        ASSERT_EQ(rec.run(bnr::test::frame_of(sc), bnr::Settings{}).color.width, 40);
+        g_lose_device = true;
+        const std::string msg =
+            error_of(bnr::ErrorCode::VulkanError, [&] { rec.run(bnr::test::frame_of(sc), bnr::Settings{}); });
+        g_lose_device = false;
+        EXPECT_TRUE(contains(msg, "VK_ERROR_DEVICE_LOST")) << msg;
+        EXPECT_TRUE(contains(msg, "create a new one")) << msg;
+    }
+    bnr::test::destroy_host(h);
+}
