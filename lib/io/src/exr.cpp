@@ -126,6 +126,36 @@ std::vector<char> read_whole_file(const std::string& path) {
 // Walks the header attributes (name, type, size, value) before OpenEXR does, so that an attribute
 // claiming more bytes than the file has left is refused here: OpenEXR would allocate the claimed
 // size first (found by fuzzing: a 112-byte file whose one attribute claimed 1.5 GiB).
+// The bytes OpenEXR 3.1 reads for an attribute value of `type` starting at `pos` (its size field
+// is `size`): fixed for the plain types, parsed for a channel list (entries up to an empty name) and
+// a preview image (its width and height give the pixels), the size field for the rest.
+std::uint64_t value_length(const std::string& type, const std::vector<char>& data, std::size_t pos, std::uint64_t size) {
+    static const std::pair<const char*, std::uint64_t> fixed[] = {
+        {"box2i", 16}, {"box2f", 16}, {"compression", 1}, {"lineOrder", 1}, {"envmap", 1}, {"deepImageState", 1},
+        {"float", 4}, {"int", 4}, {"double", 8}, {"v2i", 8}, {"v2f", 8}, {"v2d", 16}, {"v3i", 12}, {"v3f", 12},
+        {"v3d", 24}, {"m33f", 36}, {"m44f", 64}, {"m33d", 72}, {"m44d", 128}, {"chromaticities", 32},
+        {"keycode", 28}, {"rational", 8}, {"timecode", 8}, {"tiledesc", 9}};
+    for (const auto& [name, length] : fixed)
+        if (type == name) return length;
+    if (type == "chlist") {
+        std::size_t p = pos;
+        for (;;) {
+            if (p >= data.size()) return data.size() - pos + 1;  // runs past the end
+            if (data[p] == 0) return p + 1 - pos;
+            while (p < data.size() && data[p] != 0) ++p;
+            p += 1 + 16;  // the name's zero, then type, linear, reserved, x and y sampling
+        }
+    }
+    if (type == "preview") {
+        if (data.size() - pos < 8) return 8;
+        std::uint32_t w = 0, h = 0;
+        std::memcpy(&w, data.data() + pos, 4);
+        std::memcpy(&h, data.data() + pos + 4, 4);
+        return 8 + std::uint64_t{w} * h * 4;
+    }
+    return size;
+}
+
 void check_attribute_sizes(const std::string& path, const std::vector<char>& data) {
     std::size_t pos = 8;  // magic number and version
     if (data.size() < pos) io_error(path, "the file ends inside its version field (truncated)");
@@ -144,7 +174,7 @@ void check_attribute_sizes(const std::string& path, const std::vector<char>& dat
         if (multi_part && data[pos] == 0) return;
         while (data[pos] != 0) {
             const std::string name = read_string("name");
-            read_string("type");
+            const std::string type = read_string("type");
             if (data.size() - pos < 4) io_error(path, "the header ends inside attribute '" + printable(name) + "'");
             std::int32_t size = 0;
             std::memcpy(&size, data.data() + pos, 4);
@@ -153,7 +183,15 @@ void check_attribute_sizes(const std::string& path, const std::vector<char>& dat
                 io_error(path, "header attribute '" + printable(name) + "' claims " + std::to_string(size) +
                                    " bytes, more than the " + std::to_string(data.size() - pos) +
                                    " left in the file (truncated or corrupt)");
-            pos += static_cast<std::size_t>(size);
+            // OpenEXR reads a typed value by its type, not by the size field, so a size that does not
+            // match the type would put its reading elsewhere than ours: follow the type where it
+            // fixes the length (found by fuzzing: a short channel list, then a 1.6 GiB "attribute").
+            const std::uint64_t length = value_length(type, data, pos, static_cast<std::uint64_t>(size));
+            if (length > data.size() - pos)
+                io_error(path, "header attribute '" + printable(name) + "' of type '" + printable(type) +
+                                   "' needs " + std::to_string(length) + " bytes, more than the " +
+                                   std::to_string(data.size() - pos) + " left in the file (truncated or corrupt)");
+            pos += static_cast<std::size_t>(length);
             if (pos >= data.size()) io_error(path, "the file ends inside its header (truncated)");
         }
         ++pos;  // the header's terminating zero
