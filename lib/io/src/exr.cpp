@@ -248,7 +248,8 @@ void check_the_file_can_hold(const std::string& path, const Imf::Header& header,
         pixel_size += it.channel().type == Imf::HALF ? 2 : 4;
     const std::uint64_t chunk_w = tiled ? std::min<std::uint64_t>(static_cast<std::uint64_t>(w), header.tileDescription().xSize)
                                         : static_cast<std::uint64_t>(w);
-    const std::uint64_t chunk_h = std::min<std::uint64_t>(static_cast<std::uint64_t>(h), static_cast<std::uint64_t>(rows_per_chunk(header)));
+    // OpenEXR sizes its line buffers for a whole chunk's rows, even when the image has fewer.
+    const std::uint64_t chunk_h = static_cast<std::uint64_t>(rows_per_chunk(header));
     const std::uint64_t chunk_bytes = chunk_w * chunk_h * pixel_size;
     if (chunk_bytes > (std::uint64_t{256} << 20) && chunk_bytes / 1024 > file_bytes)
         io_error(path, "one chunk of the image (" + std::to_string(chunk_w) + " x " + std::to_string(chunk_h) +
