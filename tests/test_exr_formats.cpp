@@ -19,6 +19,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <string>
 #include <vector>
 
@@ -312,4 +313,51 @@ TEST(ExrFormats, MissingBlocksPastTheFirstBandFailWithoutAllocatingTheClaimedIma
     // 1024 rows decoded (64 MiB) and one band (16 MiB) at most (212 MiB measured under
     // AddressSanitizer, whose quarantine keeps freed blocks); the claimed image is 1024 MiB.
     EXPECT_LT(grown, 400) << "peak resident memory grew by " << grown << " MiB";
+}
+
+TEST(ExrFormats, AWideWindowOfTallTilesIsRefusedBeforeOpenExrCachesARowOfThem) {
+    // Found by fuzzing: OpenEXR reads a tiled file by scanlines through a per-channel cache of one
+    // row of tiles across the whole data window (width x tile height floats), allocated before any
+    // tile is read. A real file 65536 x 1 in 16 tiles of 4096 x 1, its tile height then patched to
+    // 4096, keeps the same tile count (so the file still seems to hold them) and would make that
+    // cache 1 GiB per channel.
+    TempDir dir;
+    const int w = 65536, h = 1;
+    const std::string path = dir.file("tall_tiles.exr");
+    {
+        Imf::Header header(w, h);
+        header.setTileDescription(Imf::TileDescription(4096, 1, Imf::ONE_LEVEL));
+        header.compression() = Imf::ZIP_COMPRESSION;
+        header.channels().insert("Y", Imf::Channel(Imf::HALF));
+        std::vector<half> row(w, half(0.5f));
+        Imf::FrameBuffer fb;
+        fb.insert("Y", Imf::Slice(Imf::HALF, reinterpret_cast<char*>(row.data()), sizeof(half), 0));
+        Imf::TiledOutputFile out(path.c_str(), header);
+        out.setFrameBuffer(fb);
+        out.writeTiles(0, out.numXTiles() - 1, 0, out.numYTiles() - 1);
+    }
+    ASSERT_EQ(read_exr(path).width, w);  // the file as written reads
+
+    std::vector<char> bytes;
+    {
+        std::ifstream in(path, std::ios::binary);
+        bytes.assign(std::istreambuf_iterator<char>(in), {});
+    }
+    const std::string attribute("tiles\0tiledesc\0", 15);
+    const auto at = std::search(bytes.begin(), bytes.end(), attribute.begin(), attribute.end());
+    ASSERT_NE(at, bytes.end());
+    const std::size_t y_size_at = static_cast<std::size_t>(at - bytes.begin()) + attribute.size() + 4 + 4;
+    const std::uint32_t tall = 4096;  // little-endian, as EXR stores it
+    for (int b = 0; b < 4; ++b) bytes[y_size_at + b] = static_cast<char>((tall >> (8 * b)) & 0xff);
+    {
+        std::ofstream out(path, std::ios::binary | std::ios::trunc);
+        out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+    }
+    ASSERT_TRUE(reset_resident_peak());
+    const long before = resident_peak_mib();
+    const std::string msg = error_text([&] { read_exr(path); }, ErrorCode::IoError);
+    EXPECT_TRUE(contains(msg, path + ": one row of tiles of the image (65536 x 4096 pixels) would take 1024 MiB to "
+                                     "decode, from a file of " + std::to_string(bytes.size()) + " bytes (corrupt?)"))
+        << msg;
+    EXPECT_LT(resident_peak_mib() - before, 64);
 }

@@ -242,18 +242,26 @@ void check_the_file_can_hold(const std::string& path, const Imf::Header& header,
     }
     // OpenEXR decodes a chunk into a buffer of its rows (a scanline block or a tile): a huge width
     // in a tiny file would make it allocate that first (found by fuzzing: 784 MiB for a 1232-byte
-    // PIZ file). Refused where the buffer is over 256 MiB and over 1024 times the file.
-    std::uint64_t pixel_size = 0;
-    for (auto it = header.channels().begin(); it != header.channels().end(); ++it)
-        pixel_size += it.channel().type == Imf::HALF ? 2 : 4;
-    const std::uint64_t chunk_w = tiled ? std::min<std::uint64_t>(static_cast<std::uint64_t>(w), header.tileDescription().xSize)
-                                        : static_cast<std::uint64_t>(w);
+    // PIZ file). A tiled file read by scanlines also gets, per channel, a cache of one row of tiles
+    // across the whole data window in the type we read (float): a wide window of a few tall tiles
+    // asks for that much from a few hundred bytes (found by fuzzing: 1 GiB). The larger of the
+    // two, counted at 4 bytes per value, is refused where it is over 256 MiB and over 1024 times
+    // the file.
+    std::uint64_t value_count = 0;
+    for (auto it = header.channels().begin(); it != header.channels().end(); ++it) ++value_count;
+    const std::uint64_t chunk_w =
+        tiled ? std::max<std::uint64_t>(static_cast<std::uint64_t>(w), header.tileDescription().xSize)
+              : static_cast<std::uint64_t>(w);
     // OpenEXR sizes its line buffers for a whole chunk's rows, even when the image has fewer.
     const std::uint64_t chunk_h = static_cast<std::uint64_t>(rows_per_chunk(header));
-    const std::uint64_t chunk_bytes = chunk_w * chunk_h * pixel_size;
-    if (chunk_bytes > (std::uint64_t{256} << 20) && chunk_bytes / 1024 > file_bytes)
-        io_error(path, "one chunk of the image (" + std::to_string(chunk_w) + " x " + std::to_string(chunk_h) +
-                           " pixels) would take " + std::to_string(chunk_bytes >> 20) + " MiB to decode, from a file of " +
+    // In double: a 2^31-wide window of 2^32-row tiles overflows 64 bits.
+    const double chunk_bytes = static_cast<double>(chunk_w) * static_cast<double>(chunk_h) * 4.0 *
+                               static_cast<double>(value_count);
+    if (chunk_bytes > 256.0 * 1024 * 1024 && chunk_bytes / 1024 > static_cast<double>(file_bytes))
+        io_error(path, "one " + std::string(tiled ? "row of tiles" : "chunk") + " of the image (" +
+                           std::to_string(chunk_w) + " x " + std::to_string(chunk_h) + " pixels) would take " +
+                           std::to_string(static_cast<long long>(std::min(chunk_bytes / (1024 * 1024), 1e18))) +
+                           " MiB to decode, from a file of " +
                            std::to_string(file_bytes) + " bytes (corrupt?)");
     if (needed > file_bytes)
         io_error(path, "the header claims " + std::to_string(w) + " x " + std::to_string(h) + " pixels in " +

@@ -210,9 +210,7 @@ FrameImages read_frame(const std::vector<LayoutFile>& files, const FrameReadOpti
     if (emission.converged) used.push_back(Role::ConvergedEmission);
     const NonFiniteReport nf = scan_nonfinite(files, layout, used);
     if (nf.pixels > 0) {
-        const std::string what = std::to_string(nf.pixels) + " pixel" + (nf.pixels == 1 ? " has" : "s have") +
-                                 " NaN, Inf or huge (|x| > 1e19) values (the first: " + nf.file + ", channel " + printable(nf.channel) + " at " +
-                                 pixel_text(nf.x, nf.y) + " = " + value_text(nf.value) + ")";
+        const std::string what = describe(nf);
         if (!options.repair_nonfinite)
             throw Error(ErrorCode::InvalidInput,
                         what + "; fix the render, or pass --nonfinite repair to treat these pixels as holes");

@@ -600,6 +600,15 @@ NonFiniteReport scan_nonfinite(const std::vector<LayoutFile>& files, const Layou
     return report;
 }
 
+std::string describe(const NonFiniteReport& report) {
+    std::ostringstream value;
+    value << report.value;
+    return std::to_string(report.pixels) + " pixel" + (report.pixels == 1 ? " has" : "s have") +
+           " NaN, Inf or huge (|x| > 1e19) values (the first: " + report.file + ", channel " +
+           printable(report.channel) + " at pixel (x=" + std::to_string(report.x) + ", y=" + std::to_string(report.y) +
+           ") = " + value.str() + ")";
+}
+
 EmissionSemanticsChoice choose_emission_semantics(const std::vector<LayoutFile>& files, const Layout& layout,
                                                   std::optional<EmissionSemantics> requested) {
     EmissionSemanticsChoice choice;

@@ -152,4 +152,9 @@ struct NonFiniteReport {
 NonFiniteReport scan_nonfinite(const std::vector<LayoutFile>& files, const Layout& layout,
                                const std::vector<Role>& roles = {});
 
+// The report in words, for an error message (the channel name escaped with printable):
+// "3 pixels have NaN, Inf or huge (|x| > 1e19) values (the first: FILE, channel C at pixel
+// (x=4, y=7) = nan)". Only for a report with pixels > 0.
+std::string describe(const NonFiniteReport& report);
+
 }  // namespace bnr::io
