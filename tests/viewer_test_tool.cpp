@@ -6,6 +6,8 @@
 //     left halves differ. A viewer that ignores the split, or shows one view on both sides, fails.
 //   viewer_test_tool write-exr-without-m2 OUT.exr
 //     A 16x16 EXR with R,G,B and a G-buffer but no second moment (for the bad-input test).
+//   viewer_test_tool write-exr-with-nan OUT.exr
+//     A complete 16x16 input (R,G,B, m2.*, G-buffer) with one NaN: channel G at pixel (3, 2).
 //   viewer_test_tool exr-differ A.exr B.exr
 //     Two exported reconstructions of the same size: both finite, and their R,G,B differ (e.g. with
 //     and without emission inputs).
@@ -117,6 +119,24 @@ int write_exr_without_m2(const char* path) {
     return 0;
 }
 
+int write_exr_with_nan(const char* path) {
+    const int n = 16;
+    bnr::io::ExrImage e;
+    e.width = e.height = n;
+    const std::vector<float> half(n * n, 0.5f), quarter(n * n, 0.25f), one(n * n, 1.0f), zero(n * n, 0.0f);
+    for (const char* ch : {"R", "G", "B"}) e.set(ch, half);
+    for (const char* ch : {"m2.R", "m2.G", "m2.B"}) e.set(ch, quarter);
+    std::vector<float> g = half;
+    g[2 * n + 3] = std::nanf("");
+    e.set("G", g);
+    e.set("normal.X", zero);
+    e.set("normal.Y", zero);
+    e.set("normal.Z", one);
+    e.set("depth", one);
+    bnr::io::write_exr(path, e);
+    return 0;
+}
+
 int exr_differ(const char* a_path, const char* b_path) {
     const bnr::io::ExrImage a = bnr::io::read_exr(a_path), b = bnr::io::read_exr(b_path);
     if (a.width != b.width || a.height != b.height) {
@@ -153,9 +173,11 @@ int main(int argc, char** argv) {
     const std::string mode = argc > 1 ? argv[1] : "";
     if (mode == "check-split" && argc == 5) return check_split(argv[2], argv[3], argv[4]);
     if (mode == "write-exr-without-m2" && argc == 3) return write_exr_without_m2(argv[2]);
+    if (mode == "write-exr-with-nan" && argc == 3) return write_exr_with_nan(argv[2]);
     if (mode == "exr-differ" && argc == 4) return exr_differ(argv[2], argv[3]);
     std::fprintf(stderr, "usage: viewer_test_tool check-split MC_OURS.png MC_MC.png OURS_OURS.png\n"
                          "       viewer_test_tool write-exr-without-m2 OUT.exr\n"
+                         "       viewer_test_tool write-exr-with-nan OUT.exr\n"
                          "       viewer_test_tool exr-differ A.exr B.exr\n");
     return 2;
 }

@@ -44,3 +44,16 @@ add_test(NAME viewer.bad_input.setup COMMAND viewer_test_tool write-exr-without-
 set_tests_properties(viewer.bad_input.setup PROPERTIES LABELS viewer FIXTURES_SETUP viewer_bad_exr)
 bnr_viewer_bad_input(wrong_channels "no_m2\\.exr.*m2" --input ${BNR_VIEWER_BAD}/no_m2.exr --spp 4)
 set_tests_properties(viewer.bad_input.wrong_channels PROPERTIES FIXTURES_REQUIRED viewer_bad_exr)
+# Pixel values are read with each frame, after the window opens: under Xvfb.
+if(BNR_XVFB_RUN)
+  add_test(NAME viewer.bad_input.setup_nan COMMAND viewer_test_tool write-exr-with-nan ${BNR_VIEWER_BAD}/nan.exr)
+  set_tests_properties(viewer.bad_input.setup_nan PROPERTIES LABELS viewer FIXTURES_SETUP viewer_nan_exr)
+  add_test(NAME viewer.bad_input.nonfinite
+    COMMAND ${CMAKE_COMMAND} "-DEXE=${BNR_XVFB_RUN}"
+            "-DARGS=-a|$<TARGET_FILE:bnr_viewer>|--input|${BNR_VIEWER_BAD}/nan.exr|--spp|4|--screenshot|${BNR_VIEWER_BAD}/nan.png"
+            -DRC=1
+            "-DREGEX=nan\\.exr, channel G at pixel \\(x=3, y=2\\) = nan\\); fix the render \\(the viewer does not repair them"
+            -P ${CMAKE_CURRENT_LIST_DIR}/viewer_check_run.cmake)
+  set_tests_properties(viewer.bad_input.nonfinite PROPERTIES LABELS viewer ENVIRONMENT "${BNR_TEST_ENVIRONMENT}"
+                                                           FIXTURES_REQUIRED viewer_nan_exr TIMEOUT 120)
+endif()

@@ -97,9 +97,9 @@ void ExrSource::load(std::size_t index) {
     const bnr::io::Layout layout = bnr::io::resolve_layout(files, lo);
     const bnr::io::NonFiniteReport bad = bnr::io::scan_nonfinite(files, layout);
     if (bad.pixels > 0)
-        throw bnr::Error(bnr::ErrorCode::InvalidInput, bad.file + ": " + std::to_string(bad.pixels) + " pixels with non-finite values (first at " +
-                                                           std::to_string(bad.x) + "," + std::to_string(bad.y) + ", channel " +
-                                                           bad.channel + ")");
+        throw bnr::Error(bnr::ErrorCode::InvalidInput,
+                         bnr::io::describe(bad) + "; fix the render (the viewer does not repair them; bnr reconstruct "
+                                                  "--nonfinite repair treats them as holes)");
     float spp = config_.spp;
     if (spp <= 0) {
         const bnr::ImageF s = bnr::io::gather(files, layout, Role::Spp, 1);
