@@ -33,4 +33,7 @@ if(BNR_FUZZ)
     message(FATAL_ERROR "BNR_FUZZ needs clang (libFuzzer); configure with -DCMAKE_CXX_COMPILER=clang++-14")
   endif()
   add_compile_options(-fsanitize=fuzzer-no-link)
+  # Clang links the coverage callbacks' runtime only with the flag at link time too: without it
+  # (and without BNR_SANITIZE, whose runtimes bring them) every executable fails to link.
+  add_link_options(-fsanitize=fuzzer-no-link)
 endif()

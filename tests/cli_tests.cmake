@@ -229,7 +229,7 @@ bnr_cli_test(reconstruct_user_mask RC 0 REQUIRES cli_demo cli_mask
   REGEX "wrote ")
 
 # --- failures: a clear message, the right exit code ---
-bnr_cli_test(missing_file RC 1 REQUIRES cli_clean
+bnr_cli_test(missing_file RC 1 REQUIRES cli_clean cli_demo  # the demo creates the output folder
   ARGS reconstruct --input ${BNR_CLI_DIR}/does_not_exist.exr --spp 4 -o ${BNR_CLI_DIR}/x.exr
   REGEX "bnr: error: [^\n]*does_not_exist.exr: no such file")
 
