@@ -2,8 +2,9 @@
 # Builds the libFuzzer targets of tests/fuzz (clang-14, AddressSanitizer + UndefinedBehaviorSanitizer)
 # in build-fuzz/ and runs each one: first over its saved findings (tests/fuzz/regressions/<target>/,
 # each file run once), then for RUNS executions starting from a copy of its seeds
-# (tests/fuzz/corpus/<target>/ copied into build-fuzz/corpus/<target>/, where libFuzzer adds what it
-# finds; the committed corpus is never changed), with the dictionary tests/fuzz/corpus/<target>.dict.
+# (tests/fuzz/corpus/<target>/ copied into build-fuzz/corpus-seed<SEED>/<target>/, or with
+# BNR_FUZZ_SEED=0 into build-fuzz/corpus/<target>/, kept between runs; libFuzzer adds what it finds
+# there and the committed corpus is never changed), with the dictionary tests/fuzz/corpus/<target>.dict.
 #
 #   scripts/fuzz.sh [RUNS]   RUNS executions per target (default 20000; 1000000 for a long run)
 #   scripts/fuzz.sh --seeds  rewrites the seeds in tests/fuzz/corpus/<target>/ (fuzz_make_seeds)
@@ -12,7 +13,10 @@
 # finding (a crash file lands in build-fuzz/fuzz-artifacts/<target>/; replay it with
 # build-fuzz/tests/fuzz/<target> FILE, and add it to tests/fuzz/regressions/<target>/ once fixed).
 # Environment: BNR_FUZZ_BUILD (build folder), BNR_FUZZ_TARGETS (a space-separated subset),
-# BNR_FUZZ_JOBS (targets run at once, default 2).
+# BNR_FUZZ_JOBS (targets run at once, default 2), BNR_FUZZ_SEED (libFuzzer's -seed, default 1).
+# The fixed seed makes a run repeatable: the same commit finds the same inputs on any machine, so
+# the README's test command (and CI) cannot fail by luck on a commit that passed. Long runs that
+# explore should take BNR_FUZZ_SEED=0 (libFuzzer picks one and prints it in the log).
 set -euo pipefail
 
 root=$(cd "$(dirname "$0")/.." && pwd)
@@ -25,7 +29,7 @@ runs=20000
 case "${1:-}" in
   "") ;;
   --seeds) mode=seeds ;;
-  -h|--help) sed -n '2,17p' "$0"; exit 0 ;;
+  -h|--help) sed -n '2,20p' "$0"; exit 0 ;;
   *)
     if ! [[ "$1" =~ ^[1-9][0-9]*$ ]]; then
       echo "usage: scripts/fuzz.sh [RUNS | --seeds]" >&2
@@ -68,7 +72,18 @@ echo "build: $(( $(date +%s) - start )) s"
 # -timeout: an input running longer than 10 s is a finding (a hang). -rss_limit_mb: resident memory.
 # -malloc_limit_mb: a single allocation above 512 MiB is a finding; the inputs are at most 4 KiB
 # (libFuzzer's default -max_len), so no valid one needs that much.
-flags=(-timeout=10 -rss_limit_mb=2048 -malloc_limit_mb=512)
+seed=${BNR_FUZZ_SEED:-1}
+if ! [[ "$seed" =~ ^[0-9]+$ ]]; then
+  echo "BNR_FUZZ_SEED must be a non-negative integer (0: libFuzzer picks one), not '$seed'" >&2
+  exit 2
+fi
+flags=(-timeout=10 -rss_limit_mb=2048 -malloc_limit_mb=512 -reload=0)
+# The seed alone does not make a run repeat: with address-space randomisation some paths (in
+# OpenEXR) depend on where buffers land, and the runs part after a few dozen inputs. Without it
+# (setarch -R, where the kernel or container allows it) and without rereading the corpus folder
+# on a timer (-reload=0) they repeat input for input.
+fixed_addresses=()
+if [ "$seed" != 0 ] && setarch -R true 2>/dev/null; then fixed_addresses=(setarch -R); fi
 # Allocation and free stacks of 4 frames (instead of 30) halve the time AddressSanitizer spends in
 # the allocation-heavy targets; set ASAN_OPTIONS for full stacks when replaying a finding.
 export ASAN_OPTIONS=${ASAN_OPTIONS:-malloc_context_size=4}
@@ -83,6 +98,9 @@ fuzz_one() {
   local bin="$build/tests/fuzz/$t" corpus="$build/corpus/$t" artifacts="$build/fuzz-artifacts/$t"
   local result="$logs/$t.result"
   rm -f "$result" "$logs/$t.log" "$logs/$t.regressions.log"
+  # A fixed seed starts from the committed seeds alone, so that it repeats; seed 0 keeps growing
+  # the corpus of earlier runs.
+  if [ "$seed" != 0 ]; then corpus="$build/corpus-seed$seed/$t"; rm -rf "$corpus"; fi
   mkdir -p "$corpus" "$artifacts"
   local f
   for f in "$root/tests/fuzz/corpus/$t/"*; do [ -e "$corpus/${f##*/}" ] || cp "$f" "$corpus/"; done
@@ -104,12 +122,17 @@ fuzz_one() {
 
   local t0 rc=0
   t0=$(date +%s)
-  nice "$bin" "${flags[@]}" "${extra[@]}" -runs="$runs" -print_final_stats=1 -artifact_prefix="$artifacts/" \
+  # fuzz_cli_options works in an empty folder named by its pid; a fixed seed gives it a fixed one,
+  # since its path's bytes reach libFuzzer's comparison hooks (and so the mutations).
+  local workdir=""
+  if [ "$t" = fuzz_cli_options ] && [ "$seed" != 0 ]; then workdir="/tmp/bnr-fuzz-cli-seed$seed"; fi
+  BNR_FUZZ_WORKDIR=$workdir nice "${fixed_addresses[@]}" "$bin" "${flags[@]}" "${extra[@]}" -seed="$seed" -runs="$runs" -print_final_stats=1 -artifact_prefix="$artifacts/" \
     "$corpus" > "$logs/$t.log" 2>&1 || rc=$?
   local secs=$(( $(date +%s) - t0 )) line
   stat_of() { sed -n "s/^stat::$1: *//p" "$logs/$t.log" | tail -n 1; }
   line="$t: $(stat_of number_of_executed_units) executions in ${secs} s ($(stat_of average_exec_per_sec) exec/s,"
-  line+=" $(stat_of new_units_added) new inputs, peak RSS $(stat_of peak_rss_mb) MB)"
+  line+=" $(stat_of new_units_added) new inputs, peak RSS $(stat_of peak_rss_mb) MB,"
+  line+=" seed $(sed -n 's/^INFO: Seed: *//p' "$logs/$t.log" | head -n 1))"
   if [ "$rc" -eq 0 ]; then
     echo "ok: $line: no finding" > "$result"
   else
@@ -128,6 +151,18 @@ for (( i = ${#targets[@]} - 1; i >= 0; i-- )); do
   fuzz_one "$t" &
 done
 wait
+
+# A target that crashed leaves its input file (tests/fuzz/fuzz_support.hpp: TempFile) or its empty
+# working folder (fuzz_cli_options) behind.
+for f in /dev/shm/bnr-fuzz-*-*.exr "${TMPDIR:-/tmp}"/bnr-fuzz-*-*.exr; do
+  pid=${f##*-}
+  pid=${pid%.exr}
+  if [ -f "$f" ] && [[ "$pid" =~ ^[0-9]+$ ]] && ! kill -0 "$((10#$pid))" 2>/dev/null; then rm -f "$f"; fi
+done
+for d in "${TMPDIR:-/tmp}"/bnr-fuzz-cli-*; do
+  pid=${d#*/bnr-fuzz-cli-}
+  if [ -d "$d" ] && [[ "$pid" =~ ^[0-9]+$ ]] && ! kill -0 "$((10#$pid))" 2>/dev/null; then rmdir "$d" 2>/dev/null || true; fi
+done
 
 findings=0
 summary=()

@@ -6,8 +6,10 @@
 // Findings: crashes, sanitizer reports, uncaught exceptions, another exit code, and a file written
 // into the working directory (a fresh empty folder; relative output paths land there).
 #include <dirent.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <cstddef>
 #include <cstdint>
 #include <cstdlib>
@@ -59,9 +61,13 @@ extern "C" int LLVMFuzzerInitialize(int*, char***) {
     setenv("VK_DRIVER_FILES", "/nonexistent/bnr-fuzz-no-driver.json", 1);
     setenv("VK_ICD_FILENAMES", "/nonexistent/bnr-fuzz-no-driver.json", 1);
     const char* t = std::getenv("TMPDIR");
-    std::string tmpl = std::string(t && *t ? t : "/tmp") + "/bnr-fuzz-cli-XXXXXX";
-    if (!mkdtemp(tmpl.data())) bnr::fuzz::finding("mkdtemp failed");
-    g_workdir = tmpl;
+    // $BNR_FUZZ_WORKDIR, else named by the pid alone (one live process has it; a folder left by a
+    // crashed one of the same pid is reused, and scripts/fuzz.sh removes those of processes gone).
+    // No random suffix: the paths' bytes reach libFuzzer's comparison hooks, and a run with a fixed
+    // seed must repeat (scripts/fuzz.sh gives it a fixed folder then).
+    const char* given = std::getenv("BNR_FUZZ_WORKDIR");
+    g_workdir = given && *given ? std::string(given) : std::string(t && *t ? t : "/tmp") + "/bnr-fuzz-cli-" + bnr::fuzz::padded_pid();
+    if (mkdir(g_workdir.c_str(), 0700) != 0 && errno != EEXIST) bnr::fuzz::finding("cannot create " + g_workdir);
     if (chdir(g_workdir.c_str()) != 0) bnr::fuzz::finding("chdir failed");
     std::atexit([] { rmdir(g_workdir.c_str()); });
     return 0;

@@ -19,6 +19,14 @@ namespace bnr::fuzz {
     std::abort();
 }
 
+// The process id in ten digits. Paths land in messages that the targets scan character by
+// character, so a path whose length followed the pid's would change the coverage, and a run with
+// a fixed seed would not repeat (scripts/fuzz.sh).
+inline std::string padded_pid() {
+    std::string digits = std::to_string(getpid());
+    return std::string(digits.size() < 10 ? 10 - digits.size() : 0, '0') + digits;
+}
+
 // The readers take a path: the input is written to one file per process, in /dev/shm when it
 // exists (no disk traffic), else in $TMPDIR or /tmp; removed at exit.
 class TempFile {
@@ -29,7 +37,7 @@ public:
             const char* t = std::getenv("TMPDIR");
             dir = t && *t ? t : "/tmp";
         }
-        path_ = dir + "/bnr-fuzz-" + tag + "-" + std::to_string(getpid()) + ".exr";
+        path_ = dir + "/bnr-fuzz-" + tag + "-" + padded_pid() + ".exr";
     }
     ~TempFile() { std::remove(path_.c_str()); }
     TempFile(const TempFile&) = delete;
