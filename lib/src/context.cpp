@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <cctype>
 #include <cstdlib>
 #include <cstring>
@@ -30,6 +31,13 @@ struct Context::State {
     std::function<void(const std::string&)> on_message;
     std::atomic<std::size_t> messages{0};
     std::mutex queue_mutex;  // Context::submit
+    struct Leftover {
+        VkFence fence;
+        std::chrono::nanoseconds timeout;
+        std::function<void(const Context&)> release;
+    };
+    std::mutex leftovers_mutex;
+    std::vector<Leftover> leftovers;  // Context::release_after
 };
 
 namespace {
@@ -73,7 +81,26 @@ int device_rank(VkPhysicalDeviceType type) {
 Context::Context(std::unique_ptr<State> state) : state_(std::move(state)) {}
 
 Context::~Context() {
-    if (!state_ || !state_->owns) return;
+    if (!state_) return;
+    // What Reconstructors left running: each waited for at most its own timeout, from one deadline
+    // (so a hung device costs the longest timeout once, not one per leftover).
+    bool unfinished = false;
+    std::chrono::nanoseconds longest{0};
+    for (const State::Leftover& l : state_->leftovers) longest = std::max(longest, l.timeout);
+    const auto deadline = std::chrono::steady_clock::now() + longest;
+    for (State::Leftover& l : state_->leftovers) {
+        const auto left = std::max(std::chrono::nanoseconds{0},
+                                   std::min(l.timeout, std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                                           deadline - std::chrono::steady_clock::now())));
+        const VkResult r = state_->fn.vkWaitForFences(state_->device, 1, &l.fence, VK_TRUE,
+                                                      static_cast<std::uint64_t>(left.count()));
+        // A lost device's objects may be destroyed; a device still running them may not.
+        if (r == VK_SUCCESS || r == VK_ERROR_DEVICE_LOST) l.release(*this);
+        else unfinished = true;
+    }
+    state_->leftovers.clear();
+    if (!state_->owns) return;
+    if (unfinished) return;  // vkDeviceWaitIdle would wait for ever; the process's exit frees the device
     if (state_->device) {
         state_->fn.vkDeviceWaitIdle(state_->device);
         state_->destroy_device(state_->device, nullptr);
@@ -249,6 +276,30 @@ VkResult Context::submit(const VkSubmitInfo& info, VkFence fence) const {
     return state_->fn.vkQueueSubmit(state_->queue, 1, &info, fence);
 }
 const DeviceFunctions& Context::functions() const { return state_->fn; }
+
+void Context::release_after(VkFence fence, std::chrono::nanoseconds timeout,
+                            std::function<void(const Context&)> release) const {
+    std::lock_guard<std::mutex> lock(state_->leftovers_mutex);
+    state_->leftovers.push_back({fence, timeout, std::move(release)});
+}
+
+void Context::release_finished() const {
+    std::vector<State::Leftover> done;
+    {
+        std::lock_guard<std::mutex> lock(state_->leftovers_mutex);
+        auto& all = state_->leftovers;
+        for (auto it = all.begin(); it != all.end();) {
+            const VkResult r = state_->fn.vkWaitForFences(state_->device, 1, &it->fence, VK_TRUE, 0);
+            if (r == VK_SUCCESS || r == VK_ERROR_DEVICE_LOST) {
+                done.push_back(std::move(*it));
+                it = all.erase(it);
+            } else {
+                ++it;
+            }
+        }
+    }
+    for (State::Leftover& l : done) l.release(*this);
+}
 std::size_t Context::validation_message_count() const { return state_->messages.load(); }
 
 }  // namespace bnr

@@ -134,6 +134,7 @@ struct Reconstructor::State {
     bool run_is_recording = false;  // run() has begun the timed frame (its upload is timed too)
     std::atomic<std::thread::id> user{};  // the thread inside record() or run() (ExclusiveUse)
     std::chrono::nanoseconds wait_timeout = std::chrono::minutes(10);  // run()'s fence waits
+    bool unfinished = false;  // run()'s last wait failed (timed out): the destructor does not wait again
 
     // Convenience path (run): device images for host data, staging, one command buffer.
     struct Convenience {
@@ -148,7 +149,7 @@ struct Reconstructor::State {
 
     const DeviceFunctions& fn() const { return ctx->functions(); }
     std::size_t pixels() const { return static_cast<std::size_t>(width) * height; }
-    void destroy();
+    void destroy(const Context& c);
     DescriptorPair& descriptor_pair(const Inputs& in, const Outputs& out);
     FramePlan plan_frame(const Inputs& in, const Outputs& out, const Settings& settings, int emission) const;
     void begin_frame(VkCommandBuffer cmd, const Inputs& in, const Outputs& out) const;
@@ -157,18 +158,20 @@ struct Reconstructor::State {
     void prepare_convenience();
 };
 
-void Reconstructor::State::destroy() {
-    const Context& c = *ctx;
+// Takes the Context: a Reconstructor's objects left to the Context (Context::release_after) are
+// destroyed after their State has let go of it.
+void Reconstructor::State::destroy(const Context& c) {
+    const DeviceFunctions& f = c.functions();
     VkDevice dev = c.device();
-    if (conv.fence) fn().vkDestroyFence(dev, conv.fence, nullptr);
-    if (conv.pool) fn().vkDestroyCommandPool(dev, conv.pool, nullptr);
+    if (conv.fence) f.vkDestroyFence(dev, conv.fence, nullptr);
+    if (conv.pool) f.vkDestroyCommandPool(dev, conv.pool, nullptr);
     for (GpuImage* img : {&conv.mean, &conv.m2, &conv.normal_depth, &conv.albedo, &conv.position, &conv.emission,
                           &conv.emission_m2, &conv.converged_emission, &conv.host_mean, &conv.spp, &conv.color,
                           &conv.out_mean, &conv.out_variance, &conv.out_debug})
         destroy_image(c, *img);
     destroy_buffer(c, conv.upload);
     destroy_buffer(c, conv.readback);
-    for (VkDescriptorPool p : pools) fn().vkDestroyDescriptorPool(dev, p, nullptr);
+    for (VkDescriptorPool p : pools) f.vkDestroyDescriptorPool(dev, p, nullptr);
     pools.clear();
     for (GpuImage* img : {&guide, &aux, &position_guide, &level_a[0], &level_a[1], &level_b[0], &level_b[1], &level_c[0], &level_c[1],
                           &balance[0], &balance[1], &origin, &risk_pixel, &allowance, &remap_value, &remap_expected,
@@ -189,6 +192,7 @@ Reconstructor::Reconstructor(std::shared_ptr<Context> context, std::uint32_t wid
         throw Error(ErrorCode::InvalidArgument, "Reconstructor: the mask is empty or has an invalid channel count");
     State& s = *state_;
     s.ctx = std::move(context);
+    s.ctx->release_finished();  // what earlier Reconstructors left running, if it has finished
     s.width = width;
     s.height = height;
     // Before any allocation: the record path's images (kRecordImages RGBA32F of the frame size, the
@@ -224,15 +228,29 @@ Reconstructor::Reconstructor(std::shared_ptr<Context> context, std::uint32_t wid
         s.mask_h = mask.height();
         s.mask_c = mask.channels();
     } catch (...) {
-        s.destroy();
+        s.destroy(*s.ctx);
         throw;
     }
 }
 
 Reconstructor::~Reconstructor() {
     if (!state_) return;
-    if (state_->conv.ready) state_->fn().vkWaitForFences(state_->ctx->device(), 1, &state_->conv.fence, VK_TRUE, UINT64_MAX);
-    state_->destroy();
+    State& s = *state_;
+    if (s.conv.ready) {
+        // The last run()'s submission, waited for at most the wait timeout (not at all after a
+        // run() whose wait timed out). Still running: its objects go to the Context, which
+        // destroys them once it has finished; destroying them now would be undefined.
+        const std::chrono::nanoseconds wait = s.unfinished ? std::chrono::nanoseconds{0} : s.wait_timeout;
+        const VkResult r = s.fn().vkWaitForFences(s.ctx->device(), 1, &s.conv.fence, VK_TRUE,
+                                                  static_cast<std::uint64_t>(wait.count()));
+        if (r == VK_TIMEOUT) {
+            std::shared_ptr<State> left(std::move(state_));
+            const std::shared_ptr<Context> ctx = std::move(left->ctx);  // no cycle: the Context keeps `left`
+            ctx->release_after(left->conv.fence, left->wait_timeout, [left](const Context& c) { left->destroy(c); });
+            return;
+        }
+    }
+    s.destroy(*s.ctx);
 }
 
 std::uint32_t Reconstructor::width() const { return state_->width; }
@@ -806,7 +824,9 @@ HostResult Reconstructor::run(const HostFrame& frame, const Settings& settings, 
     const DeviceFunctions& fn = s.fn();
     VkDevice dev = s.ctx->device();
     // A run() that timed out may still be reading the staging buffer: wait for it before writing.
+    s.unfinished = true;  // until a wait succeeds
     wait_for_device(fn, dev, s.conv.fence, s.wait_timeout, "the previous run()");
+    s.unfinished = false;
 
     const std::size_t plane = s.pixels();
     float* up = static_cast<float*>(s.conv.upload.mapped);
@@ -935,7 +955,9 @@ HostResult Reconstructor::run(const HostFrame& frame, const Settings& settings, 
     si.commandBufferCount = 1;
     si.pCommandBuffers = &cmd;
     check_vk(s.ctx->submit(si, s.conv.fence), "vkQueueSubmit");
+    s.unfinished = true;  // until the wait succeeds
     wait_for_device(fn, dev, s.conv.fence, s.wait_timeout, "the reconstruction");
+    s.unfinished = false;
 
     HostResult result;
     const float* down = static_cast<const float*>(s.conv.readback.mapped);

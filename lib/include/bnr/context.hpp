@@ -2,6 +2,7 @@
 // A Context is the Vulkan device bnr runs on: either its own (standalone) or the host's (embedded).
 // In embedded mode bnr reaches Vulkan only through the host's vkGetInstanceProcAddr /
 // vkGetDeviceProcAddr and never touches global state.
+#include <chrono>
 #include <functional>
 #include <memory>
 #include <string>
@@ -60,6 +61,15 @@ public:
     const DeviceFunctions& functions() const;
     // Number of validation messages seen so far (standalone with validation only).
     std::size_t validation_message_count() const;
+
+    // For Reconstructor: objects still in use by a submission that has not finished (its wait
+    // timed out) when their owner went away. `release` destroys them once `fence` has signalled:
+    // checked without waiting by release_finished() (each new Reconstructor calls it) and, waiting
+    // at most `timeout`, when the Context ends. If the device never finishes they are left to the
+    // process's exit (destroying what the device may still use is undefined), and an own device is
+    // then not destroyed either.
+    void release_after(VkFence fence, std::chrono::nanoseconds timeout, std::function<void(const Context&)> release) const;
+    void release_finished() const;
 
     struct State;
     explicit Context(std::unique_ptr<State> state);
