@@ -44,8 +44,18 @@ add_test(NAME viewer.bad_input.setup COMMAND viewer_test_tool write-exr-without-
 set_tests_properties(viewer.bad_input.setup PROPERTIES LABELS viewer FIXTURES_SETUP viewer_bad_exr)
 bnr_viewer_bad_input(wrong_channels "no_m2\\.exr.*m2" --input ${BNR_VIEWER_BAD}/no_m2.exr --spp 4)
 set_tests_properties(viewer.bad_input.wrong_channels PROPERTIES FIXTURES_REQUIRED viewer_bad_exr)
+bnr_viewer_bad_input(bad_device_timeout "--device-timeout: expected a number in \\[0[.0]*, 86400[.0]*\\], got .-1." --device-timeout -1)
 # Pixel values are read with each frame, after the window opens: under Xvfb.
 if(BNR_XVFB_RUN)
+  # A device that never finishes, as a timeout of 0 makes every unfinished wait look: a message and
+  # exit code 1 at the first wait, never a hang (the test's TIMEOUT fails one).
+  add_test(NAME viewer.hung_device_exits
+    COMMAND ${CMAKE_COMMAND} "-DEXE=${BNR_XVFB_RUN}"
+            "-DARGS=-a|$<TARGET_FILE:bnr_viewer>|--size|256|--device-timeout|0|--screenshot|${BNR_VIEWER_BAD}/hung.png"
+            -DRC=1
+            "-DREGEX=bnr_viewer: error: the device did not finish [^\n]* within 0 s: it looks hung \\(--device-timeout\\); exiting at once"
+            -P ${CMAKE_CURRENT_LIST_DIR}/viewer_check_run.cmake)
+  set_tests_properties(viewer.hung_device_exits PROPERTIES LABELS viewer ENVIRONMENT "${BNR_TEST_ENVIRONMENT}" TIMEOUT 60)
   add_test(NAME viewer.bad_input.setup_nan COMMAND viewer_test_tool write-exr-with-nan ${BNR_VIEWER_BAD}/nan.exr)
   set_tests_properties(viewer.bad_input.setup_nan PROPERTIES LABELS viewer FIXTURES_SETUP viewer_nan_exr)
   add_test(NAME viewer.bad_input.nonfinite

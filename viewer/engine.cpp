@@ -70,7 +70,7 @@ Engine::~Engine() {
     }
     cv_.notify_all();
     if (thread_.joinable()) thread_.join();
-    vkDeviceWaitIdle(device_);
+    wait_queue_idle_noexcept(device_, queue_, "the last frame");
     timer_.reset();
     readback_.reset();
     recon_.reset();
@@ -122,7 +122,7 @@ void Engine::loop() {
                 std::lock_guard<std::mutex> shared(shared_mutex_);
                 stats_.error = e.what();
             }
-            vkDeviceWaitIdle(device_);
+            wait_queue_idle_noexcept(device_, queue_, "the frame that failed");
             settled_ = true;
             cv_.wait_for(lock, std::chrono::milliseconds(200));
         }
@@ -235,7 +235,9 @@ void Engine::run_batch(std::unique_lock<std::mutex>& lock) {
     const std::uint64_t source_version = source_->version(), recon_version = recon_->version();
     const std::uint64_t reference_version = source_->reference_version();
     lock.unlock();
-    const VkResult wait = vkWaitForFences(device_, 1, &fence_, VK_TRUE, kDeviceWaitTimeoutNs);
+    const VkResult wait = vkWaitForFences(device_, 1, &fence_, VK_TRUE,
+                                          static_cast<std::uint64_t>(device_timeout_seconds() * 1e9));
+    if (wait == VK_TIMEOUT) exit_on_hung_device("a frame");
     std::shared_ptr<EngineOutput> out;
     if (wait == VK_SUCCESS && publish) {
         out = std::make_shared<EngineOutput>();
@@ -247,9 +249,6 @@ void Engine::run_batch(std::unique_lock<std::mutex>& lock) {
         if (ref) out->reference = readback_->image(kRef);
     }
     lock.lock();
-    if (wait == VK_TIMEOUT)
-        throw std::runtime_error("the device did not finish a frame within " +
-                                 std::to_string(kDeviceWaitTimeoutNs / 1000000000ull) + " s: it looks hung");
     check(wait, "vkWaitForFences");
     timer_->collect();
     source_->frame_done();

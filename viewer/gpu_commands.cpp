@@ -1,5 +1,8 @@
 #include "gpu_commands.hpp"
 
+#include <atomic>
+#include <cstdio>
+#include <cstdlib>
 #include <stdexcept>
 #include <string>
 
@@ -42,12 +45,56 @@ void copy_image_to_buffer(VkCommandBuffer cmd, VkImage image, VkImageLayout layo
     vkCmdCopyImageToBuffer(cmd, image, layout, buffer, 1, &region);
 }
 
+namespace {
+std::atomic<std::uint64_t> g_timeout_ns{600ull * 1000 * 1000 * 1000};
+}
+
+void set_device_timeout(double seconds) {
+    if (!(seconds >= 0 && seconds <= 86400)) throw std::runtime_error("--device-timeout: 0 to 86400 seconds");
+    g_timeout_ns = static_cast<std::uint64_t>(seconds * 1e9);
+}
+
+double device_timeout_seconds() { return static_cast<double>(g_timeout_ns.load()) * 1e-9; }
+
+void exit_on_hung_device(const std::string& what) {
+    std::fprintf(stderr,
+                 "bnr_viewer: error: the device did not finish %s within %g s: it looks hung (--device-timeout); exiting "
+                 "at once, since what a hung device may still use cannot be torn down\n",
+                 what.c_str(), device_timeout_seconds());
+    std::fflush(stderr);
+    std::fflush(stdout);
+    std::_Exit(1);
+}
+
 void wait_for_fence(VkDevice device, VkFence fence, const char* what) {
-    const VkResult r = vkWaitForFences(device, 1, &fence, VK_TRUE, kDeviceWaitTimeoutNs);
-    if (r == VK_TIMEOUT)
-        throw std::runtime_error(std::string("the device did not finish ") + what + " within " +
-                                 std::to_string(kDeviceWaitTimeoutNs / 1000000000ull) + " s: it looks hung");
+    const VkResult r = vkWaitForFences(device, 1, &fence, VK_TRUE, g_timeout_ns.load());
+    if (r == VK_TIMEOUT) exit_on_hung_device(what);
     bnr::pt::check(r, "vkWaitForFences");
+}
+
+void wait_queue_idle(VkDevice device, VkQueue queue, const char* what) {
+    VkFenceCreateInfo fci{VK_STRUCTURE_TYPE_FENCE_CREATE_INFO};
+    VkFence fence = VK_NULL_HANDLE;
+    bnr::pt::check(vkCreateFence(device, &fci, nullptr, &fence), "vkCreateFence");
+    // An empty submission's fence signals once everything submitted to the queue before it has.
+    const VkResult r = vkQueueSubmit(queue, 0, nullptr, fence);
+    if (r == VK_SUCCESS) {
+        const VkResult w = vkWaitForFences(device, 1, &fence, VK_TRUE, g_timeout_ns.load());
+        if (w == VK_TIMEOUT) exit_on_hung_device(what);
+        vkDestroyFence(device, fence, nullptr);
+        bnr::pt::check(w, "vkWaitForFences");
+        return;
+    }
+    vkDestroyFence(device, fence, nullptr);
+    bnr::pt::check(r, "vkQueueSubmit");
+}
+
+void wait_queue_idle_noexcept(VkDevice device, VkQueue queue, const char* what) noexcept {
+    try {
+        wait_queue_idle(device, queue, what);
+    } catch (...) {
+        // a lost device or no memory for a fence: nothing left to wait for
+    }
 }
 
 void submit_and_wait(VkDevice device, VkQueue queue, VkCommandPool pool, const std::function<void(VkCommandBuffer)>& fn) {
@@ -67,7 +114,7 @@ void submit_and_wait(VkDevice device, VkQueue queue, VkCommandPool pool, const s
     si.commandBufferCount = 1;
     si.pCommandBuffers = &cmd;
     bnr::pt::check(vkQueueSubmit(queue, 1, &si, VK_NULL_HANDLE), "vkQueueSubmit");
-    bnr::pt::check(vkQueueWaitIdle(queue), "vkQueueWaitIdle");
+    wait_queue_idle(device, queue, "a one-time upload");
     vkFreeCommandBuffers(device, pool, 1, &cmd);
 }
 

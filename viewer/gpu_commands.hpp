@@ -3,18 +3,32 @@
 
 #include <cstdint>
 #include <functional>
+#include <string>
 
 #include <vulkan/vulkan.h>
 
 namespace bnr::viewer {
 
-// How long the viewer waits for the device before it reports it as hung instead of waiting on
-// (10 minutes: far more than any frame takes, even on lavapipe).
-inline constexpr std::uint64_t kDeviceWaitTimeoutNs = 600ull * 1000 * 1000 * 1000;
+// How long the viewer waits for the device before it reports it as hung instead of waiting on:
+// --device-timeout SECONDS, 600 by default (far more than any frame takes, even on lavapipe). 0
+// makes every wait a poll (for tests).
+void set_device_timeout(double seconds);
+double device_timeout_seconds();
 
-// vkWaitForFences on one fence, at most kDeviceWaitTimeoutNs: a timeout is thrown as "the device
-// did not finish <what> within 600 s", any other failure as a Vulkan error.
+// A wait that timed out: the device looks hung. Prints "bnr_viewer: error: the device did not
+// finish <what> within <t> s: it looks hung ..." and exits at once with code 1, skipping every
+// destructor: what a hung device may still use cannot be destroyed, and waiting would never end.
+[[noreturn]] void exit_on_hung_device(const std::string& what);
+
+// vkWaitForFences on one fence, at most the device timeout (exit_on_hung_device after it); any
+// other failure is thrown as a Vulkan error.
 void wait_for_fence(VkDevice device, VkFence fence, const char* what);
+
+// Everything submitted to `queue` so far has finished: a fence submitted after it, waited for like
+// wait_for_fence. What vkQueueWaitIdle / vkDeviceWaitIdle do, without their unbounded wait.
+void wait_queue_idle(VkDevice device, VkQueue queue, const char* what);
+// The same for destructors: never throws (a failure other than the timeout is ignored).
+void wait_queue_idle_noexcept(VkDevice device, VkQueue queue, const char* what) noexcept;
 
 // Every earlier command's writes visible to every later command (used once at the start of each
 // frame: with one frame in flight it costs nothing and orders this frame after the last one).

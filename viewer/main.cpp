@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <exception>
 
+#include "gpu_commands.hpp"
 #include "options.hpp"
 #include "viewer_app.hpp"
 #include "vulkan_device.hpp"
@@ -11,6 +12,7 @@ int main(int argc, char** argv) {
     try {
         const bnr::viewer::Options options = bnr::viewer::parse_options(argc, argv);
         bnr::viewer::check_inputs(options);  // before a window opens: bad input fails fast without a display
+        bnr::viewer::set_device_timeout(options.device_timeout_s);
         int rc = 0;
         {
             bnr::viewer::ViewerApp app(options);

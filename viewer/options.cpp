@@ -44,6 +44,7 @@ settings:
   --zoom Z (screen pixels per image pixel, 0: fit)  --center X,Y (image pixel in the middle)
 window and device:
   --window WxH (1280x720)  --device NAME  --validation  --no-vsync
+  --device-timeout S      seconds to wait for the GPU before calling it hung and exiting (600)
 automation:
   --frames K              run until the source has K frames (EXR: K displayed frames)
   --screenshot FILE.png   then write the window (the canvas only with --hide-ui)
@@ -105,6 +106,7 @@ Options parse_options(int argc, char** argv) {
         else if (a == "--input") o.input = value();
         else if (a == "--gbuffer") o.gbuffer = value();
         else if (a == "--spp") o.spp = number(1, 1e9);
+        else if (a == "--device-timeout") o.device_timeout_s = parse_number(a, value(), 0, 86400);
         else if (a == "--channels") o.channel_overrides.push_back(bnr::io::parse_channel_override(value()));
         else if (a == "--sigma0") o.settings.sigma0 = number(0, 4096);
         else if (a == "--sigma-exponent") o.settings.sigma_exponent = number(0, 4);

@@ -18,6 +18,7 @@ struct Options {
     std::string sampler = "white";
     std::uint32_t size = 512;
     std::uint32_t seed = 1;
+    double device_timeout_s = 600;  // --device-timeout: a wait longer than this is a hung device
     int max_depth = 6;
     int target_frames = 0;  // stop tracing at N = this (0: never stop)
     bool start_paused = false;

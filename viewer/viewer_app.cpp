@@ -311,7 +311,7 @@ void ViewerApp::Impl::init_imgui() {
 
 ViewerApp::Impl::~Impl() {
     engine.reset();  // joins the worker, then its device goes
-    if (vk && vk->device) vkDeviceWaitIdle(vk->device);
+    if (vk && vk->device) wait_queue_idle_noexcept(vk->device, vk->queue, "the last frame");
     display.reset();
     compositor.reset();
     timer.reset();
@@ -513,7 +513,7 @@ void ViewerApp::Impl::frame() {
     }
     const auto w = static_cast<std::uint32_t>(fbw), h = static_cast<std::uint32_t>(fbh);
     if (swapchain_dirty || w != swapchain->extent().width || h != swapchain->extent().height) {
-        check(vkDeviceWaitIdle(vk->device), "vkDeviceWaitIdle");
+        wait_queue_idle(vk->device, vk->queue, "the frames before a window resize");
         swapchain->recreate(w, h);
         ImGui_ImplVulkan_SetMinImageCount(swapchain->min_image_count());
         compositor->resize(swapchain->extent());
@@ -569,7 +569,10 @@ void ViewerApp::Impl::frame() {
     check_automation();
 
     std::uint32_t index = 0;
-    const VkResult acq = vkAcquireNextImageKHR(vk->device, swapchain->handle(), UINT64_MAX, acquired, VK_NULL_HANDLE, &index);
+    const VkResult acq = vkAcquireNextImageKHR(vk->device, swapchain->handle(),
+                                               static_cast<std::uint64_t>(device_timeout_seconds() * 1e9), acquired,
+                                               VK_NULL_HANDLE, &index);
+    if (acq == VK_TIMEOUT || acq == VK_NOT_READY) exit_on_hung_device("presenting (no swapchain image came)");
     if (acq == VK_ERROR_OUT_OF_DATE_KHR) {
         swapchain_dirty = true;
         return;
@@ -703,7 +706,7 @@ ViewerApp::~ViewerApp() = default;
 int ViewerApp::run() {
     Impl& a = *impl_;
     while (!a.quit && !glfwWindowShouldClose(a.window)) a.frame();
-    check(vkDeviceWaitIdle(a.vk->device), "vkDeviceWaitIdle");
+    wait_queue_idle(a.vk->device, a.vk->queue, "the last frame");
     a.after_fence();
     a.engine.reset();  // its messages count too
     if (a.opt.validation) {
