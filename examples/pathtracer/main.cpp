@@ -43,6 +43,10 @@
 
 namespace {
 
+// Longest wait for a frame: past it the device looks hung and the wait fails (VkResult 2,
+// VK_TIMEOUT) instead of never returning.
+constexpr std::uint64_t kDeviceWaitNs = 600ull * 1000 * 1000 * 1000;
+
 // What both modes pass to bnr: the emission inputs and the settings changed on the command line.
 struct BnrOptions {
     // Emission separation: bnr gets the frame's visible emission and a converged emission image
@@ -342,7 +346,7 @@ int run(const Options& opt, RunResult* result = nullptr) {
         for (int frame = 0; frame < opt.spp; ++frame) {
             if (cmd == VK_NULL_HANDLE) {
                 slot = submits % kRing;
-                bnr::pt::check(vkWaitForFences(dev, 1, &fences[slot], VK_TRUE, UINT64_MAX), "vkWaitForFences");
+                bnr::pt::check(vkWaitForFences(dev, 1, &fences[slot], VK_TRUE, kDeviceWaitNs), "vkWaitForFences (a frame, 600 s)");
                 bnr::pt::check(vkResetFences(dev, 1, &fences[slot]), "vkResetFences");
                 t_rec = std::chrono::steady_clock::now();
                 cmd = cmds[slot];
@@ -419,7 +423,7 @@ int run(const Options& opt, RunResult* result = nullptr) {
                 std::fflush(stdout);
             }
         }
-        bnr::pt::check(vkWaitForFences(dev, kRing, fences.data(), VK_TRUE, UINT64_MAX), "vkWaitForFences");
+        bnr::pt::check(vkWaitForFences(dev, kRing, fences.data(), VK_TRUE, kDeviceWaitNs), "vkWaitForFences (the last frames, 600 s)");
         frames_time = std::chrono::steady_clock::now() - t_start;
     }  // the tracer and the reconstructor go before the device
 
