@@ -105,16 +105,23 @@ int check_split(const char* mc_ours_path, const char* mc_mc_path, const char* ou
     return failures == 0 ? 0 : 1;
 }
 
-int write_exr_without_m2(const char* path) {
-    const int n = 16;
-    bnr::io::ExrImage e;
-    e.width = e.height = n;
-    const std::vector<float> half(n * n, 0.5f), one(n * n, 1.0f), zero(n * n, 0.0f);
-    for (const char* ch : {"R", "G", "B"}) e.set(ch, half);
+// A G-buffer of one plane facing the camera at depth 1.
+void set_flat_gbuffer(bnr::io::ExrImage& e) {
+    const std::size_t n = static_cast<std::size_t>(e.width) * static_cast<std::size_t>(e.height);
+    const std::vector<float> one(n, 1.0f), zero(n, 0.0f);
     e.set("normal.X", zero);
     e.set("normal.Y", zero);
     e.set("normal.Z", one);
     e.set("depth", one);
+}
+
+int write_exr_without_m2(const char* path) {
+    const int n = 16;
+    bnr::io::ExrImage e;
+    e.width = e.height = n;
+    const std::vector<float> half(n * n, 0.5f);
+    for (const char* ch : {"R", "G", "B"}) e.set(ch, half);
+    set_flat_gbuffer(e);
     bnr::io::write_exr(path, e);
     return 0;
 }
@@ -123,16 +130,13 @@ int write_exr_with_nan(const char* path) {
     const int n = 16;
     bnr::io::ExrImage e;
     e.width = e.height = n;
-    const std::vector<float> half(n * n, 0.5f), quarter(n * n, 0.25f), one(n * n, 1.0f), zero(n * n, 0.0f);
+    const std::vector<float> half(n * n, 0.5f), quarter(n * n, 0.25f);
     for (const char* ch : {"R", "G", "B"}) e.set(ch, half);
     for (const char* ch : {"m2.R", "m2.G", "m2.B"}) e.set(ch, quarter);
     std::vector<float> g = half;
     g[2 * n + 3] = std::nanf("");
     e.set("G", g);
-    e.set("normal.X", zero);
-    e.set("normal.Y", zero);
-    e.set("normal.Z", one);
-    e.set("depth", one);
+    set_flat_gbuffer(e);
     bnr::io::write_exr(path, e);
     return 0;
 }
