@@ -14,9 +14,10 @@
 # build-fuzz/tests/fuzz/<target> FILE, and add it to tests/fuzz/regressions/<target>/ once fixed).
 # Environment: BNR_FUZZ_BUILD (build folder), BNR_FUZZ_TARGETS (a space-separated subset),
 # BNR_FUZZ_JOBS (targets run at once, default 2), BNR_FUZZ_SEED (libFuzzer's -seed, default 1).
-# The fixed seed makes a run repeatable: the same commit finds the same inputs on any machine, so
-# the README's test command (and CI) cannot fail by luck on a commit that passed. Long runs that
-# explore should take BNR_FUZZ_SEED=0 (libFuzzer picks one and prints it in the log).
+# The fixed seed (with the measures below) makes a run repeat input for input in one checkout, so a
+# finding can be replayed; another checkout's paths and environment still make it sample other
+# inputs (docs/reliability.md). Long runs that explore should take BNR_FUZZ_SEED=0 (libFuzzer picks
+# one and prints it in the log).
 set -euo pipefail
 
 root=$(cd "$(dirname "$0")/.." && pwd)
