@@ -35,8 +35,8 @@ layout(push_constant) uniform Params {
     float risk_tolerance;   // Settings::risk_tolerance
     int fallback_stage;     // fallback.comp: BNR_FALLBACK_* of bnr_math.h
     int fallback_radius;    // Settings::fallback_window / 2 (0: no fallback)
-    int reserved2;          // unused: the block stays 128 bytes, the guaranteed push-constant size
-    int reserved3;
+    float energy_tolerance; // Settings::energy_tolerance, 0 where the energy limit does not run
+    int reserved3;          // unused: the block stays 128 bytes, the guaranteed push-constant size
     int reserved4;
 } params;
 

@@ -575,15 +575,30 @@ BNR_FN real fallback_blend(real loss_sum, real gain_sum) {
 #define BNR_FALLBACK_WINDOW_X 2  // scratch 0 = window sums along x (one invocation per row)
 #define BNR_FALLBACK_WINDOW_Y 7  // scratch 1 = window sums along y (one invocation per column)
 #define BNR_FALLBACK_BLEND 3     // colour = B + alpha (O - B); scratch 1 = Y(O)
-#define BNR_FALLBACK_SUM_BLOCKS 4  // per BNR_FALLBACK_SUM_BLOCK^2 pixels: (sum Y(O), sum Y(blend))
+#define BNR_FALLBACK_SUM_BLOCKS 4  // per BNR_FALLBACK_SUM_BLOCK^2 pixels: (sum Y(O), sum Y(blend)), and
+                                   // over the pixels with a finite input (sum Y(input), sum Y(blend))
 #define BNR_FALLBACK_SUM 5       // the same sums over 4x4 texels of the previous stage, to one texel
-#define BNR_FALLBACK_SCALE 6     // colour *= sum Y(O) / sum Y(blend): the image keeps its total
+#define BNR_FALLBACK_SCALE 6     // colour *= sum Y(O) / sum Y(blend) (the image keeps its total), then
+                                 // by the energy limit (energy_limit_scale)
 #define BNR_FALLBACK_RESTART 64  // the window sums' running sum starts afresh every this many pixels
 #define BNR_FALLBACK_SUM_BLOCK 4
 // The blend's scale that gives the image its total luminance back (1 where it is undefined).
 BNR_FN real fallback_energy_scale(real sum_output, real sum_blend) {
     if (!(sum_blend > real(0.0)) || !(sum_output > real(0.0))) return real(1.0);
     real s = sum_output / sum_blend;
+    return s <= real(1e3) ? s : real(1.0);
+}
+
+// ---- The energy limit (Settings::energy_tolerance). ----
+// The factor that brings the output's total luminance `total` to within `tolerance` of the Monte
+// Carlo input's, `input_total` (both over the pixels whose input is finite): 1 where it is within
+// already, where the limit is off (tolerance <= 0) or where either total is not positive (a total
+// of signed values, or an empty image, says nothing about a scale).
+BNR_FN real energy_limit_scale(real total, real input_total, real tolerance) {
+    if (!(tolerance > real(0.0)) || !(total > real(0.0)) || !(input_total > real(0.0))) return real(1.0);
+    real lo = input_total * (real(1.0) - tolerance);
+    real hi = input_total * (real(1.0) + tolerance);
+    real s = total < lo ? lo / total : total > hi ? hi / total : real(1.0);
     return s <= real(1e3) ? s : real(1.0);
 }
 

@@ -10,8 +10,12 @@
 //   WINDOW_Y  scratch 1 = those summed over the window's column (one invocation per column)
 //   BLEND     alpha = fallback_blend of the window's sums; colour = B + alpha (O - B), scratch 1 = Y(O)
 //   SUM_BLOCKS, SUM (on the block grid, ping-ponging the balance images, until one texel):
-//             the image's sums of Y(O) and of Y(blend)
-//   SCALE     colour *= their ratio (these three with a non-negative marginal only)
+//             the image's sums of Y(O) and of Y(blend), and over the pixels whose input is finite
+//             those of Y(input) and of Y(blend)
+//   SCALE     colour *= their ratio (with a non-negative marginal), and by the energy limit
+//             (Settings::energy_tolerance, bnr_math.h energy_limit_scale)
+// These last three also run without the fallback, for the energy limit alone (FLAG_FALLBACK off:
+// O is then the colour as it is).
 // A is the eye's Gaussian (clamp-to-edge, like the metric); the window counts only pixels inside
 // the image. Pixels whose input is not usable (holes) keep O and add nothing. The scale: where a
 // window sent back to the input meets one that kept the filter's spread of it, the blend counts
@@ -20,6 +24,7 @@
 #include "bnr_bindings.glsl"
 #include "bnr_math.h"
 
+layout(set = 0, binding = 0, rgba32f) uniform readonly image2D mean_in;     // the Monte Carlo input, for the energy limit
 layout(set = 0, binding = 12, rgba32f) uniform image2D color_io;  // BLEND: each invocation its own texel
 layout(set = 0, binding = 28, rgba32f) uniform image2D debug_io;  // BLEND: alpha into the last layer
 layout(set = 0, binding = 29, rgba32f) uniform image2D scratch0;
@@ -81,20 +86,22 @@ void main() {
         ivec2 source = stage == BNR_FALLBACK_SUM_BLOCKS ? ivec2(params.width, params.height) : ivec2(params.step_px, params.level);
         ivec2 first = q * BNR_FALLBACK_SUM_BLOCK;
         if (first.x >= source.x || first.y >= source.y) return;
-        vec2 sums = vec2(0.0);
+        vec4 sums = vec4(0.0);
         for (int y = 0; y < BNR_FALLBACK_SUM_BLOCK; ++y)
             for (int x = 0; x < BNR_FALLBACK_SUM_BLOCK; ++x) {
                 ivec2 p = first + ivec2(x, y);
                 if (p.x >= source.x || p.y >= source.y) continue;
                 if (stage == BNR_FALLBACK_SUM) {
-                    sums += imageLoad(sums_in, p).xy;
+                    sums += imageLoad(sums_in, p);
                     continue;
                 }
-                float yo = imageLoad(scratch1, p).x;
                 float yb = luminance(imageLoad(color_io, p).rgb);
-                if (finite_value(yo) && finite_value(yb)) sums += vec2(yo, yb);
+                float yo = has(FLAG_FALLBACK) ? imageLoad(scratch1, p).x : yb;
+                float yi = luminance(imageLoad(mean_in, p).rgb);
+                if (finite_value(yo) && finite_value(yb)) sums.xy += vec2(yo, yb);
+                if (finite_value(yi) && finite_value(yb)) sums.zw += vec2(yi, yb);
             }
-        imageStore(sums_out, q, vec4(sums, 0.0, 0.0));
+        imageStore(sums_out, q, sums);
         return;
     }
     if (stage == BNR_FALLBACK_WINDOW_X || stage == BNR_FALLBACK_WINDOW_Y) {
@@ -105,7 +112,9 @@ void main() {
     if (stage == BNR_FALLBACK_SCALE) {
         vec4 total = imageLoad(sums_in, ivec2(0, 0));
         vec4 c = imageLoad(color_io, q);
-        imageStore(color_io, q, vec4(c.rgb * fallback_energy_scale(total.x, total.y), c.a));
+        float scale = params.marginal != BNR_MARGINAL_UNIFORM && has(FLAG_FALLBACK) ? fallback_energy_scale(total.x, total.y) : 1.0;
+        scale *= energy_limit_scale(total.w * scale, total.z, params.energy_tolerance);
+        imageStore(color_io, q, vec4(c.rgb * scale, c.a));
         return;
     }
     if (stage == BNR_FALLBACK_BLUR_X || stage == BNR_FALLBACK_BLUR_Y) {

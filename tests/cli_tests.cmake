@@ -303,6 +303,27 @@ bnr_cli_test(bad_fallback_window RC 2 REQUIRES cli_demo
   ARGS reconstruct --input ${BNR_CLI_DEMO}/input_4.exr --gbuffer ${BNR_CLI_DEMO}/gbuffer.exr --spp 4
        --fallback-window 32 -o ${BNR_CLI_DIR}/x.exr
   REGEX "bnr: error: [^\n]*fallback_window must be 0 \\(off\\) or odd in \\[3, 255\\] pixels, got 32")
+# The energy limit: the output says how far its mean luminance is from the input's, and whether the
+# limit held it (tests/test_energy_limit.cpp has the numbers).
+bnr_cli_test(energy_within_limit RC 0 REQUIRES cli_demo
+  ARGS reconstruct --input ${BNR_CLI_DEMO}/input_4.exr --gbuffer ${BNR_CLI_DEMO}/gbuffer.exr --spp 4
+       -o ${BNR_CLI_DIR}/out_energy.exr
+  REGEX "energy: the output's mean luminance is [-+][0-9]+\\.[0-9]+% from the input's, within the energy limit \\(\\+/-0\\.250%\\)")
+bnr_cli_test(energy_limit_off RC 0 REQUIRES cli_demo
+  ARGS reconstruct --input ${BNR_CLI_DEMO}/input_4.exr --gbuffer ${BNR_CLI_DEMO}/gbuffer.exr --spp 4
+       --energy-tolerance 0 -o ${BNR_CLI_DIR}/out_energy_off.exr
+  REGEX "energy: the output's mean luminance is [-+][0-9]+\\.[0-9]+% from the input's \\(no energy limit\\)")
+# The stock Cornell crop at N = 4: the converged emission added back is 0.10% above the frame's
+# total; a limit of 0.05% holds it there.
+bnr_cli_test(energy_at_limit RC 0 REQUIRES cli_demo
+  ARGS reconstruct --input ${CMAKE_CURRENT_LIST_DIR}/data/stock/stock_cornell_frame_n4.exr
+       --gbuffer ${CMAKE_CURRENT_LIST_DIR}/data/stock/stock_cornell_gbuffer.exr --spp 4
+       --energy-tolerance 0.0005 -o ${BNR_CLI_DIR}/out_energy_at_limit.exr
+  REGEX "energy: the output's mean luminance is \\+0\\.050% from the input's: at the energy limit \\(\\+/-0\\.050%\\)")
+bnr_cli_test(bad_energy_tolerance RC 2 REQUIRES cli_demo
+  ARGS reconstruct --input ${BNR_CLI_DEMO}/input_4.exr --gbuffer ${BNR_CLI_DEMO}/gbuffer.exr --spp 4
+       --energy-tolerance 1.5 -o ${BNR_CLI_DIR}/x.exr
+  REGEX "bnr: error: [^\n]*energy_tolerance must be 0 \\(off\\) or in \\(0, 1\\][^\n]*got 1\\.5")
 # --debug-layers: the filtered mean, the remap variance and what the method chose, by name.
 add_test(NAME cli.debug_layers_named COMMAND bnr_io_tests --gtest_filter=CliFixture.DebugLayersAreNamed)
 set_tests_properties(cli.debug_layers_named PROPERTIES

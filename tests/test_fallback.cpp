@@ -191,7 +191,8 @@ TEST(FallbackSettings, WindowIsZeroOrOddInRange) {
     EXPECT_EQ(Settings{}.fallback_window, 33) << "on by default";
 }
 
-// Timed, the fallback is one pass after the noise balance: its four stages, the sums and the scale.
+// Timed, the fallback is one pass after the noise balance (its five stages), then the energy pass:
+// the sums and the scale that keep the image's total.
 TEST_F(Fallback, IsTimedAsOnePass) {
     const Scene s = wall(4, 6, [](int, int) { return 0.5; }, 1.0);
     Reconstructor rec(ctx, kSize, kSize);
@@ -199,10 +200,12 @@ TEST_F(Fallback, IsTimedAsOnePass) {
     rec.run(frame_of(s), with_fallback());
     const PassTimings t = rec.pass_timings();
     ASSERT_TRUE(t.available);
-    ASSERT_GE(t.passes.size(), 3u);
-    EXPECT_EQ(t.passes[t.passes.size() - 3].name, "noise balance");
-    EXPECT_EQ(t.passes[t.passes.size() - 2].name, "fallback");
-    EXPECT_EQ(t.passes[t.passes.size() - 2].dispatches, 5 + 3 + 1) << "5 stages; 64 px: 16, 4, 1 texels of sums; the scale";
+    ASSERT_GE(t.passes.size(), 4u);
+    EXPECT_EQ(t.passes[t.passes.size() - 4].name, "noise balance");
+    EXPECT_EQ(t.passes[t.passes.size() - 3].name, "fallback");
+    EXPECT_EQ(t.passes[t.passes.size() - 3].dispatches, 5) << "5 stages";
+    EXPECT_EQ(t.passes[t.passes.size() - 2].name, "energy");
+    EXPECT_EQ(t.passes[t.passes.size() - 2].dispatches, 3 + 1) << "64 px: 16, 4, 1 texels of sums; the scale";
     EXPECT_EQ(t.passes.back().name, "download");
     rec.run(frame_of(s), without_fallback(Settings{}));
     for (const PassTime& p : rec.pass_timings().passes) EXPECT_NE(p.name, "fallback");

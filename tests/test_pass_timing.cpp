@@ -62,7 +62,7 @@ TEST_F(PassTiming, NamesEveryPassOfRunInOrder) {
         const std::string level = "level " + std::to_string(l);
         for (const std::string& n : {level + " trial", level + " risk", level}) expected.push_back(n);
     }
-    for (const char* n : {"remap", "noise balance", "fallback", "download"}) expected.push_back(n);
+    for (const char* n : {"remap", "noise balance", "fallback", "energy", "download"}) expected.push_back(n);
     EXPECT_EQ(names(t), expected);
     double sum = 0.0;
     for (const bnr::PassTime& p : t.passes) {
@@ -72,12 +72,13 @@ TEST_F(PassTiming, NamesEveryPassOfRunInOrder) {
     }
     EXPECT_NEAR(t.total_ms, sum, 1e-9);
     EXPECT_GT(t.total_ms, 0.0);
-    // The noise balance's cascade and the fallback's stages are several dispatches, counted as one
-    // pass each.
-    EXPECT_GT(t.passes[t.passes.size() - 3].dispatches, 1);
-    EXPECT_GE(t.passes[t.passes.size() - 2].dispatches, 4);
+    // The noise balance's cascade, the fallback's stages and the energy pass's sums are several
+    // dispatches, counted as one pass each.
+    EXPECT_GT(t.passes[t.passes.size() - 4].dispatches, 1);
+    EXPECT_EQ(t.passes[t.passes.size() - 3].dispatches, 5);
+    EXPECT_GE(t.passes[t.passes.size() - 2].dispatches, 2);
     EXPECT_NEAR(t.sum("level"), t.total_ms - t.sum("upload") - t.sum("prepare") - t.sum("remap") - t.sum("noise balance") -
-                                    t.sum("fallback") - t.sum("download"),
+                                    t.sum("fallback") - t.sum("energy") - t.sum("download"),
                 1e-9);
 }
 
@@ -95,8 +96,13 @@ TEST_F(PassTiming, FollowsTheSettingsPasses) {
     std::vector<std::string> expected{"upload", "prepare"};
     for (int l = 0; l < bnr::plan_passes(s, 16.0f).dispatched_levels; ++l) expected.push_back("level " + std::to_string(l));
     expected.push_back("remap");
+    expected.push_back("energy");  // the energy limit (on by default) runs without the fallback too
     expected.push_back("download");
     EXPECT_EQ(names(t), expected);
+    s.energy_tolerance = 0.0f;
+    rec.run(f.host, s);
+    expected.erase(expected.end() - 2);
+    EXPECT_EQ(names(rec.pass_timings()), expected);
 }
 
 TEST_F(PassTiming, DoesNotChangeTheOutput) {

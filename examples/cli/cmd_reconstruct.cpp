@@ -30,6 +30,34 @@ struct Options {
     SettingsOptions settings;
 };
 
+double luminance_of(float r, float g, float b) { return 0.2126 * r + 0.7152 * g + 0.0722 * b; }  // as bnr_math.h
+
+// Says how far the output's mean luminance is from the input's, and whether the energy limit
+// (Settings::energy_tolerance; 0: off or not run) held it at its bound; over the pixels where both
+// are finite, as the limit counts them.
+void report_energy(bool quiet, const ImageView& input, const ImageF& output, float tolerance) {
+    double sum_in = 0.0, sum_out = 0.0;
+    for (int y = 0; y < output.height; ++y)
+        for (int x = 0; x < output.width; ++x) {
+            const double yi = luminance_of(input.at(x, y, 0), input.at(x, y, 1), input.at(x, y, 2));
+            const double yo = luminance_of(output.at(x, y, 0), output.at(x, y, 1), output.at(x, y, 2));
+            if (std::isfinite(yi) && std::isfinite(yo)) sum_in += yi, sum_out += yo;
+        }
+    if (!(sum_in > 0.0) || !std::isfinite(sum_out)) return;
+    const double change = sum_out / sum_in - 1.0;
+    std::string line = "energy: the output's mean luminance is " + std::string(change >= 0.0 ? "+" : "") +
+                       fixed(100.0 * change, 3) + "% from the input's";
+    const std::string bound = "+/-" + fixed(100.0 * tolerance, 3) + "%";
+    if (!(tolerance > 0.0f))
+        line += " (no energy limit)";
+    else if (std::fabs(change) >= tolerance * (1.0 - 1e-3))
+        line += ": at the energy limit (" + bound +
+                "); the emission added back moved it farther, and the image was scaled to the bound";
+    else
+        line += ", within the energy limit (" + bound + ")";
+    info(quiet, line);
+}
+
 }  // namespace
 
 Mask read_mask(const std::string& path) {
@@ -175,6 +203,7 @@ void run(const Options& o, bool parse_only) {
 
     const std::size_t out_bad = count_nonfinite(result.color, 3);
     if (out_bad > 0) warn(std::to_string(out_bad) + " output pixels are NaN or Inf");
+    report_energy(o.quiet, frame.mean, result.color, host_mean.empty() ? settings.energy_tolerance : 0.0f);
 
     io::ExrImage out;
     out.add(result.color, {"R", "G", "B"});

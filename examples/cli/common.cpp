@@ -133,6 +133,12 @@ void add_settings_options(CLI::App& app, SettingsOptions& o) {
                        "estimate compares the eye's view of bnr's error with the Monte Carlo input's, and the "
                        "pixel goes back to the input where bnr would lose; 0: off (default " +
                            std::to_string(d.fallback_window) + ", poster " + std::to_string(p.fallback_window) + ")");
+    o.o_energy_tolerance =
+        app.add_option("--energy-tolerance", o.energy_tolerance,
+                       "The energy limit: the output's mean luminance stays within this fraction of the input's "
+                       "(0.0025: 0.25%); beyond it the image is scaled to the bound, so the output is never farther "
+                       "from the converged image's energy than the input by more than that; 0: off" +
+                           dflt(d.energy_tolerance, p.energy_tolerance));
     app.add_flag("--no-variance-correction", o.no_variance_correction,
                  "Do not subtract the residual noise of the filtered mean from the remap variance");
     app.add_option("--mask-offset", o.mask_offset, "Toroidal offset of the mask in texels, X,Y (default 0,0)");
@@ -158,6 +164,7 @@ Settings make_settings(const SettingsOptions& o) {
     if (o.o_risk_tolerance && o.o_risk_tolerance->count()) s.risk_tolerance = o.risk_tolerance;
     if (o.o_noise_balance_levels && o.o_noise_balance_levels->count()) s.noise_balance_levels = o.noise_balance_levels;
     if (o.o_fallback_window && o.o_fallback_window->count()) s.fallback_window = o.fallback_window;
+    if (o.o_energy_tolerance && o.o_energy_tolerance->count()) s.energy_tolerance = o.energy_tolerance;
     if (o.no_variance_correction) s.residual_variance_correction = false;
     if (!o.mask_offset.empty()) {
         long x = 0, y = 0;

@@ -67,7 +67,8 @@ struct PushParams {
     float risk_tolerance;             // Settings::risk_tolerance
     std::int32_t fallback_stage;      // BNR_FALLBACK_* of shaders/bnr_math.h (fallback.comp)
     std::int32_t fallback_radius;     // Settings::fallback_window / 2 (0: off)
-    std::int32_t reserved[3];
+    float energy_tolerance;           // Settings::energy_tolerance (0: the energy limit does not run)
+    std::int32_t reserved[2];
 };
 
 // Bits of PushParams::flags (FLAG_* in shaders/bnr_bindings.glsl).

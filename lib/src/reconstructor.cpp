@@ -414,6 +414,7 @@ struct FramePlan {
     int noise_levels = 0;    // the noise balance's (0: none)
     bool fallback = false;   // the perceptual fallback runs (fallback.comp)
     bool fallback_scale = false;  // and gives the image its total back (not with the uniform marginal)
+    bool energy_limit = false;    // the output's total stays near the input's (Settings::energy_tolerance)
 };
 
 FramePlan Reconstructor::State::plan_frame(const Inputs& in, const Outputs& out, const Settings& settings, int emission) const {
@@ -468,6 +469,10 @@ FramePlan Reconstructor::State::plan_frame(const Inputs& in, const Outputs& out,
     p.fallback_radius = f.fallback ? settings.fallback_window / 2 : 0;
     if (f.fallback) p.flags |= kFlagFallback;
     f.fallback_scale = f.fallback && settings.marginal != Marginal::Uniform;
+    // The energy limit compares the output with the input as rendered; a host's own mean is the
+    // host's, and its energy too.
+    f.energy_limit = settings.energy_tolerance > 0.0f && !in.host_mean.present();
+    p.energy_tolerance = f.energy_limit ? settings.energy_tolerance : 0.0f;
 
     return f;
 }
@@ -594,7 +599,8 @@ void Reconstructor::State::dispatch_passes(VkCommandBuffer cmd, const Descriptor
     // the blend (fallback.comp; its images are not ping-ponged, any variant will do).
     // Then the image's sums of Y(O) and Y(blend) on the block grid, by 4x4 until one texel, and
     // the blend scaled by their ratio (the image keeps its total): with a non-negative marginal
-    // only, as the scale of values that may be negative is ill-conditioned.
+    // only, as the scale of values that may be negative is ill-conditioned. The same sums give
+    // the energy limit its totals (with or without the fallback).
     if (frame.fallback) {
         pass_name = "fallback";
         // The window sums run one invocation per line (rows, then columns), 8 lines per column of
@@ -609,7 +615,8 @@ void Reconstructor::State::dispatch_passes(VkCommandBuffer cmd, const Descriptor
                 dispatch(Pass::Fallback, sets.sets[0]);
         }
     }
-    if (frame.fallback_scale) {
+    if (frame.fallback_scale || frame.energy_limit) {
+        pass_name = "energy";
         int variant = 0;  // writes balance[1 - variant], reads balance[variant]
         std::uint32_t w = s.width, h = s.height;
         p.fallback_stage = BNR_FALLBACK_SUM_BLOCKS;

@@ -558,13 +558,13 @@ void remap(const Params& p, const RefFrame& f, const Mask& m, const Level& src, 
 }
 
 // Mirrors shaders/fallback.comp: the eye's blur of Y(O) - Y(B) (clamp-to-edge), the loss density,
-// its and the gain's sums over the window (inside the image), the blend.
-void fallback(const Params& p, const Plane& base, HostResult& out) {
+// its and the gain's sums over the window (inside the image), the blend. `before` gets Y(O).
+void fallback(const Params& p, const Plane& base, HostResult& out, Plane& before) {
     const int w = p.width, h = p.height, r = p.s.fallback_window / 2;
     auto clamp_x = [&](int x) { return std::clamp(x, 0, w - 1); };
     auto clamp_y = [&](int y) { return std::clamp(y, 0, h - 1); };
     auto color_at = [&](int x, int y) { return real3(out.color.at(x, y, 0), out.color.at(x, y, 1), out.color.at(x, y, 2)); };
-    Plane d(w, h), s0(w, h), s1(w, h), before(w, h);
+    Plane d(w, h), s0(w, h), s1(w, h);
     for (int y = 0; y < h; ++y)
         for (int x = 0; x < w; ++x) {
             const real4 b = base.at(x, y);
@@ -609,16 +609,27 @@ void fallback(const Params& p, const Plane& base, HostResult& out) {
             out.debug.at(x, y, 3) = static_cast<float>(alpha);
             before.at(x, y).x = static_cast<float>(luminance(o));
         }
-    // The image keeps its total luminance: the blend scaled by sum Y(O) / sum Y(blend) (not with
-    // the uniform marginal).
-    if (p.s.marginal == Marginal::Uniform) return;
-    double sum_o = 0.0, sum_b = 0.0;
+}
+
+// Mirrors fallback.comp's SUM_BLOCKS, SUM and SCALE: after the fallback the image keeps its total
+// luminance, the blend scaled by sum Y(O) / sum Y(blend) (not with the uniform marginal; `before`
+// is Y(O), or null without the fallback), and then the energy limit keeps that total within
+// Settings::energy_tolerance of the input's (`tolerance` 0: off).
+void keep_energy(const Params& p, const RefFrame& f, const Plane* before, double tolerance, HostResult& out) {
+    const int w = p.width, h = p.height;
+    auto color_at = [&](int x, int y) { return real3(out.color.at(x, y, 0), out.color.at(x, y, 1), out.color.at(x, y, 2)); };
+    double sum_o = 0.0, sum_b = 0.0, sum_input = 0.0, sum_b_input = 0.0;
     for (int y = 0; y < h; ++y)
         for (int x = 0; x < w; ++x) {
-            const double yo = before.at(x, y).x, yb = luminance(color_at(x, y));
+            const double yb = luminance(color_at(x, y));
+            const double yo = before ? before->at(x, y).x : yb;
+            const double yi = luminance(real3(load(*f.mean, x, y)));
             if (std::isfinite(yo) && std::isfinite(yb)) sum_o += yo, sum_b += yb;
+            if (std::isfinite(yi) && std::isfinite(yb)) sum_input += yi, sum_b_input += yb;
         }
-    const double scale = fallback_energy_scale(sum_o, sum_b);
+    double scale = before && p.s.marginal != Marginal::Uniform ? fallback_energy_scale(sum_o, sum_b) : 1.0;
+    scale *= energy_limit_scale(sum_b_input * scale, sum_input, tolerance);
+    if (scale == 1.0) return;
     for (int y = 0; y < h; ++y)
         for (int x = 0; x < w; ++x)
             for (int c = 0; c < 3; ++c) out.color.at(x, y, c) = static_cast<float>(out.color.at(x, y, c) * scale);
@@ -682,7 +693,12 @@ HostResult reconstruct(const HostFrame& frame, const Settings& settings, const M
     }
     HostResult out{ImageF(w, h, 4), ImageF(w, h, 4), ImageF(w, h, 4), ImageF(w, h, 4)};
     remap(p, f, mask, levels[plan.dispatched_levels % 2], aux, risk, out);
-    if (settings.fallback_window > 0 && !f.host_mean) fallback(p, risk.fallback_base, out);
+    const bool with_fallback = settings.fallback_window > 0 && !f.host_mean;
+    Plane before(with_fallback ? w : 0, with_fallback ? h : 0);
+    if (with_fallback) fallback(p, risk.fallback_base, out, before);
+    const double tolerance = f.host_mean ? 0.0 : settings.energy_tolerance;  // like Reconstructor::State::plan_frame
+    if ((with_fallback && settings.marginal != Marginal::Uniform) || tolerance > 0.0)
+        keep_energy(p, f, with_fallback ? &before : nullptr, tolerance, out);
     return out;
 }
 

@@ -35,6 +35,7 @@ Settings Settings::poster() {
     s.scale_selection = ScaleSelection::Fixed;
     s.noise_balance_levels = 0;
     s.fallback_window = 0;
+    s.energy_tolerance = 0.0f;
     return s;
 }
 
@@ -70,6 +71,9 @@ void Settings::validate() const {
             "risk_tolerance must be in (0, 100], got " + std::to_string(risk_tolerance));
     require(fallback_window == 0 || (fallback_window >= 3 && fallback_window <= 255 && fallback_window % 2 == 1),
             "fallback_window must be 0 (off) or odd in [3, 255] pixels, got " + std::to_string(fallback_window));
+    require(std::isfinite(energy_tolerance) && energy_tolerance >= 0.0f && energy_tolerance <= 1.0f,
+            "energy_tolerance must be 0 (off) or in (0, 1] (a fraction of the input's mean luminance), got " +
+                std::to_string(energy_tolerance));
 }
 
 const char* name_of(ChannelMode mode) {

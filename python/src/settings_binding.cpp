@@ -60,7 +60,7 @@ const std::vector<std::string> kSettingsMembers = {
     "sigma0",          "sigma_exponent",         "edges",          "channel_mode",         "variance_estimate",
     "residual_variance_correction", "mask_offset_x", "mask_offset_y", "marginal",          "firefly_ratio",
     "emission_balance_levels", "noise_balance_levels", "emission_semantics", "scale_selection", "risk_tolerance",
-    "fallback_window"};
+    "fallback_window", "energy_tolerance"};
 
 std::string repr_of(const py::object& obj, const char* cls, const std::vector<std::string>& members) {
     std::ostringstream out;
@@ -153,7 +153,9 @@ validate() raises bnr.Error naming the first bad member (run() validates too).
         .def_readwrite("emission_balance_levels", &Settings::emission_balance_levels)
         .def_readwrite("noise_balance_levels", &Settings::noise_balance_levels)
         .def_readwrite("risk_tolerance", &Settings::risk_tolerance)
-        .def_readwrite("fallback_window", &Settings::fallback_window, "the perceptual fallback's window (0: off)");
+        .def_readwrite("fallback_window", &Settings::fallback_window, "the perceptual fallback's window (0: off)")
+        .def_readwrite("energy_tolerance", &Settings::energy_tolerance,
+                       "the output's mean luminance stays within this fraction of the input's (0: off)");
     def_enum_member<ChannelMode>(s, "channel_mode", &Settings::channel_mode,
                                  {ChannelMode::Shared, ChannelMode::Decorrelated, ChannelMode::Matched}, "bnr.ChannelMode");
     def_enum_member<VarianceEstimate>(s, "variance_estimate", &Settings::variance_estimate,

@@ -133,11 +133,23 @@ struct Settings {
     // its own estimate (docs/method.md "The perceptual fallback"). Not with Inputs::host_mean.
     // 0: off (the poster); else odd, in [3, 255].
     std::int32_t fallback_window = 33;
+    // The energy limit: the output's mean luminance stays within this fraction of the Monte Carlo
+    // input's (the mean as given, its own emission included, over the pixels where it is finite);
+    // where it would differ by more, the whole image is scaled to that bound. Energy is judged
+    // against the converged image, which bnr does not have: what it can promise is relative to
+    // the input, |mean Y(output) - mean Y(truth)| <= |mean Y(input) - mean Y(truth)| + tolerance
+    // mean Y(input), whatever the truth. Needed where the converged emission replaces the
+    // frame's: the rest of each sample is then kept with its own error, which at N = 1 can be
+    // percents of a frame's energy when it is anti-correlated with the emission (a light seen
+    // through fog). The default keeps the project's bar of 0.3% of the reference's mean
+    // (docs/results.md, "Energy against the reference"). Not with Inputs::host_mean.
+    // 0: off (the poster); else in (0, 1].
+    float energy_tolerance = 0.0025f;
 
     // The poster's method as stated: sigma0 = 64, G-buffer terms only, pooled variance without the
     // residual correction, one shared mask value, the uniform marginal, no firefly isolation, and
     // (it has no emission inputs) the converged emission added back as it is; the fixed scale, no
-    // fallback.
+    // fallback, no energy limit.
     static Settings poster();
 
     void validate() const;
