@@ -30,7 +30,8 @@ bnr_embed_shaders(bnr
   ${PROJECT_SOURCE_DIR}/shaders/remap.comp
   ${PROJECT_SOURCE_DIR}/shaders/emission_balance.comp
   ${PROJECT_SOURCE_DIR}/shaders/risk.comp
-  ${PROJECT_SOURCE_DIR}/shaders/fallback.comp)
+  ${PROJECT_SOURCE_DIR}/shaders/fallback.comp
+  ${PROJECT_SOURCE_DIR}/shaders/local_variance.comp)
 include(BuiltinMask OPTIONAL RESULT_VARIABLE bnr_have_builtin_mask)
 if(bnr_have_builtin_mask)
   bnr_add_builtin_mask(bnr)

@@ -36,8 +36,8 @@ layout(push_constant) uniform Params {
     int fallback_stage;     // fallback.comp: BNR_FALLBACK_* of bnr_math.h
     int fallback_radius;    // Settings::fallback_window / 2 (0: no fallback)
     float energy_tolerance; // Settings::energy_tolerance, 0 where the energy limit does not run
-    int reserved3;          // unused: the block stays 128 bytes, the guaranteed push-constant size
-    int reserved4;
+    float local_variance_ratio; // Settings::local_variance_ratio, 0 where the local variance does not run
+    int reserved4;          // unused: the block stays 128 bytes, the guaranteed push-constant size
 } params;
 
 const int FLAG_SPP_IMAGE = 1;            // a per-pixel N image is given
@@ -51,6 +51,7 @@ const int FLAG_EMISSION_BALANCE = 128;   // the remap adds back the balanced emi
 const int FLAG_RISK = 256;               // scale selection by risk: levels are gated and write risk entries
 const int FLAG_TRIAL = 512;              // this level pass is the trial run of its level (risk.comp)
 const int FLAG_NOISE_BALANCE = 1024;     // the remap writes its values for the noise balance; emission_balance.comp balances them
+const int FLAG_LOCAL_VARIANCE = 4096;    // local_variance.comp ran: the remap caps its variance (bnr_math.h)
 const int FLAG_FALLBACK = 2048;          // prepare and remap write the fallback's base (the input as rendered); fallback.comp blends
 
 // Specialization constants (lib/src/pipelines.cpp, pipeline_for): every pipeline is built for one

@@ -402,6 +402,31 @@ BNR_FN real4 squared_means_entry(real3 m1) {
     return real4(m1 * m1, y * y);
 }
 
+// ---- The local variance (Settings::local_variance_ratio, shaders/local_variance.comp). ----
+// The kernel's variance estimate averages over every pixel the kernel reaches, so one outlier (a
+// firefly's huge M2, or at N = 1 a glint's squared deviation) raises it wherever the kernel
+// reaches, and the remap then draws noise of that variance over the whole footprint: the outlier's
+// error moved in space, onto flat neighbours that had little of it. The same estimate over the
+// pixel's own 5x5 window (B3 weights, as the first level; no edge terms) sees the outlier only
+// within 2 px of it, and there in full. Both sum to the same total over the image (each pixel's
+// M2 is shared out with weights that sum to one), so taking the window's where the two disagree
+// moves no error variance away, only keeps it where it was. Where they agree within a factor
+// `ratio` the kernel's is kept (the window's, with about 13 effective samples, is noisier: for
+// Gaussian noise at N = 1 it is below a quarter of the true variance in 0.2% of the pixels, at
+// N = 4 practically never, which is why `ratio` is 4 by default); from a factor ratio^2 on the
+// window's is taken, geometrically blended between.
+// ratio <= 0 or a local variance < 0 (no usable tap): the kernel's.
+BNR_FN real local_variance_weight(int d) {  // the 1D B3 weights 1/16 (1, 4, 6, 4, 1), d in [-2, 2]
+    return d == 0 ? real(0.375) : (d == 1 || d == -1) ? real(0.25) : real(0.0625);
+}
+BNR_FN real local_integrand_variance(real v_kernel, real v_local, real ratio) {
+    if (!(ratio > real(1.0)) || !(v_local >= real(0.0))) return v_kernel;
+    if (!(v_kernel > real(0.0)) || !(v_local > real(0.0))) return v_kernel > v_local * ratio * ratio ? v_local : v_kernel;
+    real t = abs(log(v_kernel / v_local)) / log(ratio);  // the disagreement, in factors of `ratio`
+    real w = minr(real(1.0), maxr(real(0.0), real(2.0) - t));  // the kernel's share
+    return exp(w * log(v_kernel) + (real(1.0) - w) * log(v_local));
+}
+
 // Variance of the pixel's MC estimate, Var(P) = V_int / N, less (optionally) the residual noise
 // that the filtered mean already carries, kappa * Var(P) (kappa = sum of squared filter weights).
 BNR_FN real remap_variance(real v_int, real spp, real kappa, bool correct) {
@@ -591,7 +616,7 @@ BNR_FN real fallback_energy_scale(real sum_output, real sum_blend) {
 
 // ---- The energy limit (Settings::energy_tolerance). ----
 // The factor that brings the output's total luminance `total` to within `tolerance` of the Monte
-// Carlo input's, `input_total` (both over the pixels whose input is finite): 1 where it is within
+// Carlo input's, `input_total` (both over the pixels whose input is usable): 1 where it is within
 // already, where the limit is off (tolerance <= 0) or where either total is not positive (a total
 // of signed values, or an empty image, says nothing about a scale).
 BNR_FN real energy_limit_scale(real total, real input_total, real tolerance) {

@@ -97,9 +97,11 @@ void main() {
                 }
                 float yb = luminance(imageLoad(color_io, p).rgb);
                 float yo = has(FLAG_FALLBACK) ? imageLoad(scratch1, p).x : yb;
-                float yi = luminance(imageLoad(mean_in, p).rgb);
+                // The input counts where prepare could use it (|x| <= 1e19 as well as finite).
+                vec3 input_mean = imageLoad(mean_in, p).rgb;
+                float yi = luminance(input_mean);
                 if (finite_value(yo) && finite_value(yb)) sums.xy += vec2(yo, yb);
-                if (finite_value(yi) && finite_value(yb)) sums.zw += vec2(yi, yb);
+                if (usable3(input_mean) && finite_value(yb)) sums.zw += vec2(yi, yb);
             }
         imageStore(sums_out, q, sums);
         return;

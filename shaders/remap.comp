@@ -39,7 +39,7 @@ layout(set = 0, binding = 23, rgba32f) uniform readonly image2D balance_in;  // 
 layout(set = 0, binding = 27, rgba32f) uniform readonly image2D allowance_in;
 layout(set = 0, binding = 28, rgba32f) uniform writeonly image2D debug_out;
 layout(set = 0, binding = 29, rgba32f) uniform writeonly image2D remap_value_out;
-layout(set = 0, binding = 30, rgba32f) uniform writeonly image2D remap_expected_out;
+layout(set = 0, binding = 30, rgba32f) uniform image2D remap_expected_io;  // first the local variance (own texel)
 layout(set = 0, binding = 31, rgba32f) uniform image2D fallback_base_io;  // each invocation its own texel
 
 float mask_at(ivec2 p, int channel) {
@@ -75,9 +75,16 @@ void main() {
     bool correct = has(FLAG_VARIANCE_CORRECTION);
     bool within = has(FLAG_VARIANCE_WITHIN);
 
-    vec3 variance = vec3(remap_variance(integrand_variance(b.r, sq.r, a.r, n, within), n, a.a, correct),
-                         remap_variance(integrand_variance(b.g, sq.g, a.g, n, within), n, a.a, correct),
-                         remap_variance(integrand_variance(b.b, sq.b, a.b, n, within), n, a.a, correct));
+    vec3 v_int = vec3(integrand_variance(b.r, sq.r, a.r, n, within), integrand_variance(b.g, sq.g, a.g, n, within),
+                      integrand_variance(b.b, sq.b, a.b, n, within));
+    if (has(FLAG_LOCAL_VARIANCE)) {  // local_variance.comp: no outlier raises the noise beyond its 5x5 window
+        vec4 local = imageLoad(remap_expected_io, q);
+        float ratio = params.local_variance_ratio;
+        v_int = vec3(local_integrand_variance(v_int.r, local.r, ratio), local_integrand_variance(v_int.g, local.g, ratio),
+                     local_integrand_variance(v_int.b, local.b, ratio));
+    }
+    vec3 variance = vec3(remap_variance(v_int.r, n, a.a, correct), remap_variance(v_int.g, n, a.a, correct),
+                         remap_variance(v_int.b, n, a.a, correct));
     // The spread of the pixel means around E (sum f M1^2 - E^2), per channel and of the luminance.
     float y = luminance(a.rgb);
     float r = params.channel_mode == CHANNELS_MATCHED ? channel_correlation(sq.rgb - a.rgb * a.rgb, sq.a - y * y, sq.rgb) : 1.0;
@@ -124,7 +131,7 @@ void main() {
         vec3 noisy = vec3(noise_balance_share(variance.r, expected.r), noise_balance_share(variance.g, expected.g),
                           noise_balance_share(variance.b, expected.b));
         imageStore(remap_value_out, q, vec4(usable ? value * noisy : vec3(0.0), 0.0));
-        imageStore(remap_expected_out, q, vec4(usable ? expected * noisy : vec3(0.0), 0.0));
+        imageStore(remap_expected_io, q, vec4(usable ? expected * noisy : vec3(0.0), 0.0));
     }
     if (has(FLAG_FALLBACK)) {
         vec4 base = imageLoad(fallback_base_io, q);

@@ -121,9 +121,9 @@ TEST(Embedding, HostCommandBufferIsCleanUnderSynchronizationValidation) {
         ASSERT_FALSE(timings.passes.empty());
         EXPECT_EQ(timings.passes.front().name, "prepare");
         const bnr::PassPlan plan = bnr::plan_passes(settings, in.spp);
-        // + remap, noise balance, fallback
-        EXPECT_EQ(timings.passes.size(), 1 + 3 * static_cast<std::size_t>(plan.dispatched_levels) + 3);
-        EXPECT_EQ(timings.passes.back().name, "fallback");
+        // + remap, noise balance, fallback, energy
+        EXPECT_EQ(timings.passes.size(), 1 + 3 * static_cast<std::size_t>(plan.dispatched_levels) + 4);
+        EXPECT_EQ(timings.passes.back().name, "energy");
         for (const bnr::PassTime& p : timings.passes) EXPECT_GE(p.ms, 0.0) << p.name;
 
         // Against the CPU reference on the same constant inputs.

@@ -126,6 +126,9 @@ TEST_F(Emission, SeparationKeepsTheEmitterOutOfItsNeighbourhood) {
     // by itself, and the fallback undoes what is left: below).
     settings.scale_selection = ScaleSelection::Fixed;
     settings.fallback_window = 0;
+    // The image is compared pixel for pixel with its parts below: no energy limit, whose scale of
+    // the whole image tests/test_energy_limit.cpp checks.
+    settings.energy_tolerance = 0.0f;
     Settings risk_only;
     risk_only.fallback_window = 0;
 

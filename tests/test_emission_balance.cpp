@@ -77,9 +77,12 @@ HostFrame frame_of(const EmissionFrame& f, float spp) {
     return h;
 }
 
+// Without the energy limit, which would scale the image towards the frame's total whatever the
+// balance does (tests/test_energy_limit.cpp).
 Settings with_levels(int levels) {
     Settings s;
     s.emission_balance_levels = levels;
+    s.energy_tolerance = 0.0f;
     return s;
 }
 

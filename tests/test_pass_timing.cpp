@@ -77,7 +77,7 @@ TEST_F(PassTiming, NamesEveryPassOfRunInOrder) {
     EXPECT_GT(t.passes[t.passes.size() - 4].dispatches, 1);
     EXPECT_EQ(t.passes[t.passes.size() - 3].dispatches, 5);
     EXPECT_GE(t.passes[t.passes.size() - 2].dispatches, 2);
-    EXPECT_NEAR(t.sum("level"), t.total_ms - t.sum("upload") - t.sum("prepare") - t.sum("remap") - t.sum("noise balance") -
+    EXPECT_NEAR(t.sum("level"), t.total_ms - t.sum("upload") - t.sum("prepare") - t.sum("local variance") - t.sum("remap") - t.sum("noise balance") -
                                     t.sum("fallback") - t.sum("energy") - t.sum("download"),
                 1e-9);
 }
@@ -90,6 +90,7 @@ TEST_F(PassTiming, FollowsTheSettingsPasses) {
     s.scale_selection = bnr::ScaleSelection::Fixed;
     s.noise_balance_levels = 0;
     s.fallback_window = 0;
+    s.local_variance_ratio = 0.0f;
     rec.run(f.host, s);
     const bnr::PassTimings t = rec.pass_timings();
     ASSERT_TRUE(t.available);
@@ -102,6 +103,10 @@ TEST_F(PassTiming, FollowsTheSettingsPasses) {
     s.energy_tolerance = 0.0f;
     rec.run(f.host, s);
     expected.erase(expected.end() - 2);
+    EXPECT_EQ(names(rec.pass_timings()), expected);
+    s.local_variance_ratio = 4.0f;  // its own pass, right after prepare
+    rec.run(f.host, s);
+    expected.insert(expected.begin() + 2, "local variance");
     EXPECT_EQ(names(rec.pass_timings()), expected);
 }
 

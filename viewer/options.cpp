@@ -36,6 +36,7 @@ settings:
   --emission-balance-levels L (0: the converged emission added back as it is)
   --scale-selection risk|fixed (risk)  --risk-tolerance T (1)  --noise-balance-levels L (3)
   --fallback-window W (33, odd; 0: off)  --energy-tolerance T (0.0025; 0: off)
+  --local-variance-ratio K (0: off; 4 suggested)
   --no-emission           do not separate the directly visible emission (live: the emission pass;
                           EXR: emission.R/G/B + m2.emission.R/G/B, G-buffer emission.R/G/B)
   --view V | split:A,B    V in mc, ours, ref, err-mc, err-ours, mean, var  (split:mc,ours)
@@ -145,6 +146,11 @@ Options parse_options(int argc, char** argv) {
             if (w != 0 && (w < 3 || w % 2 == 0)) throw std::runtime_error("--fallback-window: 0 (off) or odd in [3, 255], got " + std::to_string(w));
             o.settings.fallback_window = static_cast<int>(w);
         } else if (a == "--energy-tolerance") o.settings.energy_tolerance = static_cast<float>(number(0, 1));
+        else if (a == "--local-variance-ratio") {
+            const float k = number(0, 1e6);
+            if (k != 0.0f && k <= 1.0f) throw std::runtime_error("--local-variance-ratio: 0 (off) or in (1, 1e6], got " + std::to_string(k));
+            o.settings.local_variance_ratio = k;
+        }
         else if (a == "--no-emission") o.emission_inputs = false;
         else if (a == "--mask-size") o.mask_size = static_cast<int>(integer(4, 1024));
         else if (a == "--mask-seed") o.mask_seed = static_cast<std::uint64_t>(integer(0, 1L << 40));

@@ -33,15 +33,17 @@ struct Options {
 double luminance_of(float r, float g, float b) { return 0.2126 * r + 0.7152 * g + 0.0722 * b; }  // as bnr_math.h
 
 // Says how far the output's mean luminance is from the input's, and whether the energy limit
-// (Settings::energy_tolerance; 0: off or not run) held it at its bound; over the pixels where both
-// are finite, as the limit counts them.
+// (Settings::energy_tolerance; 0: off or not run) held it at its bound; over the pixels whose
+// input bnr could use (finite, |x| <= 1e19) and whose output is finite, as the limit counts them.
 void report_energy(bool quiet, const ImageView& input, const ImageF& output, float tolerance) {
     double sum_in = 0.0, sum_out = 0.0;
     for (int y = 0; y < output.height; ++y)
         for (int x = 0; x < output.width; ++x) {
+            bool usable = true;
+            for (int c = 0; c < 3; ++c) usable = usable && std::isfinite(input.at(x, y, c)) && std::fabs(input.at(x, y, c)) <= 1e19f;
             const double yi = luminance_of(input.at(x, y, 0), input.at(x, y, 1), input.at(x, y, 2));
             const double yo = luminance_of(output.at(x, y, 0), output.at(x, y, 1), output.at(x, y, 2));
-            if (std::isfinite(yi) && std::isfinite(yo)) sum_in += yi, sum_out += yo;
+            if (usable && std::isfinite(yo)) sum_in += yi, sum_out += yo;
         }
     if (!(sum_in > 0.0) || !std::isfinite(sum_out)) return;
     const double change = sum_out / sum_in - 1.0;

@@ -139,6 +139,12 @@ void add_settings_options(CLI::App& app, SettingsOptions& o) {
                        "(0.0025: 0.25%); beyond it the image is scaled to the bound, so the output is never farther "
                        "from the converged image's energy than the input by more than that; 0: off" +
                            dflt(d.energy_tolerance, p.energy_tolerance));
+    o.o_local_variance_ratio =
+        app.add_option("--local-variance-ratio", o.local_variance_ratio,
+                       "Where the kernel's variance estimate and the same over the pixel's 5x5 window differ by "
+                       "more than this factor (either way), the remap takes the window's (fully from its square), "
+                       "so that one outlier (a firefly, a glint) raises the noise only within 2 px of itself; 0: off" +
+                           dflt(d.local_variance_ratio, p.local_variance_ratio));
     app.add_flag("--no-variance-correction", o.no_variance_correction,
                  "Do not subtract the residual noise of the filtered mean from the remap variance");
     app.add_option("--mask-offset", o.mask_offset, "Toroidal offset of the mask in texels, X,Y (default 0,0)");
@@ -165,6 +171,7 @@ Settings make_settings(const SettingsOptions& o) {
     if (o.o_noise_balance_levels && o.o_noise_balance_levels->count()) s.noise_balance_levels = o.noise_balance_levels;
     if (o.o_fallback_window && o.o_fallback_window->count()) s.fallback_window = o.fallback_window;
     if (o.o_energy_tolerance && o.o_energy_tolerance->count()) s.energy_tolerance = o.energy_tolerance;
+    if (o.o_local_variance_ratio && o.o_local_variance_ratio->count()) s.local_variance_ratio = o.local_variance_ratio;
     if (o.no_variance_correction) s.residual_variance_correction = false;
     if (!o.mask_offset.empty()) {
         long x = 0, y = 0;

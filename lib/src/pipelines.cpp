@@ -11,6 +11,7 @@
 #include "spirv/atrous.h"
 #include "spirv/emission_balance.h"
 #include "spirv/fallback.h"
+#include "spirv/local_variance.h"
 #include "spirv/risk.h"
 #include "spirv/prepare.h"
 #include "spirv/remap.h"
@@ -36,6 +37,7 @@ const char* pass_name(Pass pass) {
         case Pass::Remap: return "remap";
         case Pass::EmissionBalance: return "emission balance";
         case Pass::Fallback: return "fallback";
+        case Pass::LocalVariance: return "local variance";
     }
     return "?";
 }
@@ -77,6 +79,8 @@ Pipelines create_pipelines(const Context& ctx) {
             ctx, bnr_spirv_emission_balance, sizeof(bnr_spirv_emission_balance), "creating the emission balance shader");
         p.modules[static_cast<int>(Pass::Fallback)] =
             create_module(ctx, bnr_spirv_fallback, sizeof(bnr_spirv_fallback), "creating the fallback shader");
+        p.modules[static_cast<int>(Pass::LocalVariance)] = create_module(
+            ctx, bnr_spirv_local_variance, sizeof(bnr_spirv_local_variance), "creating the local variance shader");
     } catch (...) {
         destroy_pipelines(ctx, p);
         throw;

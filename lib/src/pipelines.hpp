@@ -68,7 +68,8 @@ struct PushParams {
     std::int32_t fallback_stage;      // BNR_FALLBACK_* of shaders/bnr_math.h (fallback.comp)
     std::int32_t fallback_radius;     // Settings::fallback_window / 2 (0: off)
     float energy_tolerance;           // Settings::energy_tolerance (0: the energy limit does not run)
-    std::int32_t reserved[2];
+    float local_variance_ratio;       // Settings::local_variance_ratio (0: the local variance does not run)
+    std::int32_t reserved[1];
 };
 
 // Bits of PushParams::flags (FLAG_* in shaders/bnr_bindings.glsl).
@@ -85,12 +86,13 @@ enum PushFlag : std::int32_t {
     kFlagTrial = 512,
     kFlagNoiseBalance = 1024,
     kFlagFallback = 2048,
+    kFlagLocalVariance = 4096,
 };
 // 128 bytes: the most push constant space Vulkan guarantees.
 static_assert(sizeof(PushParams) == 128, "PushParams must match the GLSL push constant block");
 
-enum class Pass { Prepare, Atrous, Risk, Remap, EmissionBalance, Fallback };
-constexpr int kPassKinds = 6;
+enum class Pass { Prepare, Atrous, Risk, Remap, EmissionBalance, Fallback, LocalVariance };
+constexpr int kPassKinds = 7;
 
 struct Pipelines {
     VkDescriptorSetLayout set_layout = VK_NULL_HANDLE;

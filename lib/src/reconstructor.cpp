@@ -415,6 +415,7 @@ struct FramePlan {
     bool fallback = false;   // the perceptual fallback runs (fallback.comp)
     bool fallback_scale = false;  // and gives the image its total back (not with the uniform marginal)
     bool energy_limit = false;    // the output's total stays near the input's (Settings::energy_tolerance)
+    bool local_variance = false;  // local_variance.comp runs and the remap caps its variance
 };
 
 FramePlan Reconstructor::State::plan_frame(const Inputs& in, const Outputs& out, const Settings& settings, int emission) const {
@@ -473,6 +474,9 @@ FramePlan Reconstructor::State::plan_frame(const Inputs& in, const Outputs& out,
     // host's, and its energy too.
     f.energy_limit = settings.energy_tolerance > 0.0f && !in.host_mean.present();
     p.energy_tolerance = f.energy_limit ? settings.energy_tolerance : 0.0f;
+    f.local_variance = settings.local_variance_ratio > 0.0f;
+    p.local_variance_ratio = f.local_variance ? settings.local_variance_ratio : 0.0f;
+    if (f.local_variance) p.flags |= kFlagLocalVariance;
 
     return f;
 }
@@ -555,6 +559,10 @@ void Reconstructor::State::dispatch_passes(VkCommandBuffer cmd, const Descriptor
     p.step_px = 0;
     pass_name = "prepare";
     dispatch(Pass::Prepare, sets.sets[1]);  // variant 1 writes ping 0
+    if (frame.local_variance) {
+        pass_name = "local variance";
+        dispatch(Pass::LocalVariance, sets.sets[0]);  // variant 0 reads ping 0
+    }
     static const char* const kLevelNames[16][3] = {
 #define BNR_LEVEL_NAMES(i) {"level " #i, "level " #i " trial", "level " #i " risk"}
         BNR_LEVEL_NAMES(0),  BNR_LEVEL_NAMES(1),  BNR_LEVEL_NAMES(2),  BNR_LEVEL_NAMES(3),

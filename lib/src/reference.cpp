@@ -450,9 +450,47 @@ double mask_for_channel(const Mask& m, const Settings& s, int x, int y, int c, d
                                  static_cast<double>(m.width()) * m.height());
 }
 
-// Mirrors shaders/remap.comp.
-void remap(const Params& p, const RefFrame& f, const Mask& m, const Level& src, const Plane& aux, RiskPlanes& risk,
-           HostResult& out) {
+// Mirrors shaders/local_variance.comp: per pixel the integrand variance over its 5x5 window (B3
+// weights, no edge terms) from prepare's level, holes and isolated fireflies left out; -1 without
+// a usable tap.
+Plane local_variance(const Params& p, const Level& prepared, const Plane& aux) {
+    Plane out(p.width, p.height);
+    const bool within = p.s.variance_estimate == VarianceEstimate::WithinPixel;
+    for (int y = 0; y < p.height; ++y)
+        for (int x = 0; x < p.width; ++x) {
+            real3 s1(0.0), s2(0.0), sq(0.0);
+            double weight = 0.0;
+            for (int dy = -2; dy <= 2; ++dy)
+                for (int dx = -2; dx <= 2; ++dx) {
+                    const int px = x + dx, py = y + dy;
+                    if (!inside(p, px, py)) continue;
+                    const real4 b = prepared.b.at(px, py);
+                    if (b.w != kStateValid) continue;
+                    const real3 m1(prepared.a.at(px, py));
+                    // The GPU sums in float: the weights and each product rounded as there.
+                    const double h = static_cast<float>(local_variance_weight(dx) * local_variance_weight(dy));
+                    s1 += h * m1;
+                    s2 += h * real3(b);
+                    sq += h * m1 * m1;
+                    weight += h;
+                }
+            if (!(weight > 0.0)) {
+                out.at(x, y) = real4(-1.0);
+                continue;
+            }
+            s1 /= weight;
+            s2 /= weight;
+            sq /= weight;
+            const double n = aux.at(x, y).w;
+            for (int c = 0; c < 3; ++c) out.at(x, y)[c] = integrand_variance(s2[c], sq[c], s1[c], n, within);
+            out.at(x, y).w = 0.0;
+        }
+    return out;
+}
+
+// Mirrors shaders/remap.comp; `local` is the local variance (null: not used).
+void remap(const Params& p, const RefFrame& f, const Mask& m, const Level& src, const Plane& aux, const Plane* local,
+           RiskPlanes& risk, HostResult& out) {
     const float nan = std::numeric_limits<float>::quiet_NaN();
     const bool balance = p.emission_inputs == (kEmissionOfFrame | kEmissionConverged) && p.s.emission_balance_levels > 0;
     const Plane gains = balance ? balance_gains(
@@ -472,7 +510,11 @@ void remap(const Params& p, const RefFrame& f, const Mask& m, const Level& src, 
                                  : p.s.marginal == Marginal::Power ? BNR_MARGINAL_POWER
                                                                    : BNR_MARGINAL_LOGNORMAL;
             real3 variance;
-            for (int c = 0; c < 3; ++c) variance[c] = remap_variance(integrand_variance(b[c], sq[c], a[c], n, within), n, a.w, correct);
+            for (int c = 0; c < 3; ++c) {
+                double v_int = integrand_variance(b[c], sq[c], a[c], n, within);
+                if (local) v_int = local_integrand_variance(v_int, local->at(x, y)[c], static_cast<double>(p.s.local_variance_ratio));
+                variance[c] = remap_variance(v_int, n, a.w, correct);
+            }
             const double ya = luminance(real3(a));
             const double r = p.s.channel_mode == ChannelMode::Matched
                                  ? channel_correlation(real3(sq) - real3(a) * real3(a), sq.w - ya * ya, real3(sq))
@@ -623,9 +665,10 @@ void keep_energy(const Params& p, const RefFrame& f, const Plane* before, double
         for (int x = 0; x < w; ++x) {
             const double yb = luminance(color_at(x, y));
             const double yo = before ? before->at(x, y).x : yb;
-            const double yi = luminance(real3(load(*f.mean, x, y)));
+            const real3 input_mean(load(*f.mean, x, y));
+            const double yi = luminance(input_mean);
             if (std::isfinite(yo) && std::isfinite(yb)) sum_o += yo, sum_b += yb;
-            if (std::isfinite(yi) && std::isfinite(yb)) sum_input += yi, sum_b_input += yb;
+            if (usable3(input_mean) && std::isfinite(yb)) sum_input += yi, sum_b_input += yb;
         }
     double scale = before && p.s.marginal != Marginal::Uniform ? fallback_energy_scale(sum_o, sum_b) : 1.0;
     scale *= energy_limit_scale(sum_b_input * scale, sum_input, tolerance);
@@ -684,6 +727,8 @@ HostResult reconstruct(const HostFrame& frame, const Settings& settings, const M
     Plane guide(w, h), aux(w, h), position_guide(w, h);
     RiskPlanes risk{Plane(w, h), Plane(w, h), Plane(w, h), Plane(w, h)};
     prepare(p, f, levels[0], guide, aux, position_guide, risk);
+    const bool with_local = settings.local_variance_ratio > 0.0f;
+    const Plane local = with_local ? local_variance(p, levels[0], aux) : Plane(0, 0);
     for (int level = 0; level < plan.dispatched_levels; ++level) {
         if (settings.scale_selection == ScaleSelection::Risk) {  // like Reconstructor::record: trial, risk, level
             atrous_level(p, f, level, true, levels[level % 2], levels[(level + 1) % 2], guide, aux, position_guide, risk);
@@ -692,7 +737,7 @@ HostResult reconstruct(const HostFrame& frame, const Settings& settings, const M
         atrous_level(p, f, level, false, levels[level % 2], levels[(level + 1) % 2], guide, aux, position_guide, risk);
     }
     HostResult out{ImageF(w, h, 4), ImageF(w, h, 4), ImageF(w, h, 4), ImageF(w, h, 4)};
-    remap(p, f, mask, levels[plan.dispatched_levels % 2], aux, risk, out);
+    remap(p, f, mask, levels[plan.dispatched_levels % 2], aux, with_local ? &local : nullptr, risk, out);
     const bool with_fallback = settings.fallback_window > 0 && !f.host_mean;
     Plane before(with_fallback ? w : 0, with_fallback ? h : 0);
     if (with_fallback) fallback(p, risk.fallback_base, out, before);

@@ -36,6 +36,7 @@ Settings Settings::poster() {
     s.noise_balance_levels = 0;
     s.fallback_window = 0;
     s.energy_tolerance = 0.0f;
+    s.local_variance_ratio = 0.0f;
     return s;
 }
 
@@ -74,6 +75,8 @@ void Settings::validate() const {
     require(std::isfinite(energy_tolerance) && energy_tolerance >= 0.0f && energy_tolerance <= 1.0f,
             "energy_tolerance must be 0 (off) or in (0, 1] (a fraction of the input's mean luminance), got " +
                 std::to_string(energy_tolerance));
+    require(std::isfinite(local_variance_ratio) && (local_variance_ratio == 0.0f || (local_variance_ratio > 1.0f && local_variance_ratio <= 1e6f)),
+            "local_variance_ratio must be 0 (off) or in (1, 1e6], got " + std::to_string(local_variance_ratio));
 }
 
 const char* name_of(ChannelMode mode) {

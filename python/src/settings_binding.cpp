@@ -60,7 +60,7 @@ const std::vector<std::string> kSettingsMembers = {
     "sigma0",          "sigma_exponent",         "edges",          "channel_mode",         "variance_estimate",
     "residual_variance_correction", "mask_offset_x", "mask_offset_y", "marginal",          "firefly_ratio",
     "emission_balance_levels", "noise_balance_levels", "emission_semantics", "scale_selection", "risk_tolerance",
-    "fallback_window", "energy_tolerance"};
+    "fallback_window", "energy_tolerance", "local_variance_ratio"};
 
 std::string repr_of(const py::object& obj, const char* cls, const std::vector<std::string>& members) {
     std::ostringstream out;
@@ -155,7 +155,9 @@ validate() raises bnr.Error naming the first bad member (run() validates too).
         .def_readwrite("risk_tolerance", &Settings::risk_tolerance)
         .def_readwrite("fallback_window", &Settings::fallback_window, "the perceptual fallback's window (0: off)")
         .def_readwrite("energy_tolerance", &Settings::energy_tolerance,
-                       "the output's mean luminance stays within this fraction of the input's (0: off)");
+                       "the output's mean luminance stays within this fraction of the input's (0: off)")
+        .def_readwrite("local_variance_ratio", &Settings::local_variance_ratio,
+                       "where the kernel's variance and the 5x5 window's differ by more than this factor, the window's (0: off)");
     def_enum_member<ChannelMode>(s, "channel_mode", &Settings::channel_mode,
                                  {ChannelMode::Shared, ChannelMode::Decorrelated, ChannelMode::Matched}, "bnr.ChannelMode");
     def_enum_member<VarianceEstimate>(s, "variance_estimate", &Settings::variance_estimate,

@@ -134,7 +134,7 @@ struct Settings {
     // 0: off (the poster); else odd, in [3, 255].
     std::int32_t fallback_window = 33;
     // The energy limit: the output's mean luminance stays within this fraction of the Monte Carlo
-    // input's (the mean as given, its own emission included, over the pixels where it is finite);
+    // input's (the mean as given, its own emission included, over the pixels where bnr can use it);
     // where it would differ by more, the whole image is scaled to that bound. Energy is judged
     // against the converged image, which bnr does not have: what it can promise is relative to
     // the input, |mean Y(output) - mean Y(truth)| <= |mean Y(input) - mean Y(truth)| + tolerance
@@ -145,11 +145,24 @@ struct Settings {
     // (docs/results.md, "Energy against the reference"). Not with Inputs::host_mean.
     // 0: off (the poster); else in (0, 1].
     float energy_tolerance = 0.0025f;
+    // The local variance: where the kernel's variance estimate and the same estimate over the
+    // pixel's own 5x5 window (B3 weights, no edge terms) differ by more than this factor, either
+    // way, the remap takes the window's (fully from the factor's square on, blended geometrically
+    // between). The kernel's estimate averages over everything the kernel reaches, so one outlier
+    // (a firefly, a glint) would otherwise raise the remap's noise over the whole footprint: its
+    // error moved onto flat neighbours that had little of it. The window's sees it only within
+    // 2 px of itself, and there in full; both have the same total over the image. Where the noise
+    // is stationary they agree: the window's (about 13 effective samples) is below a quarter of
+    // the true variance in 0.2% of the pixels for Gaussian noise at N = 1 and practically never at
+    // N = 4, so 4 is the suggested value (docs/method.md "The local variance"). Off by default:
+    // it gains at N = 1 but lost on the suite's held-out half at N >= 4 (docs/results.md).
+    // 0: off (the default and the poster); else in (1, 1e6].
+    float local_variance_ratio = 0.0f;
 
     // The poster's method as stated: sigma0 = 64, G-buffer terms only, pooled variance without the
     // residual correction, one shared mask value, the uniform marginal, no firefly isolation, and
     // (it has no emission inputs) the converged emission added back as it is; the fixed scale, no
-    // fallback, no energy limit.
+    // fallback, no energy limit, no local variance cap.
     static Settings poster();
 
     void validate() const;
