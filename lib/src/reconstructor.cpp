@@ -415,7 +415,7 @@ struct FramePlan {
     bool fallback = false;   // the perceptual fallback runs (fallback.comp)
     bool fallback_scale = false;  // and gives the image its total back (not with the uniform marginal)
     bool energy_limit = false;    // the output's total stays near the input's (Settings::energy_tolerance)
-    bool local_variance = false;  // local_variance.comp runs and the remap caps its variance
+    bool local_variance = false;  // local_variance.comp runs; the remap takes its variance where the kernel's disagrees
 };
 
 FramePlan Reconstructor::State::plan_frame(const Inputs& in, const Outputs& out, const Settings& settings, int emission) const {

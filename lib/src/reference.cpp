@@ -467,7 +467,7 @@ Plane local_variance(const Params& p, const Level& prepared, const Plane& aux) {
                     const real4 b = prepared.b.at(px, py);
                     if (b.w != kStateValid) continue;
                     const real3 m1(prepared.a.at(px, py));
-                    // The GPU sums in float: the weights and each product rounded as there.
+                    // The weights as the GPU has them (float).
                     const double h = static_cast<float>(local_variance_weight(dx) * local_variance_weight(dy));
                     s1 += h * m1;
                     s2 += h * real3(b);

@@ -162,7 +162,7 @@ struct Settings {
     // The poster's method as stated: sigma0 = 64, G-buffer terms only, pooled variance without the
     // residual correction, one shared mask value, the uniform marginal, no firefly isolation, and
     // (it has no emission inputs) the converged emission added back as it is; the fixed scale, no
-    // fallback, no energy limit, no local variance cap.
+    // fallback, no energy limit, no local variance.
     static Settings poster();
 
     void validate() const;
