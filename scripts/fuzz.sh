@@ -39,19 +39,8 @@ case "${1:-}" in
     runs=$1 ;;
 esac
 
-# clang-14 and libFuzzer (libclang-rt-14-dev), as scripts/install-deps.sh installs the rest.
-missing=()
-for p in clang-14 libclang-rt-14-dev; do
-  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
-done
-if [ ${#missing[@]} -gt 0 ]; then
-  echo "Installing: ${missing[*]}"
-  sudo_cmd=""
-  if [ "$(id -u)" -ne 0 ]; then sudo_cmd="sudo"; fi
-  export DEBIAN_FRONTEND=noninteractive
-  $sudo_cmd apt-get update -qq
-  $sudo_cmd apt-get install -y -qq --no-install-recommends "${missing[@]}"
-fi
+# clang-14 and libFuzzer (libclang-rt-14-dev), with whatever else of bnr's packages is missing.
+bash "$root/scripts/install-deps.sh" clang-14 libclang-rt-14-dev
 
 start=$(date +%s)
 mkdir -p "$build"

@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Installs the Debian 12 packages bnr needs to build and test, if any is missing.
+# Installs the Debian 12 packages bnr needs to build and test, if any is missing; packages named
+# as arguments too (scripts/fuzz.sh: clang-14 and libFuzzer).
 set -euo pipefail
 packages=(
   cmake ninja-build g++ pkg-config
@@ -7,6 +8,7 @@ packages=(
   libglm-dev libopenexr-dev libcli11-dev libgtest-dev libstb-dev
   libglfw3-dev libimgui-dev xvfb xauth
   python3-dev python3-venv pybind11-dev python3-numpy python3-pytest
+  "$@"
 )
 missing=()
 for p in "${packages[@]}"; do
