@@ -155,6 +155,29 @@ void draw_control_panel(UiState& ui, FrameSource* source, const std::string& dev
         if (ImGui::IsItemHovered())
             ImGui::SetTooltip("where an unbiased estimate says that over this window bnr's output looks worse than the\n"
                               "Monte Carlo input (the eye's 1-px blur), blend back towards the input");
+        bool energy = s.energy_tolerance > 0;
+        if (ImGui::Checkbox("##energy", &energy)) s.energy_tolerance = energy ? 0.0025f : 0.0f;
+        ImGui::SameLine();
+        if (energy) {
+            float percent = 100.0f * s.energy_tolerance;
+            if (ImGui::SliderFloat("energy tolerance", &percent, 0.01f, 10.0f, "%.2f %%", ImGuiSliderFlags_Logarithmic))
+                s.energy_tolerance = percent / 100.0f;
+        } else {
+            ImGui::TextDisabled("energy limit: off");
+        }
+        if (ImGui::IsItemHovered())
+            ImGui::SetTooltip("the output's mean luminance stays within this much of the input's; beyond it the image is\n"
+                              "scaled to the bound");
+        bool local_variance = s.local_variance_ratio > 0;
+        if (ImGui::Checkbox("##local_variance", &local_variance)) s.local_variance_ratio = local_variance ? 4.0f : 0.0f;
+        ImGui::SameLine();
+        if (local_variance)
+            ImGui::SliderFloat("local variance ratio", &s.local_variance_ratio, 1.5f, 100.0f, "%.1f", ImGuiSliderFlags_Logarithmic);
+        else
+            ImGui::TextDisabled("local variance: off");
+        if (ImGui::IsItemHovered())
+            ImGui::SetTooltip("where the kernel's variance and the pixel's 5x5 window's differ by more than this factor,\n"
+                              "the remap takes the window's: a firefly raises the noise only within 2 px of itself");
         bool firefly = s.firefly_ratio > 0;
         if (ImGui::Checkbox("##firefly", &firefly)) s.firefly_ratio = firefly ? 32.0f : 0.0f;
         ImGui::SameLine();
