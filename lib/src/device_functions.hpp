@@ -18,6 +18,7 @@
     X(vkCreateBuffer)                  \
     X(vkDestroyBuffer)                 \
     X(vkGetImageMemoryRequirements)    \
+    X(vkGetImageSubresourceLayout)     \
     X(vkGetBufferMemoryRequirements)   \
     X(vkAllocateMemory)                \
     X(vkFreeMemory)                    \

@@ -1,8 +1,7 @@
 #include "gpu_resources.hpp"
 
 #include <algorithm>
-#include <string>
-
+#include <cstdint>
 #include <string>
 
 #include "bnr/context.hpp"
@@ -35,6 +34,31 @@ void allocate(const Context& ctx, const VkMemoryAllocateInfo& info, VkDeviceMemo
 
 std::string mib(VkDeviceSize bytes) { return std::to_string((bytes + (1u << 20) - 1) >> 20) + " MiB"; }
 
+VkImageCreateInfo image_info(std::uint32_t width, std::uint32_t height, VkFormat format, VkImageTiling tiling,
+                             VkImageUsageFlags usage, VkImageLayout initial) {
+    VkImageCreateInfo ici{VK_STRUCTURE_TYPE_IMAGE_CREATE_INFO};
+    ici.imageType = VK_IMAGE_TYPE_2D;
+    ici.format = format;
+    ici.extent = {width, height, 1};
+    ici.mipLevels = 1;
+    ici.arrayLayers = 1;
+    ici.samples = VK_SAMPLE_COUNT_1_BIT;
+    ici.tiling = tiling;
+    ici.usage = usage;
+    ici.sharingMode = VK_SHARING_MODE_EXCLUSIVE;
+    ici.initialLayout = initial;
+    return ici;
+}
+
+void create_view(const Context& ctx, GpuImage& img) {
+    VkImageViewCreateInfo vci{VK_STRUCTURE_TYPE_IMAGE_VIEW_CREATE_INFO};
+    vci.image = img.image;
+    vci.viewType = VK_IMAGE_VIEW_TYPE_2D;
+    vci.format = img.format;
+    vci.subresourceRange = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 1, 0, 1};
+    check_vk(ctx.functions().vkCreateImageView(ctx.device(), &vci, nullptr, &img.view), "vkCreateImageView");
+}
+
 }  // namespace
 
 void check_fits_device_memory(const Context& ctx, VkDeviceSize bytes, const std::string& what) {
@@ -61,17 +85,10 @@ GpuImage create_storage_image(const Context& ctx, std::uint32_t width, std::uint
     img.format = format;
     img.width = width;
     img.height = height;
-    VkImageCreateInfo ici{VK_STRUCTURE_TYPE_IMAGE_CREATE_INFO};
-    ici.imageType = VK_IMAGE_TYPE_2D;
-    ici.format = format;
-    ici.extent = {width, height, 1};
-    ici.mipLevels = 1;
-    ici.arrayLayers = 1;
-    ici.samples = VK_SAMPLE_COUNT_1_BIT;
-    ici.tiling = VK_IMAGE_TILING_OPTIMAL;
-    ici.usage = VK_IMAGE_USAGE_STORAGE_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT;
-    ici.sharingMode = VK_SHARING_MODE_EXCLUSIVE;
-    ici.initialLayout = VK_IMAGE_LAYOUT_UNDEFINED;
+    const VkImageCreateInfo ici =
+        image_info(width, height, format, VK_IMAGE_TILING_OPTIMAL,
+                   VK_IMAGE_USAGE_STORAGE_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT,
+                   VK_IMAGE_LAYOUT_UNDEFINED);
     check_vk(fn.vkCreateImage(dev, &ici, nullptr, &img.image), "vkCreateImage");
     try {
         VkMemoryRequirements req;
@@ -81,12 +98,63 @@ GpuImage create_storage_image(const Context& ctx, std::uint32_t width, std::uint
         mai.memoryTypeIndex = find_memory_type(ctx, req.memoryTypeBits, VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT);
         allocate(ctx, mai, img.memory, "image");
         check_vk(fn.vkBindImageMemory(dev, img.image, img.memory, 0), "vkBindImageMemory");
-        VkImageViewCreateInfo vci{VK_STRUCTURE_TYPE_IMAGE_VIEW_CREATE_INFO};
-        vci.image = img.image;
-        vci.viewType = VK_IMAGE_VIEW_TYPE_2D;
-        vci.format = format;
-        vci.subresourceRange = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 1, 0, 1};
-        check_vk(fn.vkCreateImageView(dev, &vci, nullptr, &img.view), "vkCreateImageView");
+        create_view(ctx, img);
+    } catch (...) {
+        destroy_image(ctx, img);
+        throw;
+    }
+    return img;
+}
+
+bool has_unified_memory(const Context& ctx) {
+    VkPhysicalDeviceProperties props;
+    ctx.functions().vkGetPhysicalDeviceProperties(ctx.physical_device(), &props);
+    return props.deviceType == VK_PHYSICAL_DEVICE_TYPE_CPU || props.deviceType == VK_PHYSICAL_DEVICE_TYPE_INTEGRATED_GPU;
+}
+
+GpuImage create_mapped_storage_image(const Context& ctx, std::uint32_t width, std::uint32_t height, VkFormat format) {
+    const DeviceFunctions& fn = ctx.functions();
+    VkDevice dev = ctx.device();
+    VkFormatProperties fp;
+    fn.vkGetPhysicalDeviceFormatProperties(ctx.physical_device(), format, &fp);
+    if (!(fp.linearTilingFeatures & VK_FORMAT_FEATURE_STORAGE_IMAGE_BIT)) return GpuImage{};
+
+    GpuImage img;
+    img.format = format;
+    img.width = width;
+    img.height = height;
+    const VkImageCreateInfo ici = image_info(width, height, format, VK_IMAGE_TILING_LINEAR, VK_IMAGE_USAGE_STORAGE_BIT,
+                                             VK_IMAGE_LAYOUT_PREINITIALIZED);
+    // A device may refuse this combination (linear storage images are optional beyond the format
+    // feature): then there is no mapped image, not an error.
+    if (fn.vkCreateImage(dev, &ici, nullptr, &img.image) != VK_SUCCESS) return GpuImage{};
+    try {
+        VkMemoryRequirements req;
+        fn.vkGetImageMemoryRequirements(dev, img.image, &req);
+        VkPhysicalDeviceMemoryProperties props;
+        fn.vkGetPhysicalDeviceMemoryProperties(ctx.physical_device(), &props);
+        const VkMemoryPropertyFlags wanted =
+            VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT | VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | VK_MEMORY_PROPERTY_HOST_COHERENT_BIT;
+        std::uint32_t type = UINT32_MAX;
+        for (std::uint32_t i = 0; i < props.memoryTypeCount && type == UINT32_MAX; ++i)
+            if ((req.memoryTypeBits & (1u << i)) && (props.memoryTypes[i].propertyFlags & wanted) == wanted) type = i;
+        if (type == UINT32_MAX) {
+            destroy_image(ctx, img);
+            return GpuImage{};
+        }
+        VkMemoryAllocateInfo mai{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
+        mai.allocationSize = req.size;
+        mai.memoryTypeIndex = type;
+        allocate(ctx, mai, img.memory, "mapped image");
+        check_vk(fn.vkBindImageMemory(dev, img.image, img.memory, 0), "vkBindImageMemory");
+        const VkImageSubresource sub{VK_IMAGE_ASPECT_COLOR_BIT, 0, 0};
+        VkSubresourceLayout layout;
+        fn.vkGetImageSubresourceLayout(dev, img.image, &sub, &layout);
+        void* base = nullptr;
+        check_vk(fn.vkMapMemory(dev, img.memory, 0, VK_WHOLE_SIZE, 0, &base), "vkMapMemory");
+        img.mapped = static_cast<char*>(base) + layout.offset;
+        img.row_pitch = layout.rowPitch;
+        create_view(ctx, img);
     } catch (...) {
         destroy_image(ctx, img);
         throw;
@@ -96,6 +164,7 @@ GpuImage create_storage_image(const Context& ctx, std::uint32_t width, std::uint
 
 void destroy_image(const Context& ctx, GpuImage& img) {
     const DeviceFunctions& fn = ctx.functions();
+    if (img.mapped) fn.vkUnmapMemory(ctx.device(), img.memory);
     if (img.view) fn.vkDestroyImageView(ctx.device(), img.view, nullptr);
     if (img.image) fn.vkDestroyImage(ctx.device(), img.image, nullptr);
     if (img.memory) fn.vkFreeMemory(ctx.device(), img.memory, nullptr);

@@ -19,6 +19,8 @@ struct GpuImage {
     VkFormat format = VK_FORMAT_UNDEFINED;
     std::uint32_t width = 0;
     std::uint32_t height = 0;
+    void* mapped = nullptr;      // create_mapped_storage_image: the texels, rows `row_pitch` bytes apart
+    VkDeviceSize row_pitch = 0;
 };
 
 struct GpuBuffer {
@@ -36,6 +38,16 @@ void check_fits_device_memory(const Context& ctx, VkDeviceSize bytes, const std:
 // device refuses for lack of memory is Error(OutOfMemory) with the size asked for.
 GpuImage create_storage_image(const Context& ctx, std::uint32_t width, std::uint32_t height, VkFormat format);
 void destroy_image(const Context& ctx, GpuImage& image);
+
+// Whether the device shares its memory with the host (a CPU implementation such as lavapipe, or an
+// integrated GPU): there a copy through a staging buffer only adds a pass over the data.
+bool has_unified_memory(const Context& ctx);
+
+// A 2D storage image in linear tiling, bound to memory that is device-local, host-visible and
+// host-coherent, persistently mapped: the host writes and reads its texels in place. It starts in
+// VK_IMAGE_LAYOUT_PREINITIALIZED (host writes are defined there and in GENERAL). An empty GpuImage
+// (image null) where the device offers no such image for `format`.
+GpuImage create_mapped_storage_image(const Context& ctx, std::uint32_t width, std::uint32_t height, VkFormat format);
 
 // A host-visible, host-coherent buffer, persistently mapped.
 GpuBuffer create_host_buffer(const Context& ctx, VkDeviceSize size, VkBufferUsageFlags usage);

@@ -140,7 +140,11 @@ struct Reconstructor::State {
     struct Convenience {
         GpuImage mean, m2, normal_depth, albedo, position, emission, emission_m2, converged_emission, host_mean, spp, color,
             out_mean, out_variance, out_debug;
-        GpuBuffer upload, readback;
+        GpuBuffer upload, readback;  // the staging path only
+        // The host's pixels go straight into mapped images and the results come straight out of
+        // them (devices with unified memory, has_unified_memory): no staging copies.
+        bool direct = false;
+        HostTransfer transfer = HostTransfer::Automatic;  // what the next prepare_convenience() makes
         VkCommandPool pool = VK_NULL_HANDLE;
         VkCommandBuffer cmd = VK_NULL_HANDLE;
         VkFence fence = VK_NULL_HANDLE;
@@ -156,6 +160,8 @@ struct Reconstructor::State {
     void dispatch_passes(VkCommandBuffer cmd, const DescriptorPair& sets, FramePlan& frame);
     void end_frame(VkCommandBuffer cmd, const Inputs& in, const Outputs& out) const;
     void prepare_convenience();
+    void make_convenience(const Context& c);
+    void destroy_convenience(const Context& c);
 };
 
 // Takes the Context: a Reconstructor's objects left to the Context (Context::release_after) are
@@ -163,14 +169,7 @@ struct Reconstructor::State {
 void Reconstructor::State::destroy(const Context& c) {
     const DeviceFunctions& f = c.functions();
     VkDevice dev = c.device();
-    if (conv.fence) f.vkDestroyFence(dev, conv.fence, nullptr);
-    if (conv.pool) f.vkDestroyCommandPool(dev, conv.pool, nullptr);
-    for (GpuImage* img : {&conv.mean, &conv.m2, &conv.normal_depth, &conv.albedo, &conv.position, &conv.emission,
-                          &conv.emission_m2, &conv.converged_emission, &conv.host_mean, &conv.spp, &conv.color,
-                          &conv.out_mean, &conv.out_variance, &conv.out_debug})
-        destroy_image(c, *img);
-    destroy_buffer(c, conv.upload);
-    destroy_buffer(c, conv.readback);
+    destroy_convenience(c);
     for (VkDescriptorPool p : pools) f.vkDestroyDescriptorPool(dev, p, nullptr);
     pools.clear();
     for (GpuImage* img : {&guide, &aux, &position_guide, &level_a[0], &level_a[1], &level_b[0], &level_b[1], &level_c[0], &level_c[1],
@@ -699,21 +698,67 @@ PassTimings Reconstructor::pass_timings() const {
     return s.timing ? s.timer.read(*s.ctx) : PassTimings{};
 }
 
+// run()'s own objects (none of them may be in use by the device).
+void Reconstructor::State::destroy_convenience(const Context& c) {
+    const DeviceFunctions& f = c.functions();
+    VkDevice dev = c.device();
+    if (conv.fence) f.vkDestroyFence(dev, conv.fence, nullptr);
+    if (conv.pool) f.vkDestroyCommandPool(dev, conv.pool, nullptr);
+    for (GpuImage* img : {&conv.mean, &conv.m2, &conv.normal_depth, &conv.albedo, &conv.position, &conv.emission,
+                          &conv.emission_m2, &conv.converged_emission, &conv.host_mean, &conv.spp, &conv.color,
+                          &conv.out_mean, &conv.out_variance, &conv.out_debug})
+        destroy_image(c, *img);
+    destroy_buffer(c, conv.upload);
+    destroy_buffer(c, conv.readback);
+    const HostTransfer transfer = conv.transfer;
+    conv = Convenience{};
+    conv.transfer = transfer;
+}
+
 void Reconstructor::State::prepare_convenience() {
     if (conv.ready) return;
     if (!ctx->queue())
         throw Error(ErrorCode::InvalidArgument, "Reconstructor::run needs a context with a queue (ExternalDevice::queue)");
     const Context& c = *ctx;
+    try {
+        make_convenience(c);
+    } catch (...) {
+        // Nothing half made stays behind for the next try; but where the first layout transition
+        // did not finish in time, everything is made and the next run() waits for it.
+        if (unfinished)
+            conv.ready = true;
+        else
+            destroy_convenience(c);
+        throw;
+    }
+    conv.ready = true;
+}
+
+void Reconstructor::State::make_convenience(const Context& c) {
     VkDevice dev = c.device();
-    for (GpuImage* img : {&conv.mean, &conv.m2, &conv.normal_depth, &conv.albedo, &conv.position, &conv.emission,
-                          &conv.emission_m2, &conv.converged_emission, &conv.host_mean, &conv.color, &conv.out_mean,
-                          &conv.out_variance, &conv.out_debug})
-        *img = create_storage_image(c, width, height, kRgba32f);
-    conv.spp = create_storage_image(c, width, height, kR32f);
-    const VkDeviceSize plane = static_cast<VkDeviceSize>(width) * height * sizeof(float);
-    // Nine RGBA images, then the R32F sample counts (RGBA offsets stay multiples of 16 bytes).
-    conv.upload = create_host_buffer(c, plane * (9 * 4 + 1), VK_BUFFER_USAGE_TRANSFER_SRC_BIT);
-    conv.readback = create_host_buffer(c, plane * 4 * 4, VK_BUFFER_USAGE_TRANSFER_DST_BIT);
+    GpuImage* const images[] = {&conv.mean,     &conv.m2,       &conv.normal_depth, &conv.albedo,       &conv.position,
+                                &conv.emission, &conv.emission_m2, &conv.converged_emission, &conv.host_mean, &conv.color,
+                                &conv.out_mean, &conv.out_variance, &conv.out_debug,  &conv.spp};
+    auto format_of = [&](const GpuImage* img) { return img == &conv.spp ? kR32f : kRgba32f; };
+    conv.direct = conv.transfer == HostTransfer::Automatic && has_unified_memory(c);
+    if (conv.direct) {
+        for (GpuImage* img : images) {
+            *img = create_mapped_storage_image(c, width, height, format_of(img));
+            if (!img->image) {
+                conv.direct = false;
+                break;
+            }
+        }
+        if (!conv.direct)
+            for (GpuImage* img : images) destroy_image(c, *img);
+    }
+    if (!conv.direct) {
+        for (GpuImage* img : images) *img = create_storage_image(c, width, height, format_of(img));
+        const VkDeviceSize plane = static_cast<VkDeviceSize>(width) * height * sizeof(float);
+        // Nine RGBA images, then the R32F sample counts (RGBA offsets stay multiples of 16 bytes).
+        conv.upload = create_host_buffer(c, plane * (9 * 4 + 1), VK_BUFFER_USAGE_TRANSFER_SRC_BIT);
+        conv.readback = create_host_buffer(c, plane * 4 * 4, VK_BUFFER_USAGE_TRANSFER_DST_BIT);
+    }
     VkCommandPoolCreateInfo cpci{VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO};
     cpci.flags = VK_COMMAND_POOL_CREATE_RESET_COMMAND_BUFFER_BIT;
     cpci.queueFamilyIndex = c.queue_family();
@@ -726,7 +771,27 @@ void Reconstructor::State::prepare_convenience() {
     VkFenceCreateInfo fci{VK_STRUCTURE_TYPE_FENCE_CREATE_INFO};
     fci.flags = VK_FENCE_CREATE_SIGNALED_BIT;
     check_vk(fn().vkCreateFence(dev, &fci, nullptr, &conv.fence), "vkCreateFence");
-    conv.ready = true;
+    if (conv.direct) {
+        // The mapped images go to GENERAL once, where every run() then writes and reads them.
+        check_vk(fn().vkResetFences(dev, 1, &conv.fence), "vkResetFences");
+        VkCommandBufferBeginInfo begin{VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO};
+        begin.flags = VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT;
+        check_vk(fn().vkBeginCommandBuffer(conv.cmd, &begin), "vkBeginCommandBuffer");
+        std::vector<VkImageMemoryBarrier> barriers;
+        for (const GpuImage* img : images)
+            barriers.push_back(layout_barrier(img->image, VK_IMAGE_LAYOUT_PREINITIALIZED, VK_IMAGE_LAYOUT_GENERAL, 0,
+                                              VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT));
+        fn().vkCmdPipelineBarrier(conv.cmd, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, 0, 0, nullptr,
+                                  0, nullptr, static_cast<std::uint32_t>(barriers.size()), barriers.data());
+        check_vk(fn().vkEndCommandBuffer(conv.cmd), "vkEndCommandBuffer");
+        VkSubmitInfo si{VK_STRUCTURE_TYPE_SUBMIT_INFO};
+        si.commandBufferCount = 1;
+        si.pCommandBuffers = &conv.cmd;
+        check_vk(ctx->submit(si, conv.fence), "vkQueueSubmit");
+        unfinished = true;  // until the wait succeeds
+        wait_for_device(fn(), dev, conv.fence, wait_timeout, "the run() images' first layout transition");
+        unfinished = false;
+    }
 }
 
 namespace {
@@ -753,12 +818,19 @@ void check_host_image(const ImageView& img, const char* role, std::uint32_t w, s
                                                  " floats is less than width x channels");
 }
 
+// Where run() writes one input: its mapped image (State::Convenience::direct) or its part of the
+// staging buffer, rows `row_floats` floats apart.
+struct HostTarget {
+    float* data;
+    std::size_t row_floats;
+};
+
 // Writes `img` as RGBA32F into `dst` (alpha 1 when the image has 3 channels), row by row.
-void pack_rgba(const ImageView& img, float* dst) {
+void pack_rgba(const ImageView& img, HostTarget dst) {
     const std::size_t w = static_cast<std::size_t>(img.width);
     for (int y = 0; y < img.height; ++y) {
         const float* src = img.row(y);
-        float* out = dst + static_cast<std::size_t>(y) * w * 4;
+        float* out = dst.data + static_cast<std::size_t>(y) * dst.row_floats;
         if (img.channels == 4) {
             std::memcpy(out, src, w * 4 * sizeof(float));
             continue;
@@ -773,12 +845,12 @@ void pack_rgba(const ImageView& img, float* dst) {
 }
 
 // Normal XYZ and depth from two images into RGBA32F.
-void pack_normal_depth(const ImageView& normal, const ImageView& depth, float* dst) {
+void pack_normal_depth(const ImageView& normal, const ImageView& depth, HostTarget dst) {
     const std::size_t w = static_cast<std::size_t>(normal.width), nc = static_cast<std::size_t>(normal.channels);
     for (int y = 0; y < normal.height; ++y) {
         const float* n = normal.row(y);
         const float* d = depth.row(y);
-        float* out = dst + static_cast<std::size_t>(y) * w * 4;
+        float* out = dst.data + static_cast<std::size_t>(y) * dst.row_floats;
         for (std::size_t x = 0; x < w; ++x) {
             out[x * 4 + 0] = n[x * nc + 0];
             out[x * 4 + 1] = n[x * nc + 1];
@@ -791,6 +863,22 @@ void pack_normal_depth(const ImageView& normal, const ImageView& depth, float* d
 }  // namespace
 
 HostResult Reconstructor::run(const HostFrame& frame, const Settings& settings, const HostOutputs& wanted) {
+    HostResult result;
+    run(frame, settings, wanted, result);
+    return result;
+}
+
+void Reconstructor::set_host_transfer(HostTransfer transfer) {
+    State& s = *state_;
+    const ExclusiveUse exclusive(s.user);
+    s.conv.transfer = transfer;
+}
+
+HostTransfer Reconstructor::host_transfer() const { return state_->conv.transfer; }
+
+bool Reconstructor::run_used_mapped_images() const { return state_->conv.ready && state_->conv.direct; }
+
+void Reconstructor::run(const HostFrame& frame, const Settings& settings, const HostOutputs& wanted, HostResult& result) {
     State& s = *state_;
     const ExclusiveUse exclusive(s.user);
     settings.validate();
@@ -835,31 +923,49 @@ HostResult Reconstructor::run(const HostFrame& frame, const Settings& settings, 
         throw Error(ErrorCode::InvalidArgument, "HostFrame::spp: the sample count N must be finite and >= 1, got " +
                                                     std::to_string(frame.spp));
     }
-    s.prepare_convenience();
     const DeviceFunctions& fn = s.fn();
     VkDevice dev = s.ctx->device();
-    // A run() that timed out may still be reading the staging buffer: wait for it before writing.
-    s.unfinished = true;  // until a wait succeeds
-    wait_for_device(fn, dev, s.conv.fence, s.wait_timeout, "the previous run()");
-    s.unfinished = false;
+    if (s.conv.ready) {
+        // A run() that timed out may still be reading the staging buffer: wait for it before writing.
+        s.unfinished = true;  // until a wait succeeds
+        wait_for_device(fn, dev, s.conv.fence, s.wait_timeout, "the previous run()");
+        s.unfinished = false;
+        const bool direct_wanted = s.conv.transfer == HostTransfer::Automatic && has_unified_memory(*s.ctx);
+        if (s.conv.direct != direct_wanted) {  // set_host_transfer changed the way: new images
+            // Descriptor sets written for run()'s images (each names its colour output) go with
+            // them; they stay allocated in their pool until the pools go.
+            for (auto it = s.descriptors.begin(); it != s.descriptors.end();)
+                it = std::find(it->first.begin(), it->first.end(), s.conv.color.view) != it->first.end() ? s.descriptors.erase(it)
+                                                                                                          : std::next(it);
+            s.destroy_convenience(*s.ctx);
+        }
+    }
+    s.prepare_convenience();
 
     const std::size_t plane = s.pixels();
-    float* up = static_cast<float*>(s.conv.upload.mapped);
-    pack_rgba(frame.mean, up);
-    pack_rgba(frame.second_moment, up + plane * 4);
+    const bool direct = s.conv.direct;
+    // Input `img`, at `slot` planes into the staging buffer (4 per RGBA image) where not direct.
+    auto target = [&](GpuImage& img, std::size_t slot, std::size_t channels) {
+        if (direct) return HostTarget{static_cast<float*>(img.mapped), static_cast<std::size_t>(img.row_pitch / sizeof(float))};
+        return HostTarget{static_cast<float*>(s.conv.upload.mapped) + plane * slot, s.width * channels};
+    };
+    pack_rgba(frame.mean, target(s.conv.mean, 0, 4));
+    pack_rgba(frame.second_moment, target(s.conv.m2, 4, 4));
     if (frame.normal_depth)
-        pack_rgba(frame.normal_depth, up + plane * 8);
+        pack_rgba(frame.normal_depth, target(s.conv.normal_depth, 8, 4));
     else
-        pack_normal_depth(frame.normal, frame.depth, up + plane * 8);
-    if (frame.albedo) pack_rgba(frame.albedo, up + plane * 12);
-    if (frame.position) pack_rgba(frame.position, up + plane * 16);
-    if (frame.emission) pack_rgba(frame.emission, up + plane * 20);
-    if (frame.emission_second_moment) pack_rgba(frame.emission_second_moment, up + plane * 24);
-    if (frame.converged_emission) pack_rgba(frame.converged_emission, up + plane * 28);
-    if (frame.host_mean) pack_rgba(frame.host_mean, up + plane * 32);
-    if (frame.spp_image)
+        pack_normal_depth(frame.normal, frame.depth, target(s.conv.normal_depth, 8, 4));
+    if (frame.albedo) pack_rgba(frame.albedo, target(s.conv.albedo, 12, 4));
+    if (frame.position) pack_rgba(frame.position, target(s.conv.position, 16, 4));
+    if (frame.emission) pack_rgba(frame.emission, target(s.conv.emission, 20, 4));
+    if (frame.emission_second_moment) pack_rgba(frame.emission_second_moment, target(s.conv.emission_m2, 24, 4));
+    if (frame.converged_emission) pack_rgba(frame.converged_emission, target(s.conv.converged_emission, 28, 4));
+    if (frame.host_mean) pack_rgba(frame.host_mean, target(s.conv.host_mean, 32, 4));
+    if (frame.spp_image) {
+        const HostTarget spp = target(s.conv.spp, 36, 1);
         for (int y = 0; y < frame.spp_image.height; ++y)
-            std::memcpy(up + plane * 36 + static_cast<std::size_t>(y) * s.width, frame.spp_image.row(y), s.width * sizeof(float));
+            std::memcpy(spp.data + static_cast<std::size_t>(y) * spp.row_floats, frame.spp_image.row(y), s.width * sizeof(float));
+    }
 
     check_vk(fn.vkResetFences(dev, 1, &s.conv.fence), "vkResetFences");
     check_vk(fn.vkResetCommandBuffer(s.conv.cmd, 0), "vkResetCommandBuffer");
@@ -887,7 +993,7 @@ HostResult Reconstructor::run(const HostFrame& frame, const Settings& settings, 
                         {&s.conv.spp, pb * 36, frame.spp_image != nullptr}};
     std::vector<VkImageMemoryBarrier> to_dst;
     for (const Upload& u : uploads) {
-        if (!u.used) continue;
+        if (!u.used || direct) continue;
         VkImageMemoryBarrier b{VK_STRUCTURE_TYPE_IMAGE_MEMORY_BARRIER};
         b.srcAccessMask = 0;
         b.dstAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT;
@@ -899,10 +1005,11 @@ HostResult Reconstructor::run(const HostFrame& frame, const Settings& settings, 
         to_dst.push_back(b);
     }
     // ALL_COMMANDS as the source: the previous run() read these images (WAR across submissions).
-    fn.vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_ALL_COMMANDS_BIT, VK_PIPELINE_STAGE_TRANSFER_BIT, 0, 0, nullptr, 0, nullptr,
-                            static_cast<std::uint32_t>(to_dst.size()), to_dst.data());
+    if (!to_dst.empty())
+        fn.vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_ALL_COMMANDS_BIT, VK_PIPELINE_STAGE_TRANSFER_BIT, 0, 0, nullptr, 0,
+                                nullptr, static_cast<std::uint32_t>(to_dst.size()), to_dst.data());
     for (const Upload& u : uploads) {
-        if (!u.used) continue;
+        if (!u.used || direct) continue;
         VkBufferImageCopy region{};
         region.bufferOffset = u.offset;
         region.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
@@ -912,20 +1019,20 @@ HostResult Reconstructor::run(const HostFrame& frame, const Settings& settings, 
     if (s.timing) s.timer.mark(*s.ctx, cmd, "upload");
 
     auto ref = [](const GpuImage& img, VkImageLayout layout) { return ImageRef{img.image, img.view, img.format, layout}; };
+    // Direct: the images stay in GENERAL, where the host wrote them.
+    const VkImageLayout in_layout = direct ? VK_IMAGE_LAYOUT_GENERAL : VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL;
     Inputs in;
-    in.mean = ref(s.conv.mean, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL);
-    in.second_moment = ref(s.conv.m2, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL);
-    in.normal_depth = ref(s.conv.normal_depth, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL);
-    if (frame.albedo) in.albedo = ref(s.conv.albedo, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL);
-    if (frame.position) in.position = ref(s.conv.position, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL);
-    if (frame.emission) in.emission = ref(s.conv.emission, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL);
-    if (frame.emission_second_moment)
-        in.emission_second_moment = ref(s.conv.emission_m2, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL);
-    if (frame.converged_emission)
-        in.converged_emission = ref(s.conv.converged_emission, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL);
-    if (frame.host_mean) in.host_mean = ref(s.conv.host_mean, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL);
+    in.mean = ref(s.conv.mean, in_layout);
+    in.second_moment = ref(s.conv.m2, in_layout);
+    in.normal_depth = ref(s.conv.normal_depth, in_layout);
+    if (frame.albedo) in.albedo = ref(s.conv.albedo, in_layout);
+    if (frame.position) in.position = ref(s.conv.position, in_layout);
+    if (frame.emission) in.emission = ref(s.conv.emission, in_layout);
+    if (frame.emission_second_moment) in.emission_second_moment = ref(s.conv.emission_m2, in_layout);
+    if (frame.converged_emission) in.converged_emission = ref(s.conv.converged_emission, in_layout);
+    if (frame.host_mean) in.host_mean = ref(s.conv.host_mean, in_layout);
     if (frame.spp_image) {
-        in.spp_image = ref(s.conv.spp, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL);
+        in.spp_image = ref(s.conv.spp, in_layout);
         in.spp_lower_bound = spp_bound;
     } else {
         in.spp = frame.spp;
@@ -935,7 +1042,7 @@ HostResult Reconstructor::run(const HostFrame& frame, const Settings& settings, 
     if (wanted.mean) out.mean = ref(s.conv.out_mean, VK_IMAGE_LAYOUT_UNDEFINED);
     if (wanted.variance) out.variance = ref(s.conv.out_variance, VK_IMAGE_LAYOUT_UNDEFINED);
     if (wanted.debug) out.debug = ref(s.conv.out_debug, VK_IMAGE_LAYOUT_UNDEFINED);
-    out.final_layout = VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL;
+    out.final_layout = direct ? VK_IMAGE_LAYOUT_GENERAL : VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL;
     struct RunRecording {  // record() times its passes into the frame run() began
         State& s;
         explicit RunRecording(State& st) : s(st) { s.run_is_recording = true; }
@@ -949,7 +1056,7 @@ HostResult Reconstructor::run(const HostFrame& frame, const Settings& settings, 
     const GpuImage* results[4] = {&s.conv.color, &s.conv.out_mean, &s.conv.out_variance, &s.conv.out_debug};
     const bool download[4] = {true, wanted.mean, wanted.variance, wanted.debug};
     for (int i = 0; i < 4; ++i) {
-        if (!download[i]) continue;
+        if (!download[i] || direct) continue;
         VkBufferImageCopy region{};
         region.bufferOffset = pb * 4 * static_cast<VkDeviceSize>(i);
         region.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
@@ -957,9 +1064,10 @@ HostResult Reconstructor::run(const HostFrame& frame, const Settings& settings, 
         fn.vkCmdCopyImageToBuffer(cmd, results[i]->image, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, s.conv.readback.buffer, 1, &region);
     }
     VkMemoryBarrier to_host{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
-    to_host.srcAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT;
+    to_host.srcAccessMask = direct ? VK_ACCESS_SHADER_WRITE_BIT : VK_ACCESS_TRANSFER_WRITE_BIT;
     to_host.dstAccessMask = VK_ACCESS_HOST_READ_BIT;
-    fn.vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_HOST_BIT, 0, 1, &to_host, 0, nullptr, 0, nullptr);
+    fn.vkCmdPipelineBarrier(cmd, direct ? VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT : VK_PIPELINE_STAGE_TRANSFER_BIT,
+                            VK_PIPELINE_STAGE_HOST_BIT, 0, 1, &to_host, 0, nullptr, 0, nullptr);
     if (s.timing) {
         s.timer.mark(*s.ctx, cmd, "download");
         s.timer.close();
@@ -974,15 +1082,26 @@ HostResult Reconstructor::run(const HostFrame& frame, const Settings& settings, 
     wait_for_device(fn, dev, s.conv.fence, s.wait_timeout, "the reconstruction");
     s.unfinished = false;
 
-    HostResult result;
     const float* down = static_cast<const float*>(s.conv.readback.mapped);
     ImageF* dst[4] = {&result.color, &result.mean, &result.variance, &result.debug};
     for (int i = 0; i < 4; ++i) {
-        if (!download[i]) continue;
-        *dst[i] = ImageF(static_cast<int>(s.width), static_cast<int>(s.height), 4);
-        std::memcpy(dst[i]->data.data(), down + plane * 4 * static_cast<std::size_t>(i), pb * 4);
+        if (!download[i]) {
+            *dst[i] = ImageF();
+            continue;
+        }
+        // Every pixel is overwritten below: an image of the right shape is reused as it is.
+        if (dst[i]->width != static_cast<int>(s.width) || dst[i]->height != static_cast<int>(s.height) || dst[i]->channels != 4 ||
+            dst[i]->data.size() != plane * 4)
+            *dst[i] = ImageF(static_cast<int>(s.width), static_cast<int>(s.height), 4);
+        if (!direct) {
+            std::memcpy(dst[i]->data.data(), down + plane * 4 * static_cast<std::size_t>(i), pb * 4);
+            continue;
+        }
+        const char* rows = static_cast<const char*>(results[i]->mapped);
+        for (std::uint32_t y = 0; y < s.height; ++y)
+            std::memcpy(dst[i]->data.data() + static_cast<std::size_t>(y) * s.width * 4, rows + y * results[i]->row_pitch,
+                        s.width * 4 * sizeof(float));
     }
-    return result;
 }
 
 }  // namespace bnr

@@ -104,6 +104,14 @@ struct HostOutputs {
     static HostOutputs color_only() { return {false, false, false}; }
 };
 
+// How run() moves the host's pixels to the device and the results back.
+enum class HostTransfer {
+    // Straight into and out of mapped images where the device shares its memory with the host (a
+    // CPU device such as lavapipe, an integrated GPU), else through staging buffers and copies.
+    Automatic,
+    Staging,  // always through staging buffers and copies on the queue
+};
+
 // Images not asked for (HostOutputs) are empty (width 0).
 struct HostResult {
     ImageF color;     // 4 channels
@@ -147,6 +155,18 @@ public:
     // waits for it first, under the same timeout); a lost device is Error(VulkanError) naming
     // VK_ERROR_DEVICE_LOST. run() never waits forever.
     HostResult run(const HostFrame& frame, const Settings& settings, const HostOutputs& outputs = {});
+    // The same into `result`, whose images are reused where they already have the size and the
+    // channels (a host that calls run() every frame then allocates nothing: a fresh image of
+    // tens of MB costs its page faults, about 100 ms at 2560 x 1440 on a virtual machine). Images
+    // not asked for are left empty, as above. On an error `result` may hold partial contents.
+    void run(const HostFrame& frame, const Settings& settings, const HostOutputs& outputs, HostResult& result);
+
+    // How run() moves the data (HostTransfer::Automatic by default). A change takes effect at the
+    // next run(), which then makes its images anew.
+    void set_host_transfer(HostTransfer transfer);
+    HostTransfer host_transfer() const;
+    // Whether the last run() wrote and read mapped images directly (false before the first run()).
+    bool run_used_mapped_images() const;
 
     // How long run() waits for the device (default 10 minutes: a 4K frame on a slow CPU device
     // takes well under one). At least 1 microsecond.
