@@ -1,7 +1,7 @@
 // Benchmark (not a test): the GPU time of every pass of a reconstruction, its wall time, and two
 // yardsticks measured in the same run (docs/benchmarks.md).
 //   bnr_bench_reconstruct [--sizes 256x256,1920x1080,2560x1440] [--spp 1,4,16,64] [--runs 10]
-//                         [--inputs plain,full] [--variants] [--json FILE]
+//                         [--inputs plain,full] [--variants] [--staging] [--json FILE]
 //   bnr_bench_reconstruct --write-frame DIR [--sizes WxH] [--spp N]   the "full" frame as EXR files
 //   bnr_bench_reconstruct --floor-only [--sizes WxH,...]             the floor alone, in ms
 // For each size, N and input set (plain: M1, M2, normal+depth; full: also world positions and the
@@ -14,7 +14,8 @@
 //   trivial pass one compute pass on the same device that reads M1, M2 and normal+depth once and
 //                writes one image (trivial_pass.comp), GPU time.
 // --variants adds, per configuration, the passes with scale selection Fixed, without the noise
-// balance and without the perceptual fallback. Everything is printed as a markdown table; --json writes all medians.
+// balance and without the perceptual fallback; --staging the run's overhead with
+// HostTransfer::Staging too (where the default writes mapped images directly). Everything is printed as a markdown table; --json writes all medians.
 // --write-frame writes the first size's and N's "full" frame in the CLI's generic layout
 // (DIR/frame.exr, DIR/gbuffer.exr) for timing `bnr reconstruct` (tests/bench/cli_bench.sh), and
 // --floor-only prints the floor of each size (one line "floor WxH: X ms").
@@ -44,6 +45,7 @@ struct Options {
     std::vector<std::string> inputs{"plain", "full"};
     int runs = 10;
     bool variants = false;
+    bool staging = false;  // also time run() with HostTransfer::Staging
     std::string json;
     std::string write_frame;  // a folder: write the frame, do not benchmark
     bool floor_only = false;
@@ -60,7 +62,7 @@ std::vector<std::string> split(const std::string& s) {
 [[noreturn]] void usage(const std::string& problem) {
     std::fprintf(stderr,
                  "bnr_bench_reconstruct: %s\nusage: bnr_bench_reconstruct [--sizes WxH,...] [--spp N,...] [--runs R >= 1] "
-                 "[--inputs plain,full] [--variants] [--json FILE] | --write-frame DIR | --floor-only\n",
+                 "[--inputs plain,full] [--variants] [--staging] [--json FILE] | --write-frame DIR | --floor-only\n",
                  problem.c_str());
     std::exit(2);
 }
@@ -97,6 +99,8 @@ Options parse(int argc, char** argv) {
                 if (s != "plain" && s != "full") usage("bad input set '" + s + "' (plain or full)");
         } else if (a == "--variants") {
             o.variants = true;
+        } else if (a == "--staging") {
+            o.staging = true;
         } else if (a == "--json") {
             o.json = value();
         } else if (a == "--write-frame") {
@@ -196,24 +200,28 @@ struct Measured {
     double wall_ms = 0.0;       // Reconstructor::run, host wall time
     double gpu_total_ms = 0.0;  // every timed pass, upload and download included
     double passes_ms = 0.0;     // every pass but upload and download: what record() records
+    double overhead_ms = 0.0;   // run() around its passes: the median over runs of wall - passes (each from one run)
     std::vector<std::string> order;
     std::map<std::string, double> per_pass;  // medians
 };
 
 Measured measure(bnr::Reconstructor& rec, const bnr::HostFrame& f, const bnr::Settings& s, int runs) {
     const bnr::HostOutputs color = bnr::HostOutputs::color_only();  // what a host needs back
-    rec.run(f, s, color);  // warm-up: pipelines and descriptor sets are made at the first use
-    std::vector<double> wall, total, passes;
+    // As a host that runs every frame: the same HostResult each time (no allocation per run).
+    bnr::HostResult result;
+    rec.run(f, s, color, result);  // warm-up: pipelines and descriptor sets are made at the first use
+    std::vector<double> wall, total, passes, overhead;
     std::map<std::string, std::vector<double>> per;
     Measured m;
     for (int i = 0; i < runs; ++i) {
         const auto t0 = std::chrono::steady_clock::now();
-        rec.run(f, s, color);
+        rec.run(f, s, color, result);
         wall.push_back(ms_since(t0));
         const bnr::PassTimings t = rec.pass_timings();
         if (!t.available) throw std::runtime_error("pass timings not available after run()");
         total.push_back(t.total_ms);
         passes.push_back(t.total_ms - t.sum("upload") - t.sum("download"));
+        overhead.push_back(wall.back() - passes.back());
         for (const bnr::PassTime& p : t.passes) {
             if (i == 0) m.order.push_back(p.name);
             per[p.name].push_back(p.ms);
@@ -222,6 +230,7 @@ Measured measure(bnr::Reconstructor& rec, const bnr::HostFrame& f, const bnr::Se
     m.wall_ms = median(wall);
     m.gpu_total_ms = median(total);
     m.passes_ms = median(passes);
+    m.overhead_ms = median(overhead);
     for (auto& [name, v] : per) m.per_pass[name] = median(v);
     return m;
 }
@@ -271,9 +280,11 @@ int main(int argc, char** argv) {
         std::strftime(date, sizeof date, "%Y-%m-%d", std::gmtime(&now));
         std::printf("device: %s; medians of %d runs after a warm-up; %s\n\n", ctx->device_name().c_str(), o.runs, date);
         std::printf("| size | N | inputs | sigma (px) | levels | floor (ms) | trivial pass (ms) | passes (ms) | passes / floor | "
-                    "levels (ms) | remap (ms) | upload + download (ms) | run, wall (ms) | (run - passes) / floor |%s\n",
-                    o.variants ? " passes, fixed scale (ms) | passes, no noise balance (ms) | passes, no fallback (ms) |" : "");
-        std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|%s\n", o.variants ? "---|---|---|" : "");
+                    "levels (ms) | remap (ms) | upload + download (ms) | run, wall (ms) | (run - passes) / floor, median of runs |%s%s\n",
+                    o.variants ? " passes, fixed scale (ms) | passes, no noise balance (ms) | passes, no fallback (ms) |" : "",
+                    o.staging ? " (run - passes) / floor, staging |" : "");
+        std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|%s%s\n", o.variants ? "---|---|---|" : "",
+                    o.staging ? "---|" : "");
         std::ostringstream js;
         js << "{\n  \"device\": \"" << json_escape(ctx->device_name()) << "\",\n  \"date\": \"" << date
            << "\",\n  \"runs\": " << o.runs << ",\n  \"configs\": [";
@@ -294,6 +305,13 @@ int main(int argc, char** argv) {
                     const bnr::Settings s;
                     const bnr::PassPlan plan = bnr::plan_passes(s, static_cast<float>(spp));
                     const Measured m = measure(rec, f.host, s, o.runs);
+                    const bool mapped = rec.run_used_mapped_images();
+                    Measured staged;
+                    if (o.staging) {
+                        rec.set_host_transfer(bnr::HostTransfer::Staging);
+                        staged = measure(rec, f.host, s, o.runs);
+                        rec.set_host_transfer(bnr::HostTransfer::Automatic);
+                    }
                     double levels = 0.0;
                     for (auto& [name, ms] : m.per_pass)
                         if (name.rfind("level", 0) == 0) levels += ms;
@@ -314,20 +332,23 @@ int main(int argc, char** argv) {
                     std::printf("| %dx%d | %d | %s | %.2f | %d | %.1f | %.1f | %.1f | %.0f | %.1f | %.1f | %.1f | %.1f | %.1f |", w, h,
                                 spp, inputs.c_str(), std::sqrt(plan.max_kernel_variance), plan.levels, floor, trivial_ms,
                                 m.passes_ms, m.passes_ms / floor, levels, remap, transfer, m.wall_ms,
-                                (m.wall_ms - m.passes_ms) / floor);
+                                m.overhead_ms / floor);
                     if (o.variants) std::printf(" %.1f | %.1f | %.1f |", fixed.passes_ms, no_noise.passes_ms, no_fallback.passes_ms);
+                    if (o.staging) std::printf(" %.1f |", staged.overhead_ms / floor);
                     std::printf("\n");
                     std::fflush(stdout);
                     js << (first_config ? "\n" : ",\n") << "    {\"width\": " << w << ", \"height\": " << h << ", \"spp\": " << spp
                        << ", \"inputs\": \"" << inputs << "\", \"sigma_px\": " << std::sqrt(plan.max_kernel_variance)
                        << ", \"levels\": " << plan.levels << ", \"floor_ms\": " << floor << ", \"trivial_pass_ms\": " << trivial_ms
                        << ", \"passes_ms\": " << m.passes_ms << ", \"gpu_total_ms\": " << m.gpu_total_ms
-                       << ", \"run_wall_ms\": " << m.wall_ms << ", \"levels_ms\": " << levels << ", \"remap_ms\": " << remap
+                       << ", \"run_wall_ms\": " << m.wall_ms << ", \"run_overhead_ms\": " << m.overhead_ms
+                       << ", \"host_transfer\": \"" << (mapped ? "mapped" : "staging") << "\"" << ", \"levels_ms\": " << levels << ", \"remap_ms\": " << remap
                        << ", \"transfer_ms\": " << transfer;
                     if (o.variants)
                         js << ", \"passes_fixed_scale_ms\": " << fixed.passes_ms
                            << ", \"passes_no_noise_balance_ms\": " << no_noise.passes_ms
                            << ", \"passes_no_fallback_ms\": " << no_fallback.passes_ms;
+                    if (o.staging) js << ", \"run_overhead_staging_ms\": " << staged.overhead_ms;
                     js << ",\n     \"per_pass_ms\": {";
                     for (std::size_t i = 0; i < m.order.size(); ++i)
                         js << (i ? ", " : "") << "\"" << json_escape(m.order[i]) << "\": " << m.per_pass.at(m.order[i]);
