@@ -60,6 +60,15 @@ const int FLAG_FALLBACK = 2048;          // prepare and remap write the fallback
 // multiplications, not a pow. Any other power is -1 here and read from params.normal_power.
 layout(constant_id = 0) const int SPEC_FLAGS = 0;
 layout(constant_id = 1) const float SPEC_NORMAL_POWER = -1.0;
+// The stage of a pass with several (fallback.comp, emission_balance.comp), -1: read from the push
+// constants. One pipeline per stage: llvmpipe runs a stage's code under an empty mask rather than
+// jumping past it, so a cheap stage of a large shader paid for the others (the energy limit's
+// scale took 138 ms at 1080p in the fallback shader, a pass of its kind 12 ms on its own).
+layout(constant_id = 2) const int SPEC_STAGE = -1;
+
+int stage_or(int runtime_stage) {
+    return SPEC_STAGE >= 0 ? SPEC_STAGE : runtime_stage;
+}
 
 float normal_power() {
     return SPEC_NORMAL_POWER >= 0.0 ? SPEC_NORMAL_POWER : params.normal_power;

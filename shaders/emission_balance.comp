@@ -56,7 +56,8 @@ void block_sums(ivec2 b, out vec3 converged_sum, out vec3 d_sum) {
 }
 
 void main() {
-    if (params.balance_stage == BNR_BALANCE_APPLY_NOISE) {
+    int stage = stage_or(params.balance_stage);
+    if (stage == BNR_BALANCE_APPLY_NOISE) {
         ivec2 q = ivec2(gl_GlobalInvocationID.xy);
         if (!inside(q)) return;
         vec4 gain = imageLoad(balance_in, q / BNR_BALANCE_BLOCK);
@@ -72,13 +73,13 @@ void main() {
     ivec2 b = ivec2(gl_GlobalInvocationID.xy);
     if (!inside_grid(b)) return;
 
-    if (params.balance_stage == BNR_BALANCE_DOWNSAMPLE) {
+    if (stage == BNR_BALANCE_DOWNSAMPLE) {
         vec3 converged_sum, d_sum;
         block_sums(b, converged_sum, d_sum);
         imageStore(balance_out, b, vec4(converged_sum, 0.0));
         return;
     }
-    if (params.balance_stage == BNR_BALANCE_RATIO) {
+    if (stage == BNR_BALANCE_RATIO) {
         vec3 converged_sum, d_sum;
         block_sums(b, converged_sum, d_sum);
         vec3 spread = imageLoad(balance_in, b).rgb;

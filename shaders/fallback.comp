@@ -79,7 +79,7 @@ void window_sums(bool rows) {
 
 void main() {
     ivec2 q = ivec2(gl_GlobalInvocationID.xy);
-    int stage = params.fallback_stage;
+    int stage = stage_or(params.fallback_stage);
     if (stage == BNR_FALLBACK_SUM_BLOCKS || stage == BNR_FALLBACK_SUM) {
         // q is a texel of the sums' grid; the source is the image (SUM_BLOCKS) or the previous
         // stage's grid of params.step_px x params.level texels (SUM).

@@ -99,23 +99,26 @@ void destroy_pipelines(const Context& ctx, Pipelines& p) {
     p = Pipelines{};
 }
 
-VkPipeline pipeline_for(const Context& ctx, Pipelines& p, Pass pass, std::int32_t flags, float normal_power) {
+VkPipeline pipeline_for(const Context& ctx, Pipelines& p, Pass pass, std::int32_t flags, float normal_power, std::int32_t stage) {
     // Only the levels read the power, and only a power of two folds into squarings: any other value
     // (-1) is read from the push constants, so that a slider dragged through the values does not
     // build a pipeline for each.
     const bool folds = normal_power >= 1.0f && normal_power <= 4096.0f && std::floor(normal_power) == normal_power &&
                        (static_cast<int>(normal_power) & (static_cast<int>(normal_power) - 1)) == 0;
     normal_power = pass != Pass::Atrous ? 0.0f : folds ? normal_power : -1.0f;
-    const auto key = std::make_tuple(static_cast<int>(pass), flags, normal_power);
+    if (pass != Pass::Fallback && pass != Pass::EmissionBalance) stage = -1;
+    const auto key = std::make_tuple(static_cast<int>(pass), flags, normal_power, stage);
     auto it = p.specialized.find(key);
     if (it != p.specialized.end()) return it->second;
     struct Constants {
         std::int32_t flags;
         float normal_power;
-    } constants{flags, normal_power};
-    const VkSpecializationMapEntry entries[2] = {{0, offsetof(Constants, flags), sizeof(std::int32_t)},
-                                                 {1, offsetof(Constants, normal_power), sizeof(float)}};
-    VkSpecializationInfo spec{2, entries, sizeof(Constants), &constants};
+        std::int32_t stage;
+    } constants{flags, normal_power, stage};
+    const VkSpecializationMapEntry entries[3] = {{0, offsetof(Constants, flags), sizeof(std::int32_t)},
+                                                 {1, offsetof(Constants, normal_power), sizeof(float)},
+                                                 {2, offsetof(Constants, stage), sizeof(std::int32_t)}};
+    VkSpecializationInfo spec{3, entries, sizeof(Constants), &constants};
     VkComputePipelineCreateInfo cpci{VK_STRUCTURE_TYPE_COMPUTE_PIPELINE_CREATE_INFO};
     cpci.stage.sType = VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO;
     cpci.stage.stage = VK_SHADER_STAGE_COMPUTE_BIT;

@@ -98,15 +98,17 @@ struct Pipelines {
     VkDescriptorSetLayout set_layout = VK_NULL_HANDLE;
     VkPipelineLayout layout = VK_NULL_HANDLE;
     VkShaderModule modules[kPassKinds] = {};
-    // Built at first use, one per pass and specialization (flags, normal power).
-    std::map<std::tuple<int, std::int32_t, float>, VkPipeline> specialized;
+    // Built at first use, one per pass and specialization (flags, normal power, stage).
+    std::map<std::tuple<int, std::int32_t, float, std::int32_t>, VkPipeline> specialized;
 };
 
 // The layouts and shader modules; pipelines are made by pipeline_for.
 Pipelines create_pipelines(const Context& ctx);
 void destroy_pipelines(const Context& ctx, Pipelines& p);
-// The pipeline of `pass` specialized for these flags (PushParams::flags) and normal power (only the
-// a-trous pass reads it), built the first time it is asked for (throws bnr::Error if that fails).
-VkPipeline pipeline_for(const Context& ctx, Pipelines& p, Pass pass, std::int32_t flags, float normal_power);
+// The pipeline of `pass` specialized for these flags (PushParams::flags), normal power (only the
+// a-trous pass reads it) and stage (PushParams::fallback_stage or balance_stage, for the passes of
+// several stages; -1 for the others), built the first time it is asked for (throws bnr::Error if
+// that fails).
+VkPipeline pipeline_for(const Context& ctx, Pipelines& p, Pass pass, std::int32_t flags, float normal_power, std::int32_t stage);
 
 }  // namespace bnr

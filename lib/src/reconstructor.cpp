@@ -520,7 +520,8 @@ void Reconstructor::State::dispatch_passes(VkCommandBuffer cmd, const Descriptor
     between.dstAccessMask = VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT;
     const char* pass_name = "";  // what the next dispatches are timed as
     auto dispatch_grid = [&](Pass pass, VkDescriptorSet set, std::uint32_t x, std::uint32_t y) {
-        fn.vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline_for(*s.ctx, s.pipes, pass, p.flags, p.normal_power));
+        const std::int32_t stage = pass == Pass::Fallback ? p.fallback_stage : pass == Pass::EmissionBalance ? p.balance_stage : -1;
+        fn.vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline_for(*s.ctx, s.pipes, pass, p.flags, p.normal_power, stage));
         fn.vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, s.pipes.layout, 0, 1, &set, 0, nullptr);
         fn.vkCmdPushConstants(cmd, s.pipes.layout, VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof(PushParams), &p);
         fn.vkCmdDispatch(cmd, x, y, 1);
