@@ -84,7 +84,7 @@ void main() {
     vec3 xq = has(FLAG_POSITION) ? imageLoad(position_guide_in, q).xyz : vec3(0.0);
     vec3 albq = has(FLAG_ALBEDO) ? imageLoad(albedo_in, q).rgb : vec3(0.0);
     float yq = luminance(aq.rgb);
-    float vq = params.color_sigma > 0.0 ? luminance_variance(aq, bq, auxq.w) : 0.0;
+    float vq = has(FLAG_COLOR_WEIGHT) ? luminance_variance(aq, bq, auxq.w) : 0.0;
 
     vec3 sum_mean = vec3(0.0);
     vec3 sum_m2 = vec3(0.0);
@@ -113,7 +113,7 @@ void main() {
                                     normal_power(), params.depth_sigma);
             }
             if (has(FLAG_ALBEDO)) w *= albedo_weight(albq, imageLoad(albedo_in, p).rgb, params.albedo_sigma);
-            if (params.color_sigma > 0.0)
+            if (has(FLAG_COLOR_WEIGHT))
                 w *= color_weight(yq, luminance(ap.rgb), vq, luminance_variance(ap, bp, imageLoad(aux_in, p).w),
                                   params.color_sigma);
             float f = h[abs(dx)] * h[abs(dy)] * w * gate;

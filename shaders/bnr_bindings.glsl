@@ -53,6 +53,17 @@ const int FLAG_TRIAL = 512;              // this level pass is the trial run of 
 const int FLAG_NOISE_BALANCE = 1024;     // the remap writes its values for the noise balance; emission_balance.comp balances them
 const int FLAG_LOCAL_VARIANCE = 4096;    // local_variance.comp ran: the remap caps its variance (bnr_math.h)
 const int FLAG_FALLBACK = 2048;          // prepare and remap write the fallback's base (the input as rendered); fallback.comp blends
+const int FLAG_COLOR_WEIGHT = 8192;      // the levels weigh by luminance (params.color_sigma > 0)
+const int FLAG_FIREFLY = 16384;          // prepare isolates fireflies (params.firefly_ratio > 0)
+// The same as params.channel_mode, params.emission_inputs and params.write_debug, as flags (the
+// parameters stay for the reference's sake): what is off is compiled out.
+const int FLAG_CHANNELS_SHARED = 32768;        // channel_mode shared (neither: matched)
+const int FLAG_CHANNELS_DECORRELATED = 65536;  // channel_mode decorrelated
+const int FLAG_FRAME_EMISSION = 131072;        // emission_inputs & EMISSION_OF_FRAME
+const int FLAG_CONVERGED_EMISSION = 262144;    // emission_inputs & EMISSION_CONVERGED
+const int FLAG_WRITE_MEAN = 524288;            // write_debug & 1
+const int FLAG_WRITE_VARIANCE = 1048576;       // write_debug & 2
+const int FLAG_WRITE_DEBUG = 2097152;          // write_debug & 4
 
 // Specialization constants (lib/src/pipelines.cpp, pipeline_for): every pipeline is built for one
 // combination of the flags (the same value as params.flags) and, where it is a power of two, of the

@@ -147,7 +147,7 @@ void main() {
     vec3 blended = alpha >= 1.0 ? o.rgb : alpha <= 0.0 ? base.rgb : base.rgb + alpha * (o.rgb - base.rgb);
     imageStore(color_io, q, vec4(blended, o.a));
     imageStore(scratch1, q, vec4(luminance(o.rgb), 0.0, 0.0, 0.0));
-    if ((params.write_debug & 4) != 0) {
+    if (has(FLAG_WRITE_DEBUG)) {
         vec4 layers = imageLoad(debug_io, q);
         imageStore(debug_io, q, vec4(layers.xyz, alpha));
     }

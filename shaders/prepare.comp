@@ -38,7 +38,7 @@ layout(set = 0, binding = 31, rgba32f) uniform writeonly image2D fallback_base_o
 
 // What is taken out of M1 at p before filtering (bnr_math.h, subtracted_emission).
 vec3 subtracted_at(ivec2 p) {
-    bool converged = (params.emission_inputs & EMISSION_CONVERGED) != 0;
+    bool converged = has(FLAG_CONVERGED_EMISSION);
     return subtracted_emission(imageLoad(emission_in, p).rgb, converged ? imageLoad(converged_emission_in, p).rgb : vec3(0.0),
                                params.emission_semantics, converged);
 }
@@ -46,7 +46,7 @@ vec3 subtracted_at(ivec2 p) {
 // Luminance of the non-emitted mean at p (0 where it is not finite), for the firefly test.
 float filtered_luminance(ivec2 p) {
     vec3 m1 = imageLoad(mean_in, p).rgb;
-    if ((params.emission_inputs & EMISSION_OF_FRAME) != 0) m1 = non_emitted_mean(m1, subtracted_at(p));
+    if (has(FLAG_FRAME_EMISSION)) m1 = non_emitted_mean(m1, subtracted_at(p));
     return usable3(m1) ? luminance(m1) : 0.0;
 }
 
@@ -96,12 +96,12 @@ void main() {
     vec3 m2 = imageLoad(m2_in, q).rgb;
     float n = has(FLAG_SPP_IMAGE) ? imageLoad(spp_in, q).r : params.spp;
     bool valid = usable3(m1) && usable3(m2) && usable_value(n) && n > 0.0;
-    if ((params.emission_inputs & EMISSION_OF_FRAME) != 0) {
+    if (has(FLAG_FRAME_EMISSION)) {
         vec3 e = imageLoad(emission_in, q).rgb;
         vec3 e2 = imageLoad(emission_m2_in, q).rgb;
         vec3 sub = subtracted_at(q);
         bool converged_subtracted = params.emission_semantics == BNR_EMISSION_INDEPENDENT &&
-                                    (params.emission_inputs & EMISSION_CONVERGED) != 0;
+                                    has(FLAG_CONVERGED_EMISSION);
         valid = valid && usable3(e) && usable3(e2) && usable3(sub);
         m2 = rest_second_moment(m1, m2, e, e2, sub, params.emission_semantics, converged_subtracted);
         m1 = non_emitted_mean(m1, sub);
@@ -123,7 +123,7 @@ void main() {
 
     imageStore(level_a_out, q, vec4(m1, 1.0));
     float state = valid ? STATE_VALID : STATE_HOLE;
-    if (valid && params.firefly_ratio > 0.0 && is_firefly(q, luminance(m1))) state = STATE_ISOLATED;
+    if (valid && has(FLAG_FIREFLY) && is_firefly(q, luminance(m1))) state = STATE_ISOLATED;
     imageStore(level_b_out, q, vec4(m2, state));
     if (has(FLAG_SQUARED_MEANS)) imageStore(level_c_out, q, squared_means_entry(m1));
     imageStore(guide_out, q, vec4(normal, u));

@@ -59,8 +59,8 @@ float mask_copy(ivec2 q, int i) {
 
 // Channel c's mask value; r is the channels' estimated noise correlation (Matched only).
 float mask_for_channel(ivec2 q, int c, float r) {
-    if (params.channel_mode == CHANNELS_SHARED) return mask_copy(q, 0);
-    if (params.channel_mode == CHANNELS_DECORRELATED) return mask_copy(q, c);
+    if (has(FLAG_CHANNELS_SHARED)) return mask_copy(q, 0);
+    if (has(FLAG_CHANNELS_DECORRELATED)) return mask_copy(q, c);
     return correlated_mask_value(mask_copy(q, 3), mask_copy(q, c), r, float(params.mask_width * params.mask_height));
 }
 
@@ -87,12 +87,12 @@ void main() {
                          remap_variance(v_int.b, n, a.a, correct));
     // The spread of the pixel means around E (sum f M1^2 - E^2), per channel and of the luminance.
     float y = luminance(a.rgb);
-    float r = params.channel_mode == CHANNELS_MATCHED ? channel_correlation(sq.rgb - a.rgb * a.rgb, sq.a - y * y, sq.rgb) : 1.0;
+    float r = !has(FLAG_CHANNELS_SHARED) && !has(FLAG_CHANNELS_DECORRELATED) ? channel_correlation(sq.rgb - a.rgb * a.rgb, sq.a - y * y, sq.rgb) : 1.0;
     if (b.a == STATE_ISOLATED) variance = vec3(0.0);  // a firefly is left as Monte Carlo rendered it
     // The emission to add back (none without the emission inputs).
     vec3 e = vec3(0.0);
-    if ((params.emission_inputs & EMISSION_OF_FRAME) != 0) {
-        e = (params.emission_inputs & EMISSION_CONVERGED) != 0 ? imageLoad(converged_emission_in, q).rgb
+    if (has(FLAG_FRAME_EMISSION)) {
+        e = has(FLAG_CONVERGED_EMISSION) ? imageLoad(converged_emission_in, q).rgb
                                                                : imageLoad(emission_in, q).rgb;
         bool usable_emission = usable3(e);
         if (has(FLAG_EMISSION_BALANCE) && usable_emission) {
@@ -113,7 +113,7 @@ void main() {
         if (!usable3(mean)) b.a = STATE_HOLE;
         a.rgb = mean - e;
     }
-    bool total = params.emission_semantics == BNR_EMISSION_INDEPENDENT && (params.emission_inputs & EMISSION_OF_FRAME) != 0;
+    bool total = params.emission_semantics == BNR_EMISSION_INDEPENDENT && has(FLAG_FRAME_EMISSION);
     vec3 shift = total ? e : vec3(0.0);
     vec3 value = vec3(remap_value_marginal(a.r + shift.r, variance.r, mask_for_channel(q, 0, r), params.marginal),
                       remap_value_marginal(a.g + shift.g, variance.g, mask_for_channel(q, 1, r), params.marginal),
@@ -151,9 +151,9 @@ void main() {
         variance = vec3(nan_value);
     }
     imageStore(color_out, q, vec4(color, 1.0));
-    if ((params.write_debug & 1) != 0) imageStore(mean_out, q, vec4(mean, 1.0));
-    if ((params.write_debug & 2) != 0) imageStore(variance_out, q, vec4(variance, a.a));
-    if ((params.write_debug & 4) != 0) {
+    if (has(FLAG_WRITE_MEAN)) imageStore(mean_out, q, vec4(mean, 1.0));
+    if (has(FLAG_WRITE_VARIANCE)) imageStore(variance_out, q, vec4(variance, a.a));
+    if (has(FLAG_WRITE_DEBUG)) {
         vec4 layers;
         if (has(FLAG_RISK)) {
             vec4 allow = imageLoad(allowance_in, q);

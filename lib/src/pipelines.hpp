@@ -87,6 +87,15 @@ enum PushFlag : std::int32_t {
     kFlagNoiseBalance = 1024,
     kFlagFallback = 2048,
     kFlagLocalVariance = 4096,
+    kFlagColorWeight = 8192,
+    kFlagFirefly = 16384,
+    kFlagChannelsShared = 32768,
+    kFlagChannelsDecorrelated = 65536,
+    kFlagFrameEmission = 131072,
+    kFlagConvergedEmission = 262144,
+    kFlagWriteMean = 524288,
+    kFlagWriteVariance = 1048576,
+    kFlagWriteDebug = 2097152,
 };
 // 128 bytes: the most push constant space Vulkan guarantees.
 static_assert(sizeof(PushParams) == 128, "PushParams must match the GLSL push constant block");
