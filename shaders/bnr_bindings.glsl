@@ -19,15 +19,12 @@ layout(push_constant) uniform Params {
     float albedo_sigma;
     float color_sigma;
     int flags;              // FLAG_* below
-    int channel_mode;       // 0 shared, 1 decorrelated, 2 matched (correlation from the filter)
     int mask_width;
     int mask_height;
     int mask_channels;
     int mask_offset_x;
     int mask_offset_y;
-    int write_debug;        // remap: bit 0 writes the mean image, bit 1 the variance image, bit 2 the debug layers
     float plane_sigma;
-    int emission_inputs;    // bit 0: the frame's emission and its second moment, bit 1: converged emission
     int marginal;           // BNR_MARGINAL_* of bnr_math.h
     float firefly_ratio;    // > 0: isolate fireflies (see bnr_math.h, is_firefly)
     int balance_stage;      // emission_balance.comp: BNR_BALANCE_* of bnr_math.h
@@ -55,15 +52,13 @@ const int FLAG_LOCAL_VARIANCE = 4096;    // local_variance.comp ran: the remap c
 const int FLAG_FALLBACK = 2048;          // prepare and remap write the fallback's base (the input as rendered); fallback.comp blends
 const int FLAG_COLOR_WEIGHT = 8192;      // the levels weigh by luminance (params.color_sigma > 0)
 const int FLAG_FIREFLY = 16384;          // prepare isolates fireflies (params.firefly_ratio > 0)
-// The same as params.channel_mode, params.emission_inputs and params.write_debug, as flags (the
-// parameters stay for the reference's sake): what is off is compiled out.
-const int FLAG_CHANNELS_SHARED = 32768;        // channel_mode shared (neither: matched)
-const int FLAG_CHANNELS_DECORRELATED = 65536;  // channel_mode decorrelated
-const int FLAG_FRAME_EMISSION = 131072;        // emission_inputs & EMISSION_OF_FRAME
-const int FLAG_CONVERGED_EMISSION = 262144;    // emission_inputs & EMISSION_CONVERGED
-const int FLAG_WRITE_MEAN = 524288;            // write_debug & 1
-const int FLAG_WRITE_VARIANCE = 1048576;       // write_debug & 2
-const int FLAG_WRITE_DEBUG = 2097152;          // write_debug & 4
+const int FLAG_CHANNELS_SHARED = 32768;        // one mask value for R, G, B (neither channel flag: matched,
+const int FLAG_CHANNELS_DECORRELATED = 65536;  // the correlation from the filter); mask channels 0, 1, 2
+const int FLAG_FRAME_EMISSION = 131072;        // the frame's emission and its second moment are given
+const int FLAG_CONVERGED_EMISSION = 262144;    // a converged emission is given
+const int FLAG_WRITE_MEAN = 524288;            // the remap writes the mean image (Outputs::mean)
+const int FLAG_WRITE_VARIANCE = 1048576;       // ... the variance image
+const int FLAG_WRITE_DEBUG = 2097152;          // ... the debug layers (the fallback its share into them)
 
 // Specialization constants (lib/src/pipelines.cpp, pipeline_for): every pipeline is built for one
 // combination of the flags (the same value as params.flags) and, where it is a power of two, of the
@@ -88,13 +83,6 @@ float normal_power() {
 bool has(int flag) {
     return (SPEC_FLAGS & flag) != 0;
 }
-
-const int EMISSION_OF_FRAME = 1;
-const int EMISSION_CONVERGED = 2;
-
-const int CHANNELS_SHARED = 0;
-const int CHANNELS_DECORRELATED = 1;
-const int CHANNELS_MATCHED = 2;
 
 // Pixel states kept in the alpha of the second-moment ping-pong images.
 const float STATE_VALID = 1.0;       // a pixel with finite samples: it contributes to neighbours

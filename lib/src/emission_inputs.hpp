@@ -4,7 +4,7 @@
 // switch the separation on; a converged emission image only replaces what is added back.
 namespace bnr {
 
-// Bits of PushParams::emission_inputs.
+// Which emission inputs are given (the GPU path turns them into pipeline flags).
 inline constexpr int kEmissionOfFrame = 1;
 inline constexpr int kEmissionConverged = 2;
 

@@ -444,21 +444,16 @@ FramePlan Reconstructor::State::plan_frame(const Inputs& in, const Outputs& out,
               (f.balance_levels > 0 ? kFlagEmissionBalance : 0) | (f.risk ? kFlagRisk : 0);
     // The noise balance needs non-negative values to scale: not with the uniform marginal.
     f.noise_levels = settings.marginal == Marginal::Uniform ? 0 : settings.noise_balance_levels;
-    p.channel_mode = settings.channel_mode == ChannelMode::Shared         ? 0
-                     : settings.channel_mode == ChannelMode::Decorrelated ? 1
-                                                                          : 2;
     p.mask_width = mask_w;
     p.mask_height = mask_h;
     p.mask_channels = mask_c;
     p.mask_offset_x = settings.mask_offset_x;
     p.mask_offset_y = settings.mask_offset_y;
-    p.write_debug = (out.mean.present() ? 1 : 0) | (out.variance.present() ? 2 : 0) | (out.debug.present() ? 4 : 0);
     p.plane_sigma = settings.edges.plane_sigma;
     p.firefly_ratio = settings.firefly_ratio;
     // Terms that are off are compiled out (specialization constants): llvmpipe would run them masked.
     if (settings.firefly_ratio > 0.0f) p.flags |= kFlagFirefly;
     if (settings.edges.color_sigma > 0.0f) p.flags |= kFlagColorWeight;
-    p.emission_inputs = emission;
     p.marginal = settings.marginal == Marginal::Uniform ? BNR_MARGINAL_UNIFORM
                  : settings.marginal == Marginal::Power ? BNR_MARGINAL_POWER
                                                         : BNR_MARGINAL_LOGNORMAL;
@@ -479,11 +474,12 @@ FramePlan Reconstructor::State::plan_frame(const Inputs& in, const Outputs& out,
     f.local_variance = settings.local_variance_ratio > 0.0f;
     p.local_variance_ratio = f.local_variance ? settings.local_variance_ratio : 0.0f;
     if (f.local_variance) p.flags |= kFlagLocalVariance;
-    // The same choices as flags, so that what is off is compiled out of the pipelines.
-    p.flags |= (p.channel_mode == 0 ? kFlagChannelsShared : 0) | (p.channel_mode == 1 ? kFlagChannelsDecorrelated : 0) |
-               ((p.emission_inputs & 1) ? kFlagFrameEmission : 0) | ((p.emission_inputs & 2) ? kFlagConvergedEmission : 0) |
-               ((p.write_debug & 1) ? kFlagWriteMean : 0) | ((p.write_debug & 2) ? kFlagWriteVariance : 0) |
-               ((p.write_debug & 4) ? kFlagWriteDebug : 0);
+    // The channel mode, the emission inputs and the outputs as flags: what is off is compiled out.
+    p.flags |= (settings.channel_mode == ChannelMode::Shared ? kFlagChannelsShared : 0) |
+               (settings.channel_mode == ChannelMode::Decorrelated ? kFlagChannelsDecorrelated : 0) |
+               ((emission & kEmissionOfFrame) ? kFlagFrameEmission : 0) |
+               ((emission & kEmissionConverged) ? kFlagConvergedEmission : 0) | (out.mean.present() ? kFlagWriteMean : 0) |
+               (out.variance.present() ? kFlagWriteVariance : 0) | (out.debug.present() ? kFlagWriteDebug : 0);
 
     return f;
 }
