@@ -55,6 +55,8 @@ endif()
 # pybind11-dev, python3-dev); its tests need numpy and pytest.
 set(_bnr_python_default OFF)
 if(PROJECT_IS_TOP_LEVEL AND (BNR_BUILD_EXAMPLES OR BNR_BUILD_TESTS))
+  include(cmake/BnrPickPython.cmake)
+  bnr_pick_python_with_test_modules()
   set(PYBIND11_FINDPYTHON ON)
   find_package(Python QUIET COMPONENTS Interpreter Development.Module)
   if(Python_FOUND)

@@ -10,8 +10,10 @@ ctest --test-dir build --output-on-failure -j2
 
 # The Python package as a user installs it (docs/python.md): pip install ./python into a fresh venv
 # (pip fetches scikit-build-core, pybind11 and numpy), then the same tests on that copy.
+# The venv is made from the interpreter the build chose (cmake/BnrPickPython.cmake).
+python_exe=$(sed -n 's/^Python_EXECUTABLE:[A-Z]*=//p' build/CMakeCache.txt)
 rm -rf build/venv
-python3 -m venv build/venv
+"${python_exe:-python3}" -m venv build/venv
 build/venv/bin/pip install --quiet --disable-pip-version-check ./python pytest
 (cd build && VK_DRIVER_FILES=/usr/share/vulkan/icd.d/lvp_icd.x86_64.json BNR_CLI="$PWD/examples/cli/bnr" \
    venv/bin/python -m pytest -q -p no:cacheprovider ../python/tests)
