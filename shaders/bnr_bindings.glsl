@@ -34,7 +34,7 @@ layout(push_constant) uniform Params {
     int fallback_radius;    // Settings::fallback_window / 2 (0: no fallback)
     float energy_tolerance; // Settings::energy_tolerance, 0 where the energy limit does not run
     float local_variance_ratio; // Settings::local_variance_ratio, 0 where the local variance does not run
-    int reserved4;          // unused: the block stays 128 bytes, the guaranteed push-constant size
+    float fallback_confidence; // Settings::fallback_confidence (the block is 128 bytes, the guaranteed push-constant size)
 } params;
 
 const int FLAG_SPP_IMAGE = 1;            // a per-pixel N image is given

@@ -585,14 +585,20 @@ BNR_FN real fallback_difference(real yo, real yb) {
     return abs(d) <= real(1e-6) * (abs(yo) + abs(yb)) ? real(0.0) : d;
 }
 // How much of bnr's output a pixel keeps, from its window's sums of the estimated loss
-// D = ||A (O - B)||^2 - G and of the gain G: 1 where the window gains (D < 0), 0 where it loses,
-// with a ramp of 5% of G either side so that the choice is continuous (a blend of two independent
-// errors would have less variance than either: the output's noise level would change in patches).
-// Without a gain (nothing filtered) any measured difference counts as a loss.
+// D = ||A (O - B)||^2 - G, of the gain G and of the squared per-pixel gains S = sum g_i^2: 1 where
+// the window gains by more than `confidence` standard errors of G (D + confidence sqrt(S) < 0), 0
+// where it does not, with a ramp of 5% of G either side so that the choice is continuous (a blend
+// of two independent errors would have less variance than either: the output's noise level would
+// change in patches). sqrt(S) is G's standard error if each g_i is uncertain by about itself (a
+// pixel's own variance from N samples of heavy-tailed radiance, or the squared change the filter
+// made to it): small where the gain is spread over the window, the size of G where one glint holds
+// it (Settings::fallback_confidence). Without a gain (nothing filtered) any measured difference
+// counts as a loss.
 #define BNR_FALLBACK_RAMP 0.1
-BNR_FN real fallback_blend(real loss_sum, real gain_sum) {
+BNR_FN real fallback_blend(real loss_sum, real gain_sum, real gain_square_sum, real confidence) {
     if (!(gain_sum > real(0.0))) return loss_sum > real(0.0) ? real(0.0) : real(1.0);
-    return minr(real(1.0), maxr(real(0.0), real(0.5) - loss_sum / (real(BNR_FALLBACK_RAMP) * gain_sum)));
+    real margin = confidence * sqrt(maxr(gain_square_sum, real(0.0)));
+    return minr(real(1.0), maxr(real(0.0), real(0.5) - (loss_sum + margin) / (real(BNR_FALLBACK_RAMP) * gain_sum)));
 }
 // The stages of shaders/fallback.comp, in the order they run.
 #define BNR_FALLBACK_BLUR_X 0    // scratch 0 = (A_x (Y(O) - Y(B)), gain density)

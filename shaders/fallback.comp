@@ -5,7 +5,8 @@
 // input with the same emission added back (fallback_base, written by prepare.comp and remap.comp),
 // wherever Stein's estimate says that over the window around it O's perceptual error exceeds B's.
 //   BLUR_X    scratch 0 = (A_x (Y(O) - Y(B)), gain density g or -1 where O is kept)
-//   BLUR_Y    scratch 1 = (A (Y(O) - Y(B)))^2 - g, g): the loss density and the gain density
+//   BLUR_Y    scratch 1 = ((A (Y(O) - Y(B)))^2 - g, g, g^2): the loss density, the gain density and its
+//             square (for the gain's standard error, Settings::fallback_confidence)
 //   WINDOW_X  scratch 0 = their sums over the window's row (one invocation per row)
 //   WINDOW_Y  scratch 1 = those summed over the window's column (one invocation per column)
 //   BLEND     alpha = fallback_blend of the window's sums; colour = B + alpha (O - B), scratch 1 = Y(O)
@@ -58,21 +59,21 @@ void window_sums(bool rows) {
     int length = rows ? params.width : params.height;
     if (line >= (rows ? params.height : params.width)) return;
     int r = params.fallback_radius;
-    vec2 sums = vec2(0.0);
+    vec3 sums = vec3(0.0);
     for (int i = 0; i < length; ++i) {
         if (i % BNR_FALLBACK_RESTART == 0) {
-            sums = vec2(0.0);
+            sums = vec3(0.0);
             for (int t = max(i - r, 0); t <= min(i + r, length - 1); ++t)
-                sums += rows ? imageLoad(scratch1, ivec2(t, line)).xy : imageLoad(scratch0, ivec2(line, t)).xy;
+                sums += rows ? imageLoad(scratch1, ivec2(t, line)).xyz : imageLoad(scratch0, ivec2(line, t)).xyz;
         } else {
             int enter = i + r, leave = i - r - 1;
-            if (enter < length) sums += rows ? imageLoad(scratch1, ivec2(enter, line)).xy : imageLoad(scratch0, ivec2(line, enter)).xy;
-            if (leave >= 0) sums -= rows ? imageLoad(scratch1, ivec2(leave, line)).xy : imageLoad(scratch0, ivec2(line, leave)).xy;
+            if (enter < length) sums += rows ? imageLoad(scratch1, ivec2(enter, line)).xyz : imageLoad(scratch0, ivec2(line, enter)).xyz;
+            if (leave >= 0) sums -= rows ? imageLoad(scratch1, ivec2(leave, line)).xyz : imageLoad(scratch0, ivec2(line, leave)).xyz;
         }
         if (rows) {
-            imageStore(scratch0, ivec2(i, line), vec4(sums, 0.0, 0.0));
+            imageStore(scratch0, ivec2(i, line), vec4(sums, 0.0));
         } else {
-            imageStore(scratch1, ivec2(line, i), vec4(sums, 0.0, 0.0));
+            imageStore(scratch1, ivec2(line, i), vec4(sums, 0.0));
         }
     }
 }
@@ -132,16 +133,16 @@ void main() {
             imageStore(scratch0, q, vec4(sum, imageLoad(fallback_base, q).w, 0.0, 0.0));
         } else {
             float g = max(imageLoad(scratch0, q).y, 0.0);
-            imageStore(scratch1, q, vec4(sum * sum - g, g, 0.0, 0.0));
+            imageStore(scratch1, q, vec4(sum * sum - g, g, g * g, 0.0));
         }
         return;
     }
     // BLEND: the column sums (WINDOW_Y) at the pixel.
-    vec2 sums = imageLoad(scratch1, q).xy;
+    vec3 sums = imageLoad(scratch1, q).xyz;
     // BLEND
     vec4 base = imageLoad(fallback_base, q);
     vec4 o = imageLoad(color_io, q);
-    float alpha = fallback_blend(sums.x, sums.y);
+    float alpha = fallback_blend(sums.x, sums.y, sums.z, params.fallback_confidence);
     bool usable = base.w >= 0.0 && !any(isnan(o.rgb)) && !any(isinf(o.rgb)) && !any(isnan(base.rgb)) && !any(isinf(base.rgb));
     if (!usable) alpha = 1.0;
     vec3 blended = alpha >= 1.0 ? o.rgb : alpha <= 0.0 ? base.rgb : base.rgb + alpha * (o.rgb - base.rgb);

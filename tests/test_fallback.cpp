@@ -191,6 +191,73 @@ TEST(FallbackSettings, WindowIsZeroOrOddInRange) {
     EXPECT_EQ(Settings{}.fallback_window, 33) << "on by default";
 }
 
+TEST(FallbackSettings, ConfidenceIsInRange) {
+    for (float c : {0.0f, 0.5f, 1.0f, 10.0f}) {
+        Settings s;
+        s.fallback_confidence = c;
+        EXPECT_NO_THROW(s.validate()) << c;
+    }
+    for (float c : {-0.5f, 10.5f, std::nanf(""), INFINITY}) {
+        Settings s;
+        s.fallback_confidence = c;
+        try {
+            s.validate();
+            ADD_FAILURE() << "confidence " << c << " accepted";
+        } catch (const Error& e) {
+            EXPECT_NE(std::string(e.what()).find("fallback_confidence"), std::string::npos) << e.what();
+        }
+    }
+    EXPECT_EQ(Settings{}.fallback_confidence, 0.25f) << "a quarter of the gain's standard error by default";
+}
+
+// The blend asks the gain to exceed the loss by `confidence` standard errors sqrt(sum g_i^2): a
+// gain spread over many pixels needs little more than the loss, one held by a single pixel its
+// own size again.
+TEST(FallbackSettings, MarginIsTheGainsStandardError) {
+    const double gain = 100.0, loss = -0.2 * gain;  // the window gains by a fifth of its gain
+    const double spread = gain * gain / 1000.0;      // 1000 pixels share it equally
+    const double one_pixel = gain * gain;            // one pixel holds it
+    EXPECT_EQ(math::fallback_blend(loss, gain, one_pixel, 0.0), 1.0) << "without the margin it keeps bnr's output";
+    EXPECT_EQ(math::fallback_blend(loss, gain, spread, 1.0), 1.0) << "margin 3% of the gain: still kept";
+    EXPECT_EQ(math::fallback_blend(loss, gain, one_pixel, 1.0), 0.0) << "margin the whole gain: back to the input";
+    // The ramp: centred on loss + margin = 0, 5% of the gain either side.
+    EXPECT_NEAR(math::fallback_blend(-std::sqrt(spread), gain, spread, 1.0), 0.5, 1e-12);
+    EXPECT_NEAR(math::fallback_blend(-std::sqrt(spread) - 0.025 * gain, gain, spread, 1.0), 0.75, 1e-12);
+    EXPECT_EQ(math::fallback_blend(1.0, 0.0, 0.0, 1.0), 0.0) << "no gain: any loss returns to the input";
+    EXPECT_EQ(math::fallback_blend(0.0, 0.0, 0.0, 1.0), 1.0);
+}
+
+// A flat wall with little noise and one firefly, the fixed scale (risk selection would leave the
+// firefly as rendered): nearly all of the firefly's windows' gain is its own pixel (the squared
+// change the filter made to it), so the estimate rests on one pixel. With the margin those windows
+// go back to the input, and the output is MC's; without it they keep part of bnr's spread of the
+// firefly, which here (pure noise) is the better image: the price of the margin where a lone
+// pixel's gain is real. The GPU agrees with the CPU reference.
+TEST_F(Fallback, OnePixelsGainNeedsMoreThanTheLoss) {
+    const Scene s = wall_scene(kSize, 4, 21, [](int, int) { return 0.5; }, 400.0, 32, 32, 0.05);
+    Reconstructor rec(ctx, kSize, kSize);
+    Settings margin = with_fallback();
+    margin.scale_selection = ScaleSelection::Fixed;
+    margin.fallback_confidence = 1.0f;  // one standard error: the margin is the firefly's whole gain
+    Settings none = margin;
+    none.fallback_confidence = 0.0f;
+    const HostResult with_margin = rec.run(frame_of(s), margin);
+    const HostResult without = rec.run(frame_of(s), none);
+    const HostResult cpu = reference::reconstruct(frame_of(s), margin);
+    const double near_margin = with_margin.debug.at(32, 32, 3), near_none = without.debug.at(32, 32, 3);
+    const double p_mc = pmse(s.mean, s.truth);
+    const double r_margin = pmse(with_margin.color, s.truth) / p_mc, r_none = pmse(without.color, s.truth) / p_mc;
+    std::printf("firefly on a quiet wall: share kept at the firefly %.3f with the margin, %.3f without; "
+                "mean share %.3f and %.3f; CPU reference at the firefly %.3f; pMSE ratio %.3f and %.3f\n",
+                near_margin, near_none, mean_alpha(with_margin), mean_alpha(without), cpu.debug.at(32, 32, 3), r_margin,
+                r_none);
+    EXPECT_EQ(near_margin, 0.0f) << "with the margin the firefly's window goes back to the input";
+    EXPECT_GT(near_none, 0.25f) << "without it the estimate says the window gains";
+    EXPECT_LT(r_margin, 1.01) << "back to the input: MC's perceptual error";
+    EXPECT_LT(r_none, 0.75 * r_margin) << "the price: bnr's spread of a lone firefly was the better image";
+    EXPECT_NEAR(cpu.debug.at(32, 32, 3), near_margin, 1e-3);
+}
+
 // Timed, the fallback is one pass after the noise balance (its five stages), then the energy pass:
 // the sums and the scale that keep the image's total.
 TEST_F(Fallback, IsTimedAsOnePass) {

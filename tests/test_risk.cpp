@@ -82,7 +82,10 @@ TEST_F(Risk, FireflyStaysWhereItIs) {
     const int fx = 30, fy = 33;
     const Scene s = wall(4, 11, [](int, int) { return 0.5; }, 1000.0, fx, fy);
     Reconstructor rec(ctx, kSize, kSize);
-    const HostResult fixed = rec.run(frame_of(s), with(ScaleSelection::Fixed));
+    // The fixed scale's own blotch, without the perceptual fallback (which may send it back).
+    Settings fixed_alone = with(ScaleSelection::Fixed);
+    fixed_alone.fallback_window = 0;
+    const HostResult fixed = rec.run(frame_of(s), fixed_alone);
     const HostResult risk = rec.run(frame_of(s), Settings{});
     const double mc = ring_mse(s.mean, s.truth, fx, fy, 1.0, 6.0);
     const double got_fixed = ring_mse(fixed.color, s.truth, fx, fy, 1.0, 6.0);

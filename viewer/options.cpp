@@ -35,7 +35,8 @@ settings:
   --marginal uniform|power|lognormal (power)  --firefly-ratio R (0: off; 32 suggested)
   --emission-balance-levels L (0: the converged emission added back as it is)
   --scale-selection risk|fixed (risk)  --risk-tolerance T (1)  --noise-balance-levels L (3)
-  --fallback-window W (33, odd; 0: off)  --energy-tolerance T (0.0025; 0: off)
+  --fallback-window W (33, odd; 0: off)  --fallback-confidence C (0.25; 0: the estimate as it is)
+  --energy-tolerance T (0.0025; 0: off)
   --local-variance-ratio K (0: off; 4 suggested)
   --no-emission           do not separate the directly visible emission (live: the emission pass;
                           EXR: emission.R/G/B + m2.emission.R/G/B, G-buffer emission.R/G/B)
@@ -145,7 +146,8 @@ Options parse_options(int argc, char** argv) {
             const long w = integer(0, 255);
             if (w != 0 && (w < 3 || w % 2 == 0)) throw std::runtime_error("--fallback-window: 0 (off) or odd in [3, 255], got " + std::to_string(w));
             o.settings.fallback_window = static_cast<int>(w);
-        } else if (a == "--energy-tolerance") o.settings.energy_tolerance = static_cast<float>(number(0, 1));
+        } else if (a == "--fallback-confidence") o.settings.fallback_confidence = static_cast<float>(number(0, 10));
+        else if (a == "--energy-tolerance") o.settings.energy_tolerance = static_cast<float>(number(0, 1));
         else if (a == "--local-variance-ratio") {
             const float k = number(0, 1e6);
             if (k != 0.0f && k <= 1.0f) throw std::runtime_error("--local-variance-ratio: 0 (off) or in (1, 1e6], got " + std::to_string(k));

@@ -155,6 +155,12 @@ void draw_control_panel(UiState& ui, FrameSource* source, const std::string& dev
         if (ImGui::IsItemHovered())
             ImGui::SetTooltip("where an unbiased estimate says that over this window bnr's output looks worse than the\n"
                               "Monte Carlo input (the eye's 1-px blur), blend back towards the input");
+        if (fallback) {
+            ImGui::SliderFloat("fallback confidence", &s.fallback_confidence, 0.0f, 10.0f, "%.2f");
+            if (ImGui::IsItemHovered())
+                ImGui::SetTooltip("keep bnr's output only where the estimated gain exceeds the loss by this many standard\n"
+                                  "errors of the gain (0: the estimate as it is)");
+        }
         bool energy = s.energy_tolerance > 0;
         if (ImGui::Checkbox("##energy", &energy)) s.energy_tolerance = energy ? 0.0025f : 0.0f;
         ImGui::SameLine();

@@ -133,6 +133,12 @@ void add_settings_options(CLI::App& app, SettingsOptions& o) {
                        "estimate compares the eye's view of bnr's error with the Monte Carlo input's, and the "
                        "pixel goes back to the input where bnr would lose; 0: off (default " +
                            std::to_string(d.fallback_window) + ", poster " + std::to_string(p.fallback_window) + ")");
+    o.o_fallback_confidence =
+        app.add_option("--fallback-confidence", o.fallback_confidence,
+                       "The perceptual fallback keeps bnr's output only where its estimated gain exceeds the loss "
+                       "by this many standard errors of the gain (large where a few glints hold it); 0: the "
+                       "estimate as it is, in [0, 10]" +
+                           dflt(d.fallback_confidence, p.fallback_confidence));
     o.o_energy_tolerance =
         app.add_option("--energy-tolerance", o.energy_tolerance,
                        "The energy limit: the output's mean luminance stays within this fraction of the input's "
@@ -170,6 +176,7 @@ Settings make_settings(const SettingsOptions& o) {
     if (o.o_risk_tolerance && o.o_risk_tolerance->count()) s.risk_tolerance = o.risk_tolerance;
     if (o.o_noise_balance_levels && o.o_noise_balance_levels->count()) s.noise_balance_levels = o.noise_balance_levels;
     if (o.o_fallback_window && o.o_fallback_window->count()) s.fallback_window = o.fallback_window;
+    if (o.o_fallback_confidence && o.o_fallback_confidence->count()) s.fallback_confidence = o.fallback_confidence;
     if (o.o_energy_tolerance && o.o_energy_tolerance->count()) s.energy_tolerance = o.energy_tolerance;
     if (o.o_local_variance_ratio && o.o_local_variance_ratio->count()) s.local_variance_ratio = o.local_variance_ratio;
     if (o.no_variance_correction) s.residual_variance_correction = false;

@@ -66,7 +66,7 @@ struct PushParams {
     std::int32_t fallback_radius;     // Settings::fallback_window / 2 (0: off)
     float energy_tolerance;           // Settings::energy_tolerance (0: the energy limit does not run)
     float local_variance_ratio;       // Settings::local_variance_ratio (0: the local variance does not run)
-    std::int32_t reserved[1];
+    float fallback_confidence;        // Settings::fallback_confidence
 };
 
 // Bits of PushParams::flags (FLAG_* in shaders/bnr_bindings.glsl).

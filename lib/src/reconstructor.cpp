@@ -465,6 +465,7 @@ FramePlan Reconstructor::State::plan_frame(const Inputs& in, const Outputs& out,
     // filter, so there it does not run.
     f.fallback = settings.fallback_window > 0 && !in.host_mean.present();
     p.fallback_radius = f.fallback ? settings.fallback_window / 2 : 0;
+    p.fallback_confidence = settings.fallback_confidence;
     if (f.fallback) p.flags |= kFlagFallback;
     f.fallback_scale = f.fallback && settings.marginal != Marginal::Uniform;
     // The energy limit compares the output with the input as rendered; a host's own mean is the

@@ -626,7 +626,7 @@ void fallback(const Params& p, const Plane& base, HostResult& out, Plane& before
             for (int t = -BNR_FALLBACK_EYE_RADIUS; t <= BNR_FALLBACK_EYE_RADIUS; ++t) sum += fallback_eye_weight(t) * s0.at(x, clamp_y(y + t)).x;
             sum /= eye_sum;
             const double g = std::max(s0.at(x, y).y, 0.0);
-            s1.at(x, y) = real4(sum * sum - g, g, 0.0, 0.0);
+            s1.at(x, y) = real4(sum * sum - g, g, g * g, 0.0);
         }
     for (int y = 0; y < h; ++y)
         for (int x = 0; x < w; ++x) {
@@ -642,7 +642,7 @@ void fallback(const Params& p, const Plane& base, HostResult& out, Plane& before
                 if (y + t >= 0 && y + t < h) sums += s0.at(x, y + t);
             const real4 b = base.at(x, y);
             const real3 o = color_at(x, y);
-            double alpha = fallback_blend(sums.x, sums.y);
+            double alpha = fallback_blend(sums.x, sums.y, sums.z, p.s.fallback_confidence);
             if (!(b.w >= 0.0) || !finite3(o) || !finite3(real3(b))) alpha = 1.0;
             for (int c = 0; c < 3; ++c) {
                 const double blended = alpha >= 1.0 ? o[c] : alpha <= 0.0 ? b[c] : b[c] + alpha * (o[c] - b[c]);

@@ -72,6 +72,8 @@ void Settings::validate() const {
             "risk_tolerance must be in (0, 100], got " + std::to_string(risk_tolerance));
     require(fallback_window == 0 || (fallback_window >= 3 && fallback_window <= 255 && fallback_window % 2 == 1),
             "fallback_window must be 0 (off) or odd in [3, 255] pixels, got " + std::to_string(fallback_window));
+    require(std::isfinite(fallback_confidence) && fallback_confidence >= 0.0f && fallback_confidence <= 10.0f,
+            "fallback_confidence must be in [0, 10] standard errors, got " + std::to_string(fallback_confidence));
     require(std::isfinite(energy_tolerance) && energy_tolerance >= 0.0f && energy_tolerance <= 1.0f,
             "energy_tolerance must be 0 (off) or in (0, 1] (a fraction of the input's mean luminance), got " +
                 std::to_string(energy_tolerance));

@@ -70,6 +70,9 @@ class Settings:
     scale_selection: ScaleSelection
     risk_tolerance: float
     fallback_window: int
+    fallback_confidence: float
+    energy_tolerance: float
+    local_variance_ratio: float
     members: Sequence[str]
     def __init__(self, *, sigma0: float = ..., sigma_exponent: float = ..., edges: Edges = ...,
                  channel_mode: Union[ChannelMode, str] = ..., variance_estimate: Union[VarianceEstimate, str] = ...,
@@ -78,7 +81,8 @@ class Settings:
                  emission_balance_levels: int = ..., noise_balance_levels: int = ...,
                  emission_semantics: Union[EmissionSemantics, str] = ...,
                  scale_selection: Union[ScaleSelection, str] = ..., risk_tolerance: float = ...,
-                 fallback_window: int = ...) -> None: ...
+                 fallback_window: int = ..., fallback_confidence: float = ...,
+                 energy_tolerance: float = ..., local_variance_ratio: float = ...) -> None: ...
     @staticmethod
     def poster() -> "Settings": ...
     def validate(self) -> None: ...

@@ -60,7 +60,7 @@ const std::vector<std::string> kSettingsMembers = {
     "sigma0",          "sigma_exponent",         "edges",          "channel_mode",         "variance_estimate",
     "residual_variance_correction", "mask_offset_x", "mask_offset_y", "marginal",          "firefly_ratio",
     "emission_balance_levels", "noise_balance_levels", "emission_semantics", "scale_selection", "risk_tolerance",
-    "fallback_window", "energy_tolerance", "local_variance_ratio"};
+    "fallback_window", "fallback_confidence", "energy_tolerance", "local_variance_ratio"};
 
 std::string repr_of(const py::object& obj, const char* cls, const std::vector<std::string>& members) {
     std::ostringstream out;
@@ -154,6 +154,8 @@ validate() raises bnr.Error naming the first bad member (run() validates too).
         .def_readwrite("noise_balance_levels", &Settings::noise_balance_levels)
         .def_readwrite("risk_tolerance", &Settings::risk_tolerance)
         .def_readwrite("fallback_window", &Settings::fallback_window, "the perceptual fallback's window (0: off)")
+        .def_readwrite("fallback_confidence", &Settings::fallback_confidence,
+                       "the fallback keeps bnr's output where the gain exceeds the loss by this many standard errors")
         .def_readwrite("energy_tolerance", &Settings::energy_tolerance,
                        "the output's mean luminance stays within this fraction of the input's (0: off)")
         .def_readwrite("local_variance_ratio", &Settings::local_variance_ratio,

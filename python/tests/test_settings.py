@@ -6,7 +6,7 @@ import bnr
 CPP_MEMBERS = ["sigma0", "sigma_exponent", "edges", "channel_mode", "variance_estimate",
                "residual_variance_correction", "mask_offset_x", "mask_offset_y", "marginal", "firefly_ratio",
                "emission_balance_levels", "noise_balance_levels", "emission_semantics", "scale_selection",
-               "risk_tolerance", "fallback_window", "energy_tolerance", "local_variance_ratio"]
+               "risk_tolerance", "fallback_window", "fallback_confidence", "energy_tolerance", "local_variance_ratio"]
 
 
 def test_every_member_is_there_with_the_library_default():
@@ -17,6 +17,7 @@ def test_every_member_is_there_with_the_library_default():
     assert s.variance_estimate == bnr.VarianceEstimate.WithinPixel and s.channel_mode == bnr.ChannelMode.Matched
     assert s.emission_semantics == bnr.EmissionSemantics.Exact
     assert s.energy_tolerance == pytest.approx(0.0025) and s.local_variance_ratio == 0
+    assert s.fallback_confidence == 0.25
     assert s.edges == bnr.Edges()
     assert s.edges.plane_sigma == pytest.approx(2e-4)
 
@@ -54,6 +55,8 @@ def test_validate_names_the_member_and_poster_is_the_poster():
     assert p.local_variance_ratio == 0
     with pytest.raises(bnr.Error, match="local_variance_ratio"):
         bnr.Settings(local_variance_ratio=1).validate()
+    with pytest.raises(bnr.Error, match="fallback_confidence"):
+        bnr.Settings(fallback_confidence=-1).validate()
     with pytest.raises(bnr.Error, match="energy_tolerance"):
         bnr.Settings(energy_tolerance=-0.1).validate()
     assert p.marginal == bnr.Marginal.Uniform and p.scale_selection == bnr.ScaleSelection.Fixed

@@ -133,6 +133,16 @@ struct Settings {
     // its own estimate (docs/method.md "The perceptual fallback"). Not with Inputs::host_mean.
     // 0: off (the poster); else odd, in [3, 255].
     std::int32_t fallback_window = 33;
+    // How sure the fallback must be that a window gains before it keeps bnr's output there: the
+    // estimated gain must exceed the estimated loss by this many standard errors of the gain,
+    // taken as sqrt(sum g_i^2) over the window's per-pixel gains g_i (each pixel's own variance is
+    // a noisy estimate, about as uncertain as itself). Where a few glints or fireflies hold the
+    // window's gain its estimate rests on those few and is often far too optimistic; where the
+    // gain is spread over the window the margin is small (docs/method.md "The perceptual fallback").
+    // 1 makes a sun's glints no worse than MC but also sends lone fireflies that bnr spread well
+    // back to the input; 0.25 keeps those (docs/results.md "The fallback's margin").
+    // 0: the estimate as it is (the behaviour before); else in (0, 10].
+    float fallback_confidence = 0.25f;
     // The energy limit: the output's mean luminance stays within this fraction of the Monte Carlo
     // input's (the mean as given, its own emission included, over the pixels where bnr can use it);
     // where it would differ by more, the whole image is scaled to that bound. Energy is judged
