@@ -612,6 +612,7 @@ BNR_FN real fallback_blend(real loss_sum, real gain_sum, real gain_square_sum, r
 #define BNR_FALLBACK_SCALE 6     // colour *= sum Y(O) / sum Y(blend) (the image keeps its total), then
                                  // by the energy limit (energy_limit_scale)
 #define BNR_FALLBACK_RESTART 64  // the window sums' running sum starts afresh every this many pixels
+#define BNR_FALLBACK_CANCELLATION 1024.0
 #define BNR_FALLBACK_SUM_BLOCK 4
 // The blend's scale that gives the image its total luminance back (1 where it is undefined).
 BNR_FN real fallback_energy_scale(real sum_output, real sum_blend) {

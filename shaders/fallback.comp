@@ -5,8 +5,9 @@
 // input with the same emission added back (fallback_base, written by prepare.comp and remap.comp),
 // wherever Stein's estimate says that over the window around it O's perceptual error exceeds B's.
 //   BLUR_X    scratch 0 = (A_x (Y(O) - Y(B)), gain density g or -1 where O is kept)
-//   BLUR_Y    scratch 1 = ((A (Y(O) - Y(B)))^2 - g, g, g^2): the loss density, the gain density and its
-//             square (for the gain's standard error, Settings::fallback_confidence)
+//   BLUR_Y    scratch 1 = (l, g, g^2, |l|): the loss density l = (A (Y(O) - Y(B)))^2 - g, the gain
+//             density, its square (for the gain's standard error, Settings::fallback_confidence)
+//             and the loss's magnitude (for the precision of its running sum, window_sums)
 //   WINDOW_X  scratch 0 = their sums over the window's row (one invocation per row)
 //   WINDOW_Y  scratch 1 = those summed over the window's column (one invocation per column)
 //   BLEND     alpha = fallback_blend of the window's sums; colour = B + alpha (O - B), scratch 1 = Y(O)
@@ -50,30 +51,43 @@ float difference_at(ivec2 p) {
     return base.w >= 0.0 && !isnan(d) && !isinf(d) ? d : 0.0;
 }
 
+// Entry t of the line that window_sums reads (rows: scratch 1's row, else scratch 0's column).
+vec4 line_entry(bool rows, int t, int line) {
+    return rows ? imageLoad(scratch1, ivec2(t, line)) : imageLoad(scratch0, ivec2(line, t));
+}
+
 // The window sums along one line of pixels (a row for WINDOW_X: scratch 1 -> scratch 0; a column
 // for WINDOW_Y: scratch 0 -> scratch 1), one invocation per line: a running sum, restarted from the
 // whole window every BNR_FALLBACK_RESTART pixels so that float rounding cannot build up along the
-// line. The window counts only pixels inside the image.
+// line, and wherever an entry that leaves the window dwarfs what stays in it (the gain, its square
+// and the loss's magnitude are non-negative: a firefly's squared gain can be ten orders above a
+// quiet wall's, and subtracting it would leave its rounding error in the sum for the rest of the
+// line). The window counts only pixels inside the image.
 void window_sums(bool rows) {
     int line = int(gl_GlobalInvocationID.x) * 8 + int(gl_GlobalInvocationID.y);  // the dispatch is 8 high
     int length = rows ? params.width : params.height;
     if (line >= (rows ? params.height : params.width)) return;
     int r = params.fallback_radius;
-    vec3 sums = vec3(0.0);
+    vec4 sums = vec4(0.0);
     for (int i = 0; i < length; ++i) {
-        if (i % BNR_FALLBACK_RESTART == 0) {
-            sums = vec3(0.0);
-            for (int t = max(i - r, 0); t <= min(i + r, length - 1); ++t)
-                sums += rows ? imageLoad(scratch1, ivec2(t, line)).xyz : imageLoad(scratch0, ivec2(line, t)).xyz;
-        } else {
+        bool afresh = i % BNR_FALLBACK_RESTART == 0;
+        if (!afresh) {
             int enter = i + r, leave = i - r - 1;
-            if (enter < length) sums += rows ? imageLoad(scratch1, ivec2(enter, line)).xyz : imageLoad(scratch0, ivec2(line, enter)).xyz;
-            if (leave >= 0) sums -= rows ? imageLoad(scratch1, ivec2(leave, line)).xyz : imageLoad(scratch0, ivec2(line, leave)).xyz;
+            if (enter < length) sums += line_entry(rows, enter, line);
+            if (leave >= 0) {
+                vec4 gone = line_entry(rows, leave, line);
+                sums -= gone;
+                afresh = any(greaterThan(gone.yzw, BNR_FALLBACK_CANCELLATION * max(sums.yzw, vec3(0.0))));
+            }
+        }
+        if (afresh) {
+            sums = vec4(0.0);
+            for (int t = max(i - r, 0); t <= min(i + r, length - 1); ++t) sums += line_entry(rows, t, line);
         }
         if (rows) {
-            imageStore(scratch0, ivec2(i, line), vec4(sums, 0.0));
+            imageStore(scratch0, ivec2(i, line), sums);
         } else {
-            imageStore(scratch1, ivec2(line, i), vec4(sums, 0.0));
+            imageStore(scratch1, ivec2(line, i), sums);
         }
     }
 }
@@ -133,7 +147,7 @@ void main() {
             imageStore(scratch0, q, vec4(sum, imageLoad(fallback_base, q).w, 0.0, 0.0));
         } else {
             float g = max(imageLoad(scratch0, q).y, 0.0);
-            imageStore(scratch1, q, vec4(sum * sum - g, g, g * g, 0.0));
+            imageStore(scratch1, q, vec4(sum * sum - g, g, g * g, abs(sum * sum - g)));
         }
         return;
     }

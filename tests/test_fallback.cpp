@@ -258,6 +258,41 @@ TEST_F(Fallback, OnePixelsGainNeedsMoreThanTheLoss) {
     EXPECT_NEAR(cpu.debug.at(32, 32, 3), near_margin, 1e-3);
 }
 
+// The window sums run along each line; a firefly's squared gain is many orders above a quiet
+// wall's, and a running sum that subtracts it when it leaves the window would keep its rounding
+// error for the rest of the line (a spurious margin, or loss, on windows the firefly never
+// reached). Beyond its reach (the fixed scale's three levels spread it up to 14 px, the window
+// adds 4) the shares agree with the CPU reference, which sums each window afresh in double.
+// Within it, float against double decides windows whose loss and gain are sums of terms of 1e9
+// that nearly cancel, and the two may differ there.
+TEST_F(Fallback, AFireflyLeavesNoMarginBehind) {
+    const int fx = 20, fy = 32;
+    const Scene s = wall_scene(kSize, 4, 23, [](int, int) { return 0.5; }, 1.0e5, fx, fy, 0.05);
+    Reconstructor rec(ctx, kSize, kSize);
+    Settings settings = with_fallback();
+    settings.scale_selection = ScaleSelection::Fixed;
+    settings.fallback_confidence = 1.0f;
+    settings.fallback_window = 9;  // the firefly's windows end well before the line does
+    const HostResult gpu = rec.run(frame_of(s), settings);
+    const HostResult cpu = reference::reconstruct(frame_of(s), settings);
+    double worst = 0.0;
+    int beyond = 0, differ_within = 0;
+    for (int y = 0; y < kSize; ++y)
+        for (int x = 0; x < kSize; ++x) {
+            const double d = std::abs(gpu.debug.at(x, y, 3) - cpu.debug.at(x, y, 3));
+            if (std::abs(x - fx) >= 20 || std::abs(y - fy) >= 20) {
+                worst = std::fmax(worst, d);
+                ++beyond;
+            } else if (d > 0.01) {
+                ++differ_within;
+            }
+        }
+    std::printf("firefly of 1e5: shares kept beyond its reach (%d px), GPU against the CPU reference: worst "
+                "difference %.3g; within its reach %d px differ by more than 0.01\n",
+                beyond, worst, differ_within);
+    EXPECT_LT(worst, 1e-2);
+}
+
 // Timed, the fallback is one pass after the noise balance (its five stages), then the energy pass:
 // the sums and the scale that keep the image's total.
 TEST_F(Fallback, IsTimedAsOnePass) {

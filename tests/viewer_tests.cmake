@@ -55,7 +55,9 @@ if(BNR_XVFB_RUN)
             -DRC=1
             "-DREGEX=bnr_viewer: error: the device did not finish [^\n]* within 0 s: it looks hung \\(--device-timeout\\); exiting at once"
             -P ${CMAKE_CURRENT_LIST_DIR}/viewer_check_run.cmake)
-  set_tests_properties(viewer.hung_device_exits PROPERTIES LABELS viewer ENVIRONMENT "${BNR_TEST_ENVIRONMENT}" TIMEOUT 60)
+  # xvfb-run -a picks a free display number racily: two at once may pick the same one and fail.
+  set_tests_properties(viewer.hung_device_exits PROPERTIES LABELS viewer ENVIRONMENT "${BNR_TEST_ENVIRONMENT}" TIMEOUT 60
+                                                           RESOURCE_LOCK xvfb)
   add_test(NAME viewer.bad_input.setup_nan COMMAND viewer_test_tool write-exr-with-nan ${BNR_VIEWER_BAD}/nan.exr)
   set_tests_properties(viewer.bad_input.setup_nan PROPERTIES LABELS viewer FIXTURES_SETUP viewer_nan_exr)
   add_test(NAME viewer.bad_input.nonfinite
@@ -65,5 +67,5 @@ if(BNR_XVFB_RUN)
             "-DREGEX=nan\\.exr, channel G at pixel \\(x=3, y=2\\) = nan\\); fix the render \\(the viewer does not repair them"
             -P ${CMAKE_CURRENT_LIST_DIR}/viewer_check_run.cmake)
   set_tests_properties(viewer.bad_input.nonfinite PROPERTIES LABELS viewer ENVIRONMENT "${BNR_TEST_ENVIRONMENT}"
-                                                           FIXTURES_REQUIRED viewer_nan_exr TIMEOUT 120)
+                                                           FIXTURES_REQUIRED viewer_nan_exr TIMEOUT 120 RESOURCE_LOCK xvfb)
 endif()

@@ -626,7 +626,7 @@ void fallback(const Params& p, const Plane& base, HostResult& out, Plane& before
             for (int t = -BNR_FALLBACK_EYE_RADIUS; t <= BNR_FALLBACK_EYE_RADIUS; ++t) sum += fallback_eye_weight(t) * s0.at(x, clamp_y(y + t)).x;
             sum /= eye_sum;
             const double g = std::max(s0.at(x, y).y, 0.0);
-            s1.at(x, y) = real4(sum * sum - g, g, g * g, 0.0);
+            s1.at(x, y) = real4(sum * sum - g, g, g * g, std::abs(sum * sum - g));
         }
     for (int y = 0; y < h; ++y)
         for (int x = 0; x < w; ++x) {
