@@ -130,8 +130,8 @@ BNR_FN real power_of(real x, real power) {
     int k = int(power);
     if (power >= real(1.0) && power <= real(4096.0) && real(k) == power && (k & (k - 1)) == 0) {
         real r = x;
-        for (int i = 1; i < 4096; i *= 2) {
-            if (i < k) r *= r;
+        for (int i = 0; i < 12; ++i) {  // an additive counter: compilers unroll it (i *= 2 was not)
+            if ((2 << i) <= k) r *= r;
         }
         return r;
     }
