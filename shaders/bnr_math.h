@@ -88,26 +88,32 @@ BNR_FN int levels_for_variance(real sigma2) {
     return levels;
 }
 
+// Whether level `level` does anything for a kernel of variance sigma2 (the w of level_taps).
+BNR_FN bool level_is_active(real sigma2, int level) {
+    return !kernel_is_identity(sigma2) && sigma2 > cascade_variance(level);
+}
+
 // Normalised 1D taps (offset 0, 1, 2 steps) of level `level` for a kernel of variance sigma2, and
 // in w whether the level does anything (0: identity). Full levels are the B3 spline [1 4 6 4 1]/16
 // (variance 1 step^2); the last level is fractional: Gaussian-shaped taps [g^4 g 1 g g^4] whose
 // variance t = (2g + 8g^4) / (1 + 2g + 2g^4) step^2 makes the cascade's total exactly sigma^2.
 BNR_FN real4 level_taps(real sigma2, int level) {
+    if (!level_is_active(sigma2, level)) return real4(real(1.0), real(0.0), real(0.0), real(0.0));
     real done = cascade_variance(level);
     real step2 = cascade_variance(level + 1) - done;  // 4^level
-    if (kernel_is_identity(sigma2) || sigma2 <= done) return real4(real(1.0), real(0.0), real(0.0), real(0.0));
     real t = (sigma2 - done) / step2;
     if (t >= real(1.0)) return real4(real(0.375), real(0.25), real(0.0625), real(1.0));
-    // Bisection on g in [0, 0.65]: t(g) is increasing there and t(0.65) > 1.
-    real lo = real(0.0);
-    real hi = real(0.65);
-    for (int it = 0; it < 40; ++it) {
-        real g = real(0.5) * (lo + hi);
-        real g4 = g * g * g * g;
-        real tg = (real(2.0) * g + real(8.0) * g4) / (real(1.0) + real(2.0) * g + real(2.0) * g4);
-        if (tg < t) lo = g; else hi = g;
+    // t(g) = t is the quartic (8 - 2t) g^4 + (2 - 2t) g - t = 0. It is convex for g >= 0 and not
+    // negative at the start (t / (2 - 2t), where its linear part alone reaches t, or 0.65, where it
+    // is positive for t < 1), so Newton's steps fall monotonically onto its root: six reach double
+    // precision. (A 40-step bisection cost llvmpipe 50 ms per level pass at 1080p.)
+    real a = real(8.0) - real(2.0) * t;
+    real b = real(2.0) - real(2.0) * t;
+    real g = minr(t / b, real(0.65));
+    for (int it = 0; it < 6; ++it) {
+        real g3 = g * g * g;
+        g -= (a * g3 * g + b * g - t) / (real(4.0) * a * g3 + b);
     }
-    real g = real(0.5) * (lo + hi);
     real g4 = g * g * g * g;
     real norm = real(1.0) + real(2.0) * g + real(2.0) * g4;
     return real4(real(1.0) / norm, g / norm, g4 / norm, real(1.0));

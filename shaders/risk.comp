@@ -69,6 +69,6 @@ void main() {
     float ratio = sum_wv > 0.0 ? sum_b / sum_wv : 0.0;
     vec4 a = imageLoad(allowance, q);
     float allow = a.x * gate;
-    float level_active = level_taps(imageLoad(aux_in, q).z, params.level).w;
+    float level_active = level_is_active(imageLoad(aux_in, q).z, params.level) ? 1.0 : 0.0;
     imageStore(allowance, q, vec4(allow, a.y + allow * level_active, ratio, 0.0));
 }

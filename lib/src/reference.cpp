@@ -362,7 +362,7 @@ void risk_pass(const Params& p, int level, const Plane& aux, RiskPlanes& risk) {
             const double ratio = sum_wv > 0.0 ? sum_b / sum_wv : 0.0;
             const real4 a = risk.allowance.at(x, y);
             const double allow = a.x * gate;
-            const double active = level_taps(aux.at(x, y).z, level).w;
+            const double active = level_is_active(aux.at(x, y).z, level) ? 1.0 : 0.0;
             risk.allowance.at(x, y) = real4(allow, a.y + allow * active, ratio, 0.0);
         }
 }
