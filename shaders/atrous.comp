@@ -43,14 +43,20 @@ void store(ivec2 q, vec4 a, vec4 b, vec4 c, float fc, float n) {
         if (has(FLAG_SQUARED_MEANS)) imageStore(level_c_out, q, c);
     }
     if (!has(FLAG_RISK)) return;
-    vec4 origin = imageLoad(origin_in, q);
     float w_before = params.level == 0 ? 1.0 : imageLoad(risk_pixel, q).w;  // the levels before this one
     float w_self = fc * w_before;
+    if (!has(FLAG_TRIAL)) {
+        // The gated run's entry: only the self weight, which the next level's trial reads (risk.comp
+        // reads the entries of trial runs alone).
+        imageStore(risk_pixel, q, vec4(0.0, -1.0, 0.0, w_self));
+        return;
+    }
+    vec4 origin = imageLoad(origin_in, q);
     float v = origin.y >= 0.0 ? origin.y : luminance_variance_correlated(max(b.rgb - a.rgb * a.rgb, vec3(0.0))) / max(n, 1.0);
     v = risk_pixel_variance(v, origin.x);
     bool counted = b.a == STATE_VALID;
     float d = luminance(a.rgb) - origin.x;
-    imageStore(risk_pixel, q, vec4(d * d, counted ? v : -1.0, risk_variance_factor(a.a, w_self), has(FLAG_TRIAL) ? w_before : w_self));
+    imageStore(risk_pixel, q, vec4(d * d, counted ? v : -1.0, risk_variance_factor(a.a, w_self), w_before));
 }
 
 void main() {
