@@ -279,12 +279,22 @@ void Engine::run_batch(std::unique_lock<std::mutex>& lock) {
         published_recon_ = recon_version;
         published_reference_ = reference_version;
     }
-    std::lock_guard<std::mutex> shared(shared_mutex_);
-    stats_ = stats;
-    if (out) {
-        out->id = (latest_ ? latest_->id : 0) + 1;
-        latest_ = std::move(out);
+    std::function<void()> notify;
+    {
+        std::lock_guard<std::mutex> shared(shared_mutex_);
+        stats_ = stats;
+        if (out) {
+            out->id = (latest_ ? latest_->id : 0) + 1;
+            latest_ = std::move(out);
+            notify = on_publish_;
+        }
     }
+    if (notify) notify();
+}
+
+void Engine::set_on_publish(std::function<void()> fn) {
+    std::lock_guard<std::mutex> shared(shared_mutex_);
+    on_publish_ = std::move(fn);
 }
 
 }  // namespace bnr::viewer

@@ -89,6 +89,9 @@ public:
     // New settings (applied from the next batch) and a wake-up for the worker.
     void set_settings(const EngineSettings& settings);
     void wake() { cv_.notify_all(); }
+    // Called on the worker's thread each time it publishes an output (the UI wakes its event loop
+    // with it, so that it can wait for events instead of redrawing while the engine works).
+    void set_on_publish(std::function<void()> fn);
 
     std::shared_ptr<const EngineOutput> latest() const;
     EngineStats stats() const;
@@ -128,6 +131,7 @@ private:
     mutable std::mutex shared_mutex_;
     EngineSettings pending_;
     std::shared_ptr<const EngineOutput> latest_;
+    std::function<void()> on_publish_;
     EngineStats stats_;
     std::atomic<bool> settled_{false}, automation_done_{false};
     std::thread thread_;

@@ -230,6 +230,7 @@ ViewerApp::Impl::Impl(const Options& o) : opt(o) {
 
     engine = std::make_unique<Engine>(vk->instance, vk->physical, vk->queue_family, vk->timestamp_period_ns,
                                       [this](const UploadContext& u) { return make_source(u); }, engine_settings());
+    engine->set_on_publish([] { glfwPostEmptyEvent(); });  // thread-safe: ends the UI's wait for events
     input_files = engine->with_source([](FrameSource& s) { return s.input_paths(); });
     if (opt.frames > 0) {
         automation = true;
@@ -500,8 +501,13 @@ void ViewerApp::Impl::frame() {
     if (auto r = worker.poll()) analysis = std::move(r);
     const std::shared_ptr<const EngineOutput> latest = engine->latest();
     const bool news = latest && (!shown || latest->id != shown->id);
-    const bool idle = engine->settled() && !news && !worker.busy() && !automation && !ui.request_png && !ui.request_exr;
-    if (idle) glfwWaitEventsTimeout(0.05);  // nothing changes: draw only on input (or 20 times a second)
+    // Nothing new to show: draw only on input, on the engine's next output (set_on_publish) or 20 times
+    // a second (the statistics). While the engine works, redrawing the same picture would only take
+    // the CPU from it on a CPU device (it doubled bnr's time in the viewer on lavapipe); an
+    // automation run keeps drawing once the engine has settled, to count its settled frames.
+    const bool engine_busy = !engine->settled();
+    const bool idle = !news && !worker.busy() && (engine_busy || !automation) && !ui.request_png && !ui.request_exr;
+    if (idle) glfwWaitEventsTimeout(0.05);
     else glfwPollEvents();
     work_start = Clock::now();
 
