@@ -42,9 +42,19 @@ layout(set = 0, binding = 29, rgba32f) uniform writeonly image2D remap_value_out
 layout(set = 0, binding = 30, rgba32f) uniform image2D remap_expected_io;  // first the local variance (own texel)
 layout(set = 0, binding = 31, rgba32f) uniform image2D fallback_base_io;  // each invocation its own texel
 
+// t mod m in [0, m) for |t| < 2^24, without an integer division: CPUs have no vector one, and
+// llvmpipe's eight scalar divisions per use took 40% of the remap. The float quotient is off by at
+// most one. (The host wraps the mask offsets into [0, size), so t stays below 2^24.)
+int wrap_coordinate(int t, int m) {
+    int r = t - m * int(float(t) / float(m));
+    r += r < 0 ? m : 0;
+    return r >= m ? r - m : r;
+}
+
+// The mask's value at pixel p.
 float mask_at(ivec2 p, int channel) {
-    ivec2 m = ivec2(params.mask_width, params.mask_height);
-    ivec2 t = ((p + ivec2(params.mask_offset_x, params.mask_offset_y)) % m + m) % m;
+    ivec2 o = p + ivec2(params.mask_offset_x, params.mask_offset_y);
+    ivec2 t = ivec2(wrap_coordinate(o.x, params.mask_width), wrap_coordinate(o.y, params.mask_height));
     return mask_values[(t.y * params.mask_width + t.x) * params.mask_channels + channel];
 }
 

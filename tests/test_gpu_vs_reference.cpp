@@ -3,7 +3,9 @@
 
 #include <cmath>
 #include <cstdio>
+#include <string>
 #include <tuple>
+#include <utility>
 
 #include "bnr/reconstructor.hpp"
 #include "bnr/reference.hpp"
@@ -196,6 +198,35 @@ INSTANTIATE_TEST_SUITE_P(
                            VarianceEstimate::WithinPixel, ScaleSelection::Risk, EmissionSemantics::Exact, 100.0f},
                       Case{33, 17, 8.0f, 2.0f, false, false, false, 2, false, 0, Marginal::Power, false,
                            VarianceEstimate::WithinPixel, ScaleSelection::Risk, EmissionSemantics::Exact, 2.5f}));
+
+// The remap wraps mask coordinates without an integer division (remap.comp, wrap_coordinate):
+// a mask whose size is no power of two, one channel (so the other channels are offset copies of
+// it), and offsets far beyond the mask's size either way, the texels must still be the reference's.
+class MaskWrap : public GpuTest {};
+
+TEST_F(MaskWrap, MaskOfAnySizeAndOffsetMatchesReference) {
+    RandomFrame f = random_frame(45, 29, 4242u);
+    const Mask mask = Mask::generate({24, 1, 3, 1.9});
+    HostFrame frame;
+    frame.mean = &f.mean;
+    frame.second_moment = &f.m2;
+    frame.normal_depth = &f.normal_depth;
+    frame.spp = 4.0f;
+    Reconstructor rec(ctx, 45, 29, mask);
+    for (ChannelMode mode : {ChannelMode::Decorrelated, ChannelMode::Shared}) {
+        for (auto offset : {std::pair{-1000, 77777}, std::pair{23, -24}, std::pair{0, 0}}) {
+            Settings s;
+            s.channel_mode = mode;
+            s.mask_offset_x = offset.first;
+            s.mask_offset_y = offset.second;
+            s.fallback_window = 0;
+            SCOPED_TRACE("offset " + std::to_string(offset.first) + ", " + std::to_string(offset.second));
+            const HostResult gpu = rec.run(frame, s);
+            const HostResult cpu = reference::reconstruct(frame, s, mask);
+            expect_close(gpu.color, cpu.color, "color", 2e-3);
+        }
+    }
+}
 
 }  // namespace
 }  // namespace bnr::test

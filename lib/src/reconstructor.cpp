@@ -447,8 +447,13 @@ FramePlan Reconstructor::State::plan_frame(const Inputs& in, const Outputs& out,
     p.mask_width = mask_w;
     p.mask_height = mask_h;
     p.mask_channels = mask_c;
-    p.mask_offset_x = settings.mask_offset_x;
-    p.mask_offset_y = settings.mask_offset_y;
+    // Wrapped here: the remap wraps texel coordinates through a float quotient, exact below 2^24.
+    const auto wrap = [](std::int32_t offset, int size) {
+        const std::int64_t m = static_cast<std::int64_t>(size);
+        return static_cast<std::int32_t>(((static_cast<std::int64_t>(offset) % m) + m) % m);
+    };
+    p.mask_offset_x = wrap(settings.mask_offset_x, mask_w);
+    p.mask_offset_y = wrap(settings.mask_offset_y, mask_h);
     p.plane_sigma = settings.edges.plane_sigma;
     p.firefly_ratio = settings.firefly_ratio;
     // Terms that are off are compiled out (specialization constants): llvmpipe would run them masked.
