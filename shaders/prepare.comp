@@ -3,7 +3,7 @@
 // Pass 0: validate and pack the inputs into what every a-trous level reads per tap.
 //   level input A = (M1.rgb, kappa = 1), B = (M2.rgb, state), C = (M1.rgb^2, Y(M1)^2)
 //   guide = (unit normal, inverse depth u)     (all 0 for background)
-//   aux   = (du/dx, du/dy, sigma^2, N)
+//   aux   = (du/dx, du/dy, sigma^2, N)      (the gradient 0 with positions, which do not use it)
 //   position guide = (world position, 0) when a position image is given
 // With the frame's emission given, the levels filter the non-emitted radiance only (M1 - s and the
 // rest's second moment, bnr_math.h rest_second_moment, with s the emission as the semantics say);
@@ -119,7 +119,8 @@ void main() {
     float u = inverse_depth(q);
     vec3 normal = u > 0.0 ? normalize(nd.xyz) : vec3(0.0);
     vec2 grad = vec2(0.0);
-    if (u > 0.0) grad = vec2(gradient_1d(u, q, ivec2(1, 0)), gradient_1d(u, q, ivec2(0, 1)));
+    // The depth fit's gradient (four more G-buffer loads): the plane term of positions does not read it.
+    if (u > 0.0 && !has(FLAG_POSITION)) grad = vec2(gradient_1d(u, q, ivec2(1, 0)), gradient_1d(u, q, ivec2(0, 1)));
 
     imageStore(level_a_out, q, vec4(m1, 1.0));
     float state = valid ? STATE_VALID : STATE_HOLE;
