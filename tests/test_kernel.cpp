@@ -2,9 +2,11 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <vector>
 
 #include "bnr/pass_plan.hpp"
 #include "bnr/reconstructor.hpp"
+#include "bnr_math.h"
 #include "support/gpu_test.hpp"
 #include "support/random_frame.hpp"
 
@@ -81,6 +83,35 @@ TEST(PassPlan, LevelsFollowSigma) {
 
     EXPECT_THROW(plan_passes(s, 0.0), Error);
     EXPECT_THROW(plan_passes(s, NAN), Error);
+}
+
+// The cascade's taps (shaders/bnr_math.h, level_taps, the CPU build of the shaders' code): each
+// level's taps are normalised and non-negative, and the levels' variances add up to sigma^2 to
+// 1e-12 (the fractional level's g is the root of a quartic, by Newton's steps), for kernels from
+// just above the identity to eight levels, fractions near 0 and near 1 included.
+TEST(KernelTaps, CascadeVarianceIsSigmaSquared) {
+    std::vector<double> sigma2s;
+    for (double s2 = 0.26; s2 < 20000.0; s2 *= 1.07) sigma2s.push_back(s2);
+    for (int levels = 1; levels <= 7; ++levels)
+        for (double t : {1e-9, 1e-6, 1e-3, 0.5, 1.0 - 1e-6, 1.0 - 1e-12})
+            sigma2s.push_back(math::cascade_variance(levels) + t * std::pow(4.0, levels));
+    for (double s2 : sigma2s) {
+        double total = 0.0;
+        for (int level = 0; level < 16; ++level) {
+            const math::real4 h = math::level_taps(s2, level);
+            if (h.w == 0.0) {
+                EXPECT_EQ(h.x, 1.0);
+                EXPECT_FALSE(math::level_is_active(s2, level));
+                continue;
+            }
+            EXPECT_TRUE(math::level_is_active(s2, level));
+            EXPECT_GE(h.y, 0.0);
+            EXPECT_GE(h.z, 0.0);
+            EXPECT_NEAR(h.x + 2.0 * h.y + 2.0 * h.z, 1.0, 1e-14) << "sigma^2 " << s2 << " level " << level;
+            total += (2.0 * h.y + 8.0 * h.z) * std::pow(4.0, level);  // 1D variance in steps^2, times step^2
+        }
+        EXPECT_NEAR(total, s2, 1e-12 * s2) << "sigma^2 " << s2;
+    }
 }
 
 class Kernel : public GpuTest, public ::testing::WithParamInterface<float> {};
