@@ -3,8 +3,10 @@
 # that cannot install packages (docs/benchmarks.md, "On a real GPU"): the benchmark and the CLI as
 # built here, the shared libraries they load (the Vulkan loader, OpenEXR) and the CLI benchmark's
 # script, into one folder that travels with the working tree.
-#   bash tests/bench/gpu_bench_pack.sh [BUILD_DIR=build] [PACK=.gpu-bench]
+#   bash tests/bench/gpu_bench_pack.sh [BUILD_DIR=build] [PACK=.gpu-bench]   (from the repository root)
 set -euo pipefail
+[ -f tests/bench/gpu_bench_run.sh ] && [ -d .git ] ||
+  { echo "gpu_bench_pack.sh: run it from the repository root" >&2; exit 1; }
 build=${1:-build}
 pack=${2:-.gpu-bench}
 bench=$build/tests/bench/bnr_bench_reconstruct
