@@ -272,5 +272,45 @@ TEST_F(Edges, FilterConservesEnergy) {
     }
 }
 
+// Settings compare every field: a host that reconstructs only when the settings changed (the
+// viewer does) must see a change of any one of them. Each line changes one field alone; the size
+// check fails when a field is added without a line here.
+TEST(SettingsEquality, EveryFieldCounts) {
+    using Change = void (*)(Settings&);
+    const Change changes[] = {
+        [](Settings& s) { s.sigma0 = 11.0f; },
+        [](Settings& s) { s.sigma_exponent = 0.5f; },
+        [](Settings& s) { s.edges.normal_power = 64.0f; },
+        [](Settings& s) { s.edges.depth_sigma = 0.01f; },
+        [](Settings& s) { s.edges.plane_sigma = 0.01f; },
+        [](Settings& s) { s.edges.albedo_sigma = 0.2f; },
+        [](Settings& s) { s.edges.color_sigma = 1.0f; },
+        [](Settings& s) { s.channel_mode = ChannelMode::Shared; },
+        [](Settings& s) { s.variance_estimate = VarianceEstimate::Pooled; },
+        [](Settings& s) { s.residual_variance_correction = false; },
+        [](Settings& s) { s.mask_offset_x = 3; },
+        [](Settings& s) { s.mask_offset_y = 3; },
+        [](Settings& s) { s.marginal = Marginal::Lognormal; },
+        [](Settings& s) { s.firefly_ratio = 32.0f; },
+        [](Settings& s) { s.emission_balance_levels = 2; },
+        [](Settings& s) { s.noise_balance_levels = 1; },
+        [](Settings& s) { s.emission_semantics = EmissionSemantics::SquaredOnly; },
+        [](Settings& s) { s.scale_selection = ScaleSelection::Fixed; },
+        [](Settings& s) { s.risk_tolerance = 0.5f; },
+        [](Settings& s) { s.fallback_window = 0; },
+        [](Settings& s) { s.fallback_confidence = 1.0f; },
+        [](Settings& s) { s.energy_tolerance = 0.0f; },
+        [](Settings& s) { s.local_variance_ratio = 4.0f; },
+    };
+    static_assert(sizeof(Settings) == 23 * 4, "a field was added to Settings: add its line above");
+    EXPECT_EQ(Settings{}, Settings{});
+    for (std::size_t i = 0; i < std::size(changes); ++i) {
+        Settings changed;
+        changes[i](changed);
+        EXPECT_NE(changed, Settings{}) << "change " << i << " is not seen by operator==";
+        EXPECT_EQ(changed, changed);
+    }
+}
+
 }  // namespace
 }  // namespace bnr::test

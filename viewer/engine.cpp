@@ -84,7 +84,7 @@ Engine::~Engine() {
 void Engine::set_settings(const EngineSettings& settings) {
     {
         std::lock_guard<std::mutex> lock(shared_mutex_);
-        const bool changed = !same_settings(settings.settings, pending_.settings) || !(settings.mask == pending_.mask) ||
+        const bool changed = settings.settings != pending_.settings || !(settings.mask == pending_.mask) ||
                              settings.mask_offset_per_frame != pending_.mask_offset_per_frame ||
                              settings.frames_per_batch != pending_.frames_per_batch ||
                              settings.emission_inputs != pending_.emission_inputs;

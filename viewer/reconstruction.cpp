@@ -5,16 +5,6 @@
 
 namespace bnr::viewer {
 
-bool same_settings(const bnr::Settings& a, const bnr::Settings& b) {
-    return a.sigma0 == b.sigma0 && a.sigma_exponent == b.sigma_exponent && a.edges.normal_power == b.edges.normal_power &&
-           a.edges.depth_sigma == b.edges.depth_sigma && a.edges.plane_sigma == b.edges.plane_sigma &&
-           a.edges.albedo_sigma == b.edges.albedo_sigma && a.edges.color_sigma == b.edges.color_sigma &&
-           a.channel_mode == b.channel_mode && a.residual_variance_correction == b.residual_variance_correction &&
-           a.mask_offset_x == b.mask_offset_x && a.mask_offset_y == b.mask_offset_y && a.marginal == b.marginal &&
-           a.firefly_ratio == b.firefly_ratio && a.variance_estimate == b.variance_estimate &&
-           a.emission_balance_levels == b.emission_balance_levels;
-}
-
 Reconstruction::Reconstruction(std::shared_ptr<bnr::Context> context, const UploadContext& upload, std::uint32_t width,
                                std::uint32_t height, const MaskChoice& mask)
     : context_(std::move(context)), upload_(upload) {
@@ -69,7 +59,7 @@ void Reconstruction::configure(std::uint32_t width, std::uint32_t height, const 
 }
 
 bool Reconstruction::needed(std::uint64_t source_version, const bnr::Settings& settings, bool emission) const {
-    return version_ == 0 || source_version != last_source_ || !same_settings(settings, last_settings_) || emission != last_emission_;
+    return version_ == 0 || source_version != last_source_ || settings != last_settings_ || emission != last_emission_;
 }
 
 void Reconstruction::record(VkCommandBuffer cmd, const bnr::Inputs& source_inputs, const bnr::Settings& settings,

@@ -19,8 +19,6 @@ struct MaskChoice {
     bool builtin() const { return size == 128 && seed == 1; }  // Mask::builtin() is this spec
 };
 
-bool same_settings(const bnr::Settings& a, const bnr::Settings& b);
-
 class Reconstruction {
 public:
     Reconstruction(std::shared_ptr<bnr::Context> context, const UploadContext& upload, std::uint32_t width, std::uint32_t height,

@@ -71,6 +71,8 @@ struct EdgeSettings {
     float albedo_sigma = 0.1f;    // w_a = exp(-|a_p - a_q|^2 / albedo_sigma^2), when albedo is given
     float color_sigma = 0.0f;     // w_c = exp(-dY^2 / (color_sigma^2 (Var_p + Var_q))): noise-
                                   // normalised luminance term, off by default
+
+    bool operator==(const EdgeSettings&) const = default;
 };
 
 struct Settings {
@@ -176,6 +178,10 @@ struct Settings {
     static Settings poster();
 
     void validate() const;
+
+    // Every field compared (a host that reconstructs only when something changed uses this, so a
+    // field added later is never left out).
+    bool operator==(const Settings&) const = default;
 };
 
 // The lower-case names the command-line tools and the viewer use for these enums ("shared",
