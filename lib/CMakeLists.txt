@@ -6,6 +6,7 @@ add_library(bnr STATIC
   src/emission_inputs.cpp
   src/error.cpp
   src/gpu_resources.cpp
+  src/level_reuse.cpp
   src/mask.cpp
   src/pass_timer.cpp
   src/pipelines.cpp

@@ -18,6 +18,7 @@ add_executable(bnr_gpu_tests
   ${CMAKE_CURRENT_LIST_DIR}/test_local_variance.cpp
   ${CMAKE_CURRENT_LIST_DIR}/test_pass_timing.cpp
   ${CMAKE_CURRENT_LIST_DIR}/test_host_outputs.cpp
+  ${CMAKE_CURRENT_LIST_DIR}/test_level_reuse.cpp
   ${CMAKE_CURRENT_LIST_DIR}/test_host_transfer.cpp
   ${CMAKE_CURRENT_LIST_DIR}/test_threads.cpp
   ${CMAKE_CURRENT_LIST_DIR}/test_device_memory.cpp

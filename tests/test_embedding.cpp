@@ -39,6 +39,7 @@ TEST(Embedding, HostCommandBufferIsCleanUnderSynchronizationValidation) {
         bnr::Reconstructor rec(ctx, w, hgt);
         rec.set_pass_timing(true);  // timestamps in the host's command buffer must be clean too
         EXPECT_FALSE(rec.pass_timings().available);
+        rec.set_level_reuse(true);  // and the checkpoint's copies, taken and used in one command buffer
 
         HostImage mean = make_image(h, w, hgt), m2 = make_image(h, w, hgt), nd = make_image(h, w, hgt),
                   out = make_image(h, w, hgt);
@@ -88,15 +89,18 @@ TEST(Embedding, HostCommandBufferIsCleanUnderSynchronizationValidation) {
         outputs.final_layout = VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL;
         bnr::Settings first_settings;
         first_settings.mask_offset_x = 17;
+        first_settings.sigma0 = 8.0f;  // sigma^2 24 at N = 2: three full levels, as the default's 38
         rec.record(cmd, in, outputs, first_settings);
         // A second reconstruction in the same command buffer (e.g. a second view or a debug pass):
         // the images are now in the layouts the first call left them in.
         bnr::Inputs in_again = in;
         for (bnr::ImageRef* r : {&in_again.mean, &in_again.second_moment, &in_again.normal_depth}) r->layout = in.final_layout;
+        in_again.same_as_previous = true;  // only the settings changed: the three levels are taken
         bnr::Outputs outputs_again = outputs;
         outputs_again.color.layout = outputs.final_layout;
         bnr::Settings settings;
         rec.record(cmd, in_again, outputs_again, settings);
+        EXPECT_EQ(rec.reused_levels(), 3);
 
         // More of the host's own work: read the output back, which bnr left in TRANSFER_SRC_OPTIMAL
         // behind a barrier, so the host needs none of its own.
@@ -121,8 +125,10 @@ TEST(Embedding, HostCommandBufferIsCleanUnderSynchronizationValidation) {
         ASSERT_FALSE(timings.passes.empty());
         EXPECT_EQ(timings.passes.front().name, "prepare");
         const bnr::PassPlan plan = bnr::plan_passes(settings, in.spp);
-        // + remap, noise balance, fallback, energy
-        EXPECT_EQ(timings.passes.size(), 1 + 3 * static_cast<std::size_t>(plan.dispatched_levels) + 4);
+        // + the levels' copy, the levels not taken, remap, noise balance, fallback, energy
+        ASSERT_EQ(plan.dispatched_levels, 4);
+        EXPECT_EQ(timings.passes.size(), 1 + 1 + 3 * static_cast<std::size_t>(plan.dispatched_levels - 3) + 4);
+        EXPECT_EQ(timings.passes[1].name, "level reuse");
         EXPECT_EQ(timings.passes.back().name, "energy");
         for (const bnr::PassTime& p : timings.passes) EXPECT_GE(p.ms, 0.0) << p.name;
 

@@ -56,6 +56,7 @@
     X(vkCmdPushConstants)              \
     X(vkCmdDispatch)                   \
     X(vkCmdCopyBufferToImage)          \
+    X(vkCmdCopyImage)                  \
     X(vkCmdCopyImageToBuffer)          \
     X(vkCreateQueryPool)               \
     X(vkDestroyQueryPool)              \

@@ -16,6 +16,7 @@
 #include "device_functions.hpp"
 #include "emission_inputs.hpp"
 #include "gpu_resources.hpp"
+#include "level_reuse.hpp"
 #include "pass_timer.hpp"
 #include "bnr_math.h"
 #include "pipelines.hpp"
@@ -32,6 +33,8 @@ constexpr std::uint32_t kSetsPerPool = 32;
 
 // The host views a pair of descriptor sets is written for.
 using ViewKey = std::array<VkImageView, 14>;
+// The host's input views (level reuse: the same images as the previous record()).
+using InputViews = std::array<VkImageView, 10>;
 
 struct DescriptorPair {
     VkDescriptorSet sets[2] = {VK_NULL_HANDLE, VK_NULL_HANDLE};  // [0]: level ping 0 -> 1, [1]: 1 -> 0
@@ -124,6 +127,17 @@ struct Reconstructor::State {
     GpuImage remap_value, remap_expected;    // the noise balance's inputs (remap.comp), then the fallback's scratch
     GpuImage fallback_base;                  // the input as rendered for the perceptual fallback (fallback.comp)
     GpuImage dummy_rgba, dummy_r32;  // bound where the host gives no optional image
+    // Level reuse (set_level_reuse): the cascade's state after its first `levels` levels in the
+    // previous record(), for the next one to start from when only sigma changed.
+    struct LevelCheckpoint {
+        bool enabled = false;
+        GpuImage a, b, c, risk, allowance;  // copies of level_a/b/c[levels % 2], risk_pixel, allowance
+        bool valid = false;                 // once the previous record()'s commands have executed
+        int levels = 0;
+        InputViews views{};
+        PushParams key{};
+        int reused = 0;  // levels the last record() took from it
+    } checkpoint;
     GpuBuffer mask;
     int mask_w = 0, mask_h = 0, mask_c = 0;
     std::vector<VkDescriptorPool> pools;
@@ -156,6 +170,8 @@ struct Reconstructor::State {
     void destroy(const Context& c);
     DescriptorPair& descriptor_pair(const Inputs& in, const Outputs& out);
     FramePlan plan_frame(const Inputs& in, const Outputs& out, const Settings& settings, int emission) const;
+    void plan_level_reuse(const Inputs& in, FramePlan& frame);
+    void copy_checkpoint(VkCommandBuffer cmd, const FramePlan& frame, bool save) const;
     void begin_frame(VkCommandBuffer cmd, const Inputs& in, const Outputs& out) const;
     void dispatch_passes(VkCommandBuffer cmd, const DescriptorPair& sets, FramePlan& frame);
     void end_frame(VkCommandBuffer cmd, const Inputs& in, const Outputs& out) const;
@@ -174,7 +190,8 @@ void Reconstructor::State::destroy(const Context& c) {
     pools.clear();
     for (GpuImage* img : {&guide, &aux, &position_guide, &level_a[0], &level_a[1], &level_b[0], &level_b[1], &level_c[0], &level_c[1],
                           &balance[0], &balance[1], &origin, &risk_pixel, &allowance, &remap_value, &remap_expected,
-                          &fallback_base, &dummy_rgba, &dummy_r32})
+                          &fallback_base, &dummy_rgba, &dummy_r32, &checkpoint.a, &checkpoint.b, &checkpoint.c,
+                          &checkpoint.risk, &checkpoint.allowance})
         destroy_image(c, *img);
     destroy_buffer(c, mask);
     timer.destroy(c);
@@ -415,6 +432,8 @@ struct FramePlan {
     bool fallback_scale = false;  // and gives the image its total back (not with the uniform marginal)
     bool energy_limit = false;    // the output's total stays near the input's (Settings::energy_tolerance)
     bool local_variance = false;  // local_variance.comp runs; the remap takes its variance where the kernel's disagrees
+    int reused_levels = 0;  // level reuse: the first levels, taken from the checkpoint
+    int saved_levels = 0;   // the checkpoint is taken after this many levels (0: not)
 };
 
 FramePlan Reconstructor::State::plan_frame(const Inputs& in, const Outputs& out, const Settings& settings, int emission) const {
@@ -490,6 +509,82 @@ FramePlan Reconstructor::State::plan_frame(const Inputs& in, const Outputs& out,
     return f;
 }
 
+// Level reuse: which of the frame's first levels come from the checkpoint, and after which it is
+// taken anew (the deepest level that is full for this frame's sigma, when deeper than what was
+// taken). Without a per-pixel N only: sigma is then one value for the whole frame.
+void Reconstructor::State::plan_level_reuse(const Inputs& in, FramePlan& frame) {
+    LevelCheckpoint& k = checkpoint;
+    k.reused = 0;
+    if (!k.enabled) return;
+    const InputViews views = {in.mean.view,     in.second_moment.view,          in.normal_depth.view,      in.albedo.view,
+                              in.position.view, in.spp_image.view,              in.emission.view,          in.emission_second_moment.view,
+                              in.converged_emission.view, in.host_mean.view};
+    const PushParams key = cascade_key(frame.p);
+    const int full = in.spp_image.present() ? 0 : std::min(surely_full_levels(frame.plan.max_kernel_variance), frame.plan.dispatched_levels);
+    if (in.same_as_previous && k.valid && k.levels > 0 && k.levels <= full && views == k.views && same_cascade(key, k.key))
+        frame.reused_levels = k.levels;
+    if (full > frame.reused_levels) frame.saved_levels = full;
+    if (frame.saved_levels > 0) {
+        k.levels = frame.saved_levels;
+    } else if (frame.reused_levels == 0) {
+        k.levels = 0;
+    }
+    k.valid = k.levels > 0;
+    k.views = views;
+    k.key = key;
+    k.reused = frame.reused_levels;
+}
+
+// The checkpoint's images from the cascade's (save) or back into it, after `levels` levels: the
+// result is then in ping levels % 2. Only what the frame's levels read is copied.
+void Reconstructor::State::copy_checkpoint(VkCommandBuffer cmd, const FramePlan& frame, bool save) const {
+    const int levels = save ? frame.saved_levels : frame.reused_levels;
+    const int ping = levels % 2;
+    std::vector<std::pair<const GpuImage*, const GpuImage*>> pairs = {{&level_a[ping], &checkpoint.a}, {&level_b[ping], &checkpoint.b}};
+    if (frame.p.flags & kFlagSquaredMeans) pairs.push_back({&level_c[ping], &checkpoint.c});
+    if (frame.risk) {
+        pairs.push_back({&risk_pixel, &checkpoint.risk});
+        pairs.push_back({&allowance, &checkpoint.allowance});
+    }
+    // The checkpoint rests in TRANSFER_SRC_OPTIMAL; the cascade's images are in GENERAL and go back
+    // to it. A save discards the checkpoint's old contents, a reuse the cascade's (every texel is
+    // written), so both start from UNDEFINED. Before: the levels' (or prepare's) writes and the
+    // previous frame's copies are done.
+    const VkImageLayout src_optimal = VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, dst_optimal = VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL;
+    std::vector<VkImageMemoryBarrier> before, after;
+    for (const auto& pr : pairs) {
+        const GpuImage& cascade = *pr.first;
+        const GpuImage& kept = *pr.second;
+        if (save) {
+            before.push_back(layout_barrier(cascade.image, VK_IMAGE_LAYOUT_GENERAL, src_optimal, VK_ACCESS_SHADER_WRITE_BIT,
+                                            VK_ACCESS_TRANSFER_READ_BIT));
+            before.push_back(layout_barrier(kept.image, VK_IMAGE_LAYOUT_UNDEFINED, dst_optimal, 0, VK_ACCESS_TRANSFER_WRITE_BIT));
+            after.push_back(layout_barrier(cascade.image, src_optimal, VK_IMAGE_LAYOUT_GENERAL, 0,
+                                           VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT));
+            after.push_back(layout_barrier(kept.image, dst_optimal, src_optimal, VK_ACCESS_TRANSFER_WRITE_BIT, VK_ACCESS_TRANSFER_READ_BIT));
+        } else {
+            before.push_back(layout_barrier(cascade.image, VK_IMAGE_LAYOUT_UNDEFINED, dst_optimal, VK_ACCESS_SHADER_WRITE_BIT,
+                                            VK_ACCESS_TRANSFER_WRITE_BIT));
+            after.push_back(layout_barrier(cascade.image, dst_optimal, VK_IMAGE_LAYOUT_GENERAL, VK_ACCESS_TRANSFER_WRITE_BIT,
+                                           VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT));
+        }
+    }
+    fn().vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT,
+                              VK_PIPELINE_STAGE_TRANSFER_BIT, 0, 0, nullptr, 0, nullptr, static_cast<std::uint32_t>(before.size()),
+                              before.data());
+    VkImageCopy region{};
+    region.srcSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
+    region.dstSubresource = region.srcSubresource;
+    region.extent = {width, height, 1};
+    for (const auto& pr : pairs) {
+        const GpuImage& from = save ? *pr.first : *pr.second;
+        const GpuImage& to = save ? *pr.second : *pr.first;
+        fn().vkCmdCopyImage(cmd, from.image, src_optimal, to.image, dst_optimal, 1, &region);
+    }
+    fn().vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT,
+                              0, 0, nullptr, 0, nullptr, static_cast<std::uint32_t>(after.size()), after.data());
+}
+
 // Host images -> GENERAL after whatever the host did with them; bnr's own from UNDEFINED (their
 // contents are rewritten every frame), after a previous record()'s writes.
 void Reconstructor::State::begin_frame(VkCommandBuffer cmd, const Inputs& in, const Outputs& out) const {
@@ -510,8 +605,10 @@ void Reconstructor::State::begin_frame(VkCommandBuffer cmd, const Inputs& in, co
                                 &remap_expected, &fallback_base, &dummy_rgba, &dummy_r32})
         barriers.push_back(layout_barrier(img->image, VK_IMAGE_LAYOUT_UNDEFINED, VK_IMAGE_LAYOUT_GENERAL, VK_ACCESS_SHADER_WRITE_BIT,
                                           VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT));
-    fn().vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, 0, 0, nullptr, 0,
-                              nullptr, static_cast<std::uint32_t>(barriers.size()), barriers.data());
+    // (The previous frame's checkpoint copies, level reuse, read some of them on the transfer stage.)
+    fn().vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT,
+                              VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, 0, 0, nullptr, 0, nullptr,
+                              static_cast<std::uint32_t>(barriers.size()), barriers.data());
 }
 
 // Every pass of the frame, each dispatch followed by a barrier (and a timestamp with pass timing).
@@ -587,7 +684,12 @@ void Reconstructor::State::dispatch_passes(VkCommandBuffer cmd, const Descriptor
         p.flags = trial ? (p.flags | kFlagTrial) : (p.flags & ~kFlagTrial);
         dispatch(Pass::Atrous, sets.sets[level % 2]);
     };
-    for (int level = 0; level < plan.dispatched_levels; ++level) {
+    if (frame.reused_levels > 0) {
+        pass_name = "level reuse";
+        copy_checkpoint(cmd, frame, false);
+        if (s.timing) s.timer.mark(*s.ctx, cmd, pass_name);
+    }
+    for (int level = frame.reused_levels; level < plan.dispatched_levels; ++level) {
         if (risk) {
             // Every level checks itself: a trial run for its risk, the allowances that risk gives
             // (risk.comp), then the level again with them.
@@ -596,6 +698,11 @@ void Reconstructor::State::dispatch_passes(VkCommandBuffer cmd, const Descriptor
             dispatch(Pass::Risk, sets.sets[0]);
         }
         level_pass(level, false);
+        if (level + 1 == frame.saved_levels) {
+            pass_name = "level checkpoint";
+            copy_checkpoint(cmd, frame, true);
+            if (s.timing) s.timer.mark(*s.ctx, cmd, pass_name);
+        }
     }
     p.level = plan.dispatched_levels;
     p.step_px = 0;
@@ -679,11 +786,17 @@ void Reconstructor::record(VkCommandBuffer cmd, const Inputs& in, const Outputs&
     const int emission = validate_frame(in, out);
     FramePlan frame = s.plan_frame(in, out, settings, emission);
     const DescriptorPair& sets = s.descriptor_pair(in, out);
+    s.plan_level_reuse(in, frame);
     const bool own_timing = s.timing && !s.run_is_recording;
     if (own_timing) s.timer.begin(*s.ctx, cmd);
-    s.begin_frame(cmd, in, out);
-    s.dispatch_passes(cmd, sets, frame);
-    s.end_frame(cmd, in, out);
+    try {
+        s.begin_frame(cmd, in, out);
+        s.dispatch_passes(cmd, sets, frame);
+        s.end_frame(cmd, in, out);
+    } catch (...) {
+        s.checkpoint.valid = false;  // this frame's commands are incomplete: nothing to take from
+        throw;
+    }
     if (own_timing) s.timer.close();
 }
 
@@ -695,6 +808,33 @@ void Reconstructor::set_wait_timeout(std::chrono::nanoseconds timeout) {
 }
 
 std::chrono::nanoseconds Reconstructor::wait_timeout() const { return state_->wait_timeout; }
+
+void Reconstructor::set_level_reuse(bool enabled) {
+    State& s = *state_;
+    const ExclusiveUse exclusive(s.user);
+    State::LevelCheckpoint& k = s.checkpoint;
+    if (enabled == k.enabled) return;
+    if (!enabled) {
+        for (GpuImage* img : {&k.a, &k.b, &k.c, &k.risk, &k.allowance}) destroy_image(*s.ctx, *img);
+        k = State::LevelCheckpoint{};
+        return;
+    }
+    check_fits_device_memory(*s.ctx, record_path_bytes(s.width, s.height) + 5 * static_cast<VkDeviceSize>(s.pixels()) * 16,
+                             "Reconstructor " + std::to_string(s.width) + " x " + std::to_string(s.height) + " with level reuse");
+    State::LevelCheckpoint made;
+    try {
+        for (GpuImage* img : {&made.a, &made.b, &made.c, &made.risk, &made.allowance})
+            *img = create_storage_image(*s.ctx, s.width, s.height, kRgba32f);
+    } catch (...) {
+        for (GpuImage* img : {&made.a, &made.b, &made.c, &made.risk, &made.allowance}) destroy_image(*s.ctx, *img);
+        throw;
+    }
+    made.enabled = true;
+    k = made;
+}
+
+bool Reconstructor::level_reuse() const { return state_->checkpoint.enabled; }
+int Reconstructor::reused_levels() const { return state_->checkpoint.reused; }
 
 void Reconstructor::set_pass_timing(bool enabled) {
     State& s = *state_;
@@ -1048,6 +1188,7 @@ void Reconstructor::run(const HostFrame& frame, const Settings& settings, const 
     } else {
         in.spp = frame.spp;
     }
+    in.same_as_previous = frame.same_as_previous;
     Outputs out;
     out.color = ref(s.conv.color, VK_IMAGE_LAYOUT_UNDEFINED);
     if (wanted.mean) out.mean = ref(s.conv.out_mean, VK_IMAGE_LAYOUT_UNDEFINED);

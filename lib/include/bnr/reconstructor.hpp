@@ -41,6 +41,11 @@ struct Inputs {
     float spp_lower_bound = 1.0f;
     // The layout every input image is left in when the recorded commands finish.
     VkImageLayout final_layout = VK_IMAGE_LAYOUT_GENERAL;
+    // The host's promise that these are the images of this reconstructor's previous record(), with
+    // the same pixels (only the settings changed): with Reconstructor::set_level_reuse on, the
+    // a-trous levels that the previous kernel and this one share are then taken from that
+    // record() instead of being run again. Ignored without level reuse.
+    bool same_as_previous = false;
 
     // Optional: directly visible emission, separated from the rest
     // (docs/api.md#directly-visible-emission). With `emission` and `emission_second_moment` bnr
@@ -94,6 +99,8 @@ struct HostFrame {
     ImageView host_mean;  // as Inputs::host_mean
     ImageView normal;     // with depth, in place of normal_depth
     ImageView depth;
+    // As Inputs::same_as_previous: the pixels of the previous run() (they are uploaded all the same).
+    bool same_as_previous = false;
 };
 
 // What run() brings back besides the colour (the passes skip what is not wanted).
@@ -172,6 +179,24 @@ public:
     // takes well under one). At least 1 microsecond.
     void set_wait_timeout(std::chrono::nanoseconds timeout);
     std::chrono::nanoseconds wait_timeout() const;
+
+    // Level reuse (off by default), for live tuning of sigma0 or the sigma exponent: every later
+    // record() (and run()) also keeps a copy of the cascade's state after the deepest of its a-trous
+    // levels that is a full B3 level (each level's result depends on sigma only through its taps,
+    // and all levels but the last are full ones). A record() whose Inputs::same_as_previous is set
+    // then starts from that state where it can: the same input views, a uniform N (no spp_image),
+    // every setting the cascade reads unchanged except sigma0 and the sigma exponent, and at least
+    // as many full levels for the new kernel. Its output is then the same, bit for bit, as without
+    // reuse; where the conditions do not hold the record() runs every level (and keeps a new copy).
+    // The previous record()'s commands must have executed before this one's (in submission order,
+    // as for any two frames of one reconstructor). Costs five more RGBA32F images of the frame size
+    // (Error(OutOfMemory) if the device does not have them) and, per record(), one copy of up to
+    // five images. Call it while no command buffer recorded by this reconstructor is pending (as
+    // forget_image_views); run() waits for its own.
+    void set_level_reuse(bool enabled);
+    bool level_reuse() const;
+    // The a-trous levels the last record() took from the previous one (0: it ran all of them).
+    int reused_levels() const;
 
     // Pass timing (off by default): every later record() (and run(), with its upload and download)
     // also writes GPU timestamps between its passes into a query pool of this reconstructor. Throws
