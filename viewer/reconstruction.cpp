@@ -35,6 +35,12 @@ void Reconstruction::configure(std::uint32_t width, std::uint32_t height, const 
     } catch (const bnr::Error&) {
         // no timestamps on this queue: only the total (the engine's own timer) is shown
     }
+    try {
+        // A sigma0 change on the same inputs runs only the levels the new kernel does not share.
+        reconstructor_->set_level_reuse(true);
+    } catch (const bnr::Error&) {
+        // not enough device memory for the checkpoint: every reconstruction runs every level
+    }
     mask_ = mask;
     if (width != width_ || height != height_ || !color_.image) {
         release_images();
@@ -65,6 +71,8 @@ bool Reconstruction::needed(std::uint64_t source_version, const bnr::Settings& s
 void Reconstruction::record(VkCommandBuffer cmd, const bnr::Inputs& source_inputs, const bnr::Settings& settings,
                             std::uint64_t source_version, bool emission) {
     bnr::Inputs inputs = source_inputs;
+    // The same frame as last time (only the settings changed): bnr may start from its levels.
+    inputs.same_as_previous = version_ > 0 && source_version == last_source_ && emission == last_emission_;
     if (!emission) inputs.emission = inputs.emission_second_moment = inputs.converged_emission = bnr::ImageRef{};
     bnr::Outputs out;
     const VkFormat f = VK_FORMAT_R32G32B32A32_SFLOAT;
