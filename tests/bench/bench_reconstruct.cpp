@@ -1,7 +1,7 @@
 // Benchmark (not a test): the GPU time of every pass of a reconstruction, its wall time, and two
 // yardsticks measured in the same run (docs/benchmarks.md).
 //   bnr_bench_reconstruct [--sizes 256x256,1920x1080,2560x1440] [--spp 1,4,16,64] [--runs 10]
-//                         [--inputs plain,full] [--variants] [--staging] [--json FILE]
+//                         [--inputs plain,full] [--variants] [--staging] [--reuse] [--json FILE]
 //   bnr_bench_reconstruct --write-frame DIR [--sizes WxH] [--spp N]   the "full" frame as EXR files
 //   bnr_bench_reconstruct --floor-only [--sizes WxH,...]             the floor alone, in ms
 // For each size, N and input set (plain: M1, M2, normal+depth; full: also world positions and the
@@ -15,7 +15,10 @@
 //                writes one image (trivial_pass.comp), GPU time.
 // --variants adds, per configuration, the passes with scale selection Fixed, without the noise
 // balance and without the perceptual fallback; --staging the run's overhead with
-// HostTransfer::Staging too (where the default writes mapped images directly). Everything is printed as a markdown table; --json writes all medians.
+// HostTransfer::Staging too (where the default writes mapped images directly); --reuse the passes
+// of a live sigma0 change with level reuse (Reconstructor::set_level_reuse: the same frame, sigma0
+// alternating between 10% above the default and the default, each run told it is the previous
+// frame). Everything is printed as a markdown table; --json writes all medians.
 // --write-frame writes the first size's and N's "full" frame in the CLI's generic layout
 // (DIR/frame.exr, DIR/gbuffer.exr) for timing `bnr reconstruct` (tests/bench/cli_bench.sh), and
 // --floor-only prints the floor of each size (one line "floor WxH: X ms").
@@ -46,6 +49,7 @@ struct Options {
     int runs = 10;
     bool variants = false;
     bool staging = false;  // also time run() with HostTransfer::Staging
+    bool reuse = false;    // also time a sigma0 change with level reuse
     std::string json;
     std::string write_frame;  // a folder: write the frame, do not benchmark
     bool floor_only = false;
@@ -62,7 +66,7 @@ std::vector<std::string> split(const std::string& s) {
 [[noreturn]] void usage(const std::string& problem) {
     std::fprintf(stderr,
                  "bnr_bench_reconstruct: %s\nusage: bnr_bench_reconstruct [--sizes WxH,...] [--spp N,...] [--runs R >= 1] "
-                 "[--inputs plain,full] [--variants] [--staging] [--json FILE] | --write-frame DIR | --floor-only\n",
+                 "[--inputs plain,full] [--variants] [--staging] [--reuse] [--json FILE] | --write-frame DIR | --floor-only\n",
                  problem.c_str());
     std::exit(2);
 }
@@ -99,6 +103,8 @@ Options parse(int argc, char** argv) {
                 if (s != "plain" && s != "full") usage("bad input set '" + s + "' (plain or full)");
         } else if (a == "--variants") {
             o.variants = true;
+        } else if (a == "--reuse") {
+            o.reuse = true;
         } else if (a == "--staging") {
             o.staging = true;
         } else if (a == "--json") {
@@ -235,6 +241,38 @@ Measured measure(bnr::Reconstructor& rec, const bnr::HostFrame& f, const bnr::Se
     return m;
 }
 
+// A live sigma0 change: level reuse on, the same frame told to be the previous one, sigma0
+// alternating between 1.1 s.sigma0 and s.sigma0. The passes' median, and the levels the runs took
+// (their smallest and largest).
+struct ReuseMeasured {
+    double passes_ms = 0.0;
+    int reused_min = 0, reused_max = 0;
+};
+
+ReuseMeasured measure_reuse(bnr::Reconstructor& rec, const bnr::HostFrame& f, const bnr::Settings& s, int runs) {
+    const bnr::HostOutputs color = bnr::HostOutputs::color_only();
+    bnr::HostResult result;
+    rec.set_level_reuse(true);
+    bnr::HostFrame frame = f;
+    rec.run(frame, s, color, result);  // the frame as first reconstructed
+    frame.same_as_previous = true;
+    std::vector<double> passes;
+    ReuseMeasured m{0.0, 1 << 30, 0};
+    for (int i = 0; i < runs; ++i) {
+        bnr::Settings changed = s;
+        if (i % 2 == 0) changed.sigma0 = s.sigma0 * 1.1f;
+        rec.run(frame, changed, color, result);
+        const bnr::PassTimings t = rec.pass_timings();
+        if (!t.available) throw std::runtime_error("pass timings not available after run()");
+        passes.push_back(t.total_ms - t.sum("upload") - t.sum("download"));
+        m.reused_min = std::min(m.reused_min, rec.reused_levels());
+        m.reused_max = std::max(m.reused_max, rec.reused_levels());
+    }
+    rec.set_level_reuse(false);
+    m.passes_ms = median(passes);
+    return m;
+}
+
 std::string json_escape(const std::string& s) {
     std::string o;
     for (char c : s) o += (c == '"' || c == '\\') ? std::string("\\") + c : std::string(1, c);
@@ -280,11 +318,12 @@ int main(int argc, char** argv) {
         std::strftime(date, sizeof date, "%Y-%m-%d", std::gmtime(&now));
         std::printf("device: %s; medians of %d runs after a warm-up; %s\n\n", ctx->device_name().c_str(), o.runs, date);
         std::printf("| size | N | inputs | sigma (px) | levels | floor (ms) | trivial pass (ms) | passes (ms) | passes / floor | "
-                    "levels (ms) | remap (ms) | upload + download (ms) | run, wall (ms) | (run - passes) / floor, median of runs |%s%s\n",
+                    "levels (ms) | remap (ms) | upload + download (ms) | run, wall (ms) | (run - passes) / floor, median of runs |%s%s",
                     o.variants ? " passes, fixed scale (ms) | passes, no noise balance (ms) | passes, no fallback (ms) |" : "",
                     o.staging ? " (run - passes) / floor, staging |" : "");
-        std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|%s%s\n", o.variants ? "---|---|---|" : "",
-                    o.staging ? "---|" : "");
+        if (o.reuse) std::printf(" passes, sigma0 +-10%% with level reuse (ms) | levels reused |");
+        std::printf("\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|%s%s%s\n", o.variants ? "---|---|---|" : "",
+                    o.staging ? "---|" : "", o.reuse ? "---|---|" : "");
         std::ostringstream js;
         js << "{\n  \"device\": \"" << json_escape(ctx->device_name()) << "\",\n  \"date\": \"" << date
            << "\",\n  \"runs\": " << o.runs << ",\n  \"configs\": [";
@@ -335,6 +374,11 @@ int main(int argc, char** argv) {
                                 m.overhead_ms / floor);
                     if (o.variants) std::printf(" %.1f | %.1f | %.1f |", fixed.passes_ms, no_noise.passes_ms, no_fallback.passes_ms);
                     if (o.staging) std::printf(" %.1f |", staged.overhead_ms / floor);
+                    ReuseMeasured reused;
+                    if (o.reuse) {
+                        reused = measure_reuse(rec, f.host, s, o.runs);
+                        std::printf(" %.1f | %d-%d |", reused.passes_ms, reused.reused_min, reused.reused_max);
+                    }
                     std::printf("\n");
                     std::fflush(stdout);
                     js << (first_config ? "\n" : ",\n") << "    {\"width\": " << w << ", \"height\": " << h << ", \"spp\": " << spp
@@ -349,6 +393,9 @@ int main(int argc, char** argv) {
                            << ", \"passes_no_noise_balance_ms\": " << no_noise.passes_ms
                            << ", \"passes_no_fallback_ms\": " << no_fallback.passes_ms;
                     if (o.staging) js << ", \"run_overhead_staging_ms\": " << staged.overhead_ms;
+                    if (o.reuse)
+                        js << ", \"passes_sigma0_change_reuse_ms\": " << reused.passes_ms << ", \"levels_reused_min\": " << reused.reused_min
+                           << ", \"levels_reused_max\": " << reused.reused_max;
                     js << ",\n     \"per_pass_ms\": {";
                     for (std::size_t i = 0; i < m.order.size(); ++i)
                         js << (i ? ", " : "") << "\"" << json_escape(m.order[i]) << "\": " << m.per_pass.at(m.order[i]);
