@@ -137,9 +137,16 @@ TEST_F(LevelReuse, FixedScalesPerPixelCountsAndOtherImages) {
     expect_same(rec.run(per_pixel, with_sigma0(44.0f)), fresh(ctx, per_pixel, with_sigma0(44.0f)), "per-pixel N");
     EXPECT_EQ(rec.reused_levels(), 0);
 
-    // Another frame in the same run() images would break the promise; a host that keeps it but
-    // switches to other images (record(): other views) gets no reuse. Here: level reuse switched
-    // off and on again forgets the checkpoint.
+    // forget_image_views() drops the checkpoint (new views may reuse the old handles), and so does
+    // level reuse switched off and on again.
+    f.same_as_previous = false;
+    rec.run(f, with_sigma0(40.0f));
+    rec.forget_image_views();
+    f.same_as_previous = true;
+    rec.run(f, with_sigma0(44.0f));
+    EXPECT_EQ(rec.reused_levels(), 0) << "after forget_image_views";
+    rec.run(f, with_sigma0(40.0f));
+    EXPECT_EQ(rec.reused_levels(), 4) << "the checkpoint taken by the run after it";
     rec.set_level_reuse(false);
     rec.set_level_reuse(true);
     rec.run(f, with_sigma0(44.0f));

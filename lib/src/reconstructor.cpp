@@ -366,6 +366,7 @@ void Reconstructor::forget_image_views() {
     s.pools.clear();
     s.sets_left_in_pool = 0;
     s.descriptors.clear();
+    s.checkpoint.valid = false;  // new views may reuse the old handles: nothing is taken from before
 }
 
 namespace {

@@ -154,6 +154,7 @@ public:
     // record() keeps descriptor sets for every combination of image views it has seen, keyed by the
     // views' handles. Before destroying image views that were passed to record(), or when reusing
     // handles, call this (no command buffer recorded by this reconstructor may still be pending).
+    // It also drops level reuse's checkpoint: the next record() runs every level.
     void forget_image_views();
 
     // Uploads, runs on the context's queue, waits, downloads the colour and what `outputs` asks
