@@ -9,6 +9,7 @@
 #include "bnr/bnr.hpp"
 #include "bnr/synthetic/scene.hpp"
 #include "support/gpu_test.hpp"
+#include "support/random_frame.hpp"
 #include "support/synthetic_frame.hpp"
 
 namespace {
@@ -151,6 +152,31 @@ TEST_F(LevelReuse, FixedScalesPerPixelCountsAndOtherImages) {
     rec.set_level_reuse(true);
     rec.run(f, with_sigma0(44.0f));
     EXPECT_EQ(rec.reused_levels(), 0);
+}
+
+// Every optional input at once (albedo, positions, the emission inputs with a converged emission,
+// the emission balance): each enters the cascade, and a step of sigma0 still gives the same output.
+TEST_F(LevelReuse, EveryOptionalInput) {
+    const bnr::test::RandomFrame r = bnr::test::random_frame(kW, kH, 77);
+    bnr::HostFrame f;
+    f.mean = &r.mean;
+    f.second_moment = &r.m2;
+    f.normal_depth = &r.normal_depth;
+    f.albedo = &r.albedo;
+    f.position = &r.position;
+    f.emission = &r.emission;
+    f.emission_second_moment = &r.emission_m2;
+    f.converged_emission = &r.converged_emission;
+    f.spp = 4.0f;
+    bnr::Settings s40 = with_sigma0(40.0f), s44 = with_sigma0(44.0f);
+    s40.emission_balance_levels = s44.emission_balance_levels = 2;
+    s40.firefly_ratio = s44.firefly_ratio = 8.0f;
+    bnr::Reconstructor rec(ctx, kW, kH);
+    rec.set_level_reuse(true);
+    rec.run(f, s40);
+    f.same_as_previous = true;
+    expect_same(rec.run(f, s44), fresh(ctx, f, s44), "every optional input");
+    EXPECT_EQ(rec.reused_levels(), 4);
 }
 
 TEST_F(LevelReuse, TimedPassesNameTheCopies) {
