@@ -10,13 +10,14 @@ bash scripts/install-deps.sh
 cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DBNR_SANITIZE=address,undefined \
   -DBNR_WARNINGS_AS_ERRORS=ON -DBNR_BUILD_VIEWER=OFF
 cmake --build "$build"
+build=$(cd "$build" && pwd)  # absolute from here on (BUILD_DIR may be given either way)
 
 supp="$PWD/scripts/sanitizers"
 # keep_vulkan_loaded.c says why it is preloaded; it is plain C, no sanitizer, so that it can go into
 # every process the tests start (cmake -P, sh, python). The ASan runtime then is not the first
 # library in the list, which ASan would refuse by default (verify_asan_link_order=0).
 cc -shared -fPIC -O1 -o "$build/keep_vulkan_loaded.so" "$supp/keep_vulkan_loaded.c" -ldl
-export LD_PRELOAD="$PWD/$build/keep_vulkan_loaded.so"
+export LD_PRELOAD="$build/keep_vulkan_loaded.so"
 # detect_leaks: LeakSanitizer at exit. halt_on_error / abort_on_error: the first report ends the
 # process with a failure. Vulkan's loader and Mesa's lavapipe are not built with the sanitizers:
 # the suppressions name only their leaks (lsan.supp says why for each), never bnr's.

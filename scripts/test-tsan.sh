@@ -10,14 +10,15 @@ bash scripts/install-deps.sh
 cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DBNR_SANITIZE=thread \
   -DBNR_WARNINGS_AS_ERRORS=ON -DBNR_BUILD_PYTHON=OFF
 cmake --build "$build" --target bnr_viewer bnr_gpu_tests bnr_embedding_tests
+build=$(cd "$build" && pwd)  # absolute from here on (BUILD_DIR may be given either way)
 # halt_on_error: the first report fails the run. Mesa's lavapipe and the X libraries are not
 # instrumented: ignore_noninstrumented_modules and tsan.supp, which says why for each. The loader
 # must not unload lavapipe while TSan tracks it (keep_vulkan_loaded.c).
 cc -shared -fPIC -O1 -o "$build/keep_vulkan_loaded.so" scripts/sanitizers/keep_vulkan_loaded.c -ldl
-export LD_PRELOAD="$PWD/$build/keep_vulkan_loaded.so"
+export LD_PRELOAD="$build/keep_vulkan_loaded.so"
 export TSAN_OPTIONS="ignore_noninstrumented_modules=1:halt_on_error=1:exitcode=66:second_deadlock_stack=1:suppressions=$PWD/scripts/sanitizers/tsan.supp"
 export VK_DRIVER_FILES=/usr/share/vulkan/icd.d/lvp_icd.x86_64.json
-export MESA_SHADER_CACHE_DIR="$PWD/$build/mesa-shader-cache"
+export MESA_SHADER_CACHE_DIR="$build/mesa-shader-cache"
 "$build/tests/bnr_gpu_tests" --gtest_filter='Threads.*'
 "$build/tests/bnr_embedding_tests"
 out="$build/tsan-viewer"
