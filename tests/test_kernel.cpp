@@ -274,7 +274,8 @@ TEST_F(Edges, FilterConservesEnergy) {
 
 // Settings compare every field: a host that reconstructs only when the settings changed (the
 // viewer does) must see a change of any one of them. Each line changes one field alone; the size
-// check fails when a field is added without a line here.
+// check fails when a field is added without a line here (unless it fits in padding, as a second
+// bool beside the first would).
 TEST(SettingsEquality, EveryFieldCounts) {
     using Change = void (*)(Settings&);
     const Change changes[] = {
