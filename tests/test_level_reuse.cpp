@@ -156,6 +156,7 @@ TEST_F(LevelReuse, FixedScalesPerPixelCountsAndOtherImages) {
 
 // Every optional input at once (albedo, positions, the emission inputs with a converged emission,
 // the emission balance): each enters the cascade, and a step of sigma0 still gives the same output.
+// (The balance needs a frame's emission and a converged one.)
 TEST_F(LevelReuse, EveryOptionalInput) {
     const bnr::test::RandomFrame r = bnr::test::random_frame(kW, kH, 77);
     bnr::HostFrame f;
@@ -177,6 +178,16 @@ TEST_F(LevelReuse, EveryOptionalInput) {
     f.same_as_previous = true;
     expect_same(rec.run(f, s44), fresh(ctx, f, s44), "every optional input");
     EXPECT_EQ(rec.reused_levels(), 4);
+    // The emission balance runs before the cascade and only the remap reads it: its levels may change.
+    bnr::Settings wider = s40;
+    wider.emission_balance_levels = 3;
+    expect_same(rec.run(f, wider), fresh(ctx, f, wider), "emission balance levels 2 -> 3");
+    EXPECT_EQ(rec.reused_levels(), 4);
+    // Switching it on or off is a flag the key keeps (conservatively: the levels do not read it).
+    bnr::Settings off = s44;
+    off.emission_balance_levels = 0;
+    expect_same(rec.run(f, off), fresh(ctx, f, off), "emission balance off");
+    EXPECT_EQ(rec.reused_levels(), 0);
 }
 
 TEST_F(LevelReuse, TimedPassesNameTheCopies) {
