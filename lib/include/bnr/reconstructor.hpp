@@ -191,9 +191,9 @@ public:
     // reuse; where the conditions do not hold the record() runs every level (and keeps a new copy).
     // The previous record()'s commands must have executed before this one's (in submission order,
     // as for any two frames of one reconstructor). Costs five more RGBA32F images of the frame size
-    // (Error(OutOfMemory) if the device does not have them) and, per record(), one copy of up to
-    // five images. Call it while no command buffer recorded by this reconstructor is pending (as
-    // forget_image_views); run() waits for its own.
+    // (Error(OutOfMemory) if the device does not have them) and, per record(), one or two copies
+    // (taking the state, keeping it) of up to five images. Call it while no command buffer recorded
+    // by this reconstructor is pending (as forget_image_views); run() returns only after its own.
     void set_level_reuse(bool enabled);
     bool level_reuse() const;
     // The a-trous levels the last record() took from the previous one (0: it ran all of them).
