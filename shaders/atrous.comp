@@ -8,8 +8,10 @@
 // With scale selection by risk (FLAG_RISK) each off-centre weight is scaled by
 // min(allowance(q), allowance(p)), which keeps the level symmetric, so a pixel that stopped widening
 // neither gives nor takes; and every level runs twice: a trial run (FLAG_TRIAL) writes each pixel's
-// risk entry: ((f - y)^2, its variance v or -1 where it does not count, c = 1 + kappa - 2 w_self,
-// w_self of the levels so far) (bnr_math.h, "Stein's unbiased estimate"), risk.comp turns the
+// risk entry: ((f - y)^2 less the part of Var(f) that the taps' own variances add beyond kappa v
+// [bnr_math.h, risk_squared_deviation], its variance v or -1 where it does not count,
+// c = 1 + kappa - 2 w_self, w_self of the levels so far) (bnr_math.h, "Stein's unbiased
+// estimate"), risk.comp turns the
 // entries into new allowances, and the second run, with those, is the level's result (it updates
 // the self weight).
 #include "bnr_bindings.glsl"
@@ -33,10 +35,11 @@ float luminance_variance(vec4 a, vec4 b, float n) {
     return luminance(max(b.rgb - a.rgb * a.rgb, vec3(0.0))) / max(n, 1.0);
 }
 
-// Writes the level's result for q, and with FLAG_RISK its risk entry; fc is the weight q kept.
+// Writes the level's result for q, and with FLAG_RISK its risk entry; fc is the weight q kept,
+// var_f the variance of its filtered value from its taps' own (< 0: not known).
 // A trial run writes only the risk entry (which needs neither C nor the level's images): the
 // gated run rewrites every pixel's result.
-void store(ivec2 q, vec4 a, vec4 b, vec4 c, float fc, float n) {
+void store(ivec2 q, vec4 a, vec4 b, vec4 c, float fc, float n, float var_f) {
     if (!has(FLAG_TRIAL)) {
         imageStore(level_a_out, q, a);
         imageStore(level_b_out, q, b);
@@ -56,7 +59,9 @@ void store(ivec2 q, vec4 a, vec4 b, vec4 c, float fc, float n) {
     v = risk_pixel_variance(v, origin.x);
     bool counted = b.a == STATE_VALID;
     float d = luminance(a.rgb) - origin.x;
-    imageStore(risk_pixel, q, vec4(d * d, counted ? v : -1.0, risk_variance_factor(a.a, w_self), w_before));
+    if (!(origin.y >= 0.0)) var_f = -1.0;  // N < 2: v is the pooled variance, already the kernel's
+    imageStore(risk_pixel, q, vec4(risk_squared_deviation(d, var_f, a.a, v), counted ? v : -1.0,
+                                   risk_variance_factor(a.a, w_self), w_before));
 }
 
 void main() {
@@ -71,7 +76,7 @@ void main() {
     // A hole is filled whatever the gates say (it gives nothing to anyone).
     float allow_q = has(FLAG_RISK) && !hole ? imageLoad(allowance_in, q).x : 1.0;
     if (bq.a == STATE_ISOLATED || allow_q <= 0.0) {  // a firefly, or a pixel that stopped: keeps its value
-        store(q, aq, bq, cq, 1.0, auxq.w);
+        store(q, aq, bq, cq, 1.0, auxq.w, -1.0);
         return;
     }
 
@@ -79,7 +84,7 @@ void main() {
     if (taps.w == 0.0) {
         // Identity at this level; a hole is still filled from its nearest ring (B3 at this step).
         if (!hole || bq.a > 0.0) {
-            store(q, aq, bq, cq, 1.0, auxq.w);
+            store(q, aq, bq, cq, 1.0, auxq.w, -1.0);
             return;
         }
         taps = vec4(0.375, 0.25, 0.0625, 1.0);
@@ -97,6 +102,9 @@ void main() {
     vec4 sum_c = vec4(0.0);
     float sum_w = 0.0;
     float sum_kappa = 0.0;
+    // The trial run's Var(f) from its taps' own variances (where the pixels have their own, N >= 2).
+    bool tap_variances = has(FLAG_TRIAL) && has(FLAG_SQUARED_MEANS) && auxq.w >= 2.0;
+    float sum_var = 0.0;
     for (int dy = -2; dy <= 2; ++dy) {
         for (int dx = -2; dx <= 2; ++dx) {
             if (dx == 0 && dy == 0) continue;
@@ -125,7 +133,11 @@ void main() {
             float f = h[abs(dx)] * h[abs(dy)] * w * gate;
             sum_mean += f * ap.rgb;
             sum_m2 += f * bp.rgb;
-            if (has(FLAG_SQUARED_MEANS) && !has(FLAG_TRIAL)) sum_c += f * imageLoad(level_c_in, p);
+            if (has(FLAG_SQUARED_MEANS) && (tap_variances || !has(FLAG_TRIAL))) {
+                vec4 cp = imageLoad(level_c_in, p);
+                sum_c += f * cp;
+                if (tap_variances) sum_var += f * f * tap_variance_term(ap.a, bp.rgb, cp.rgb);
+            }
             sum_w += f;
             sum_kappa += f * f * ap.a;
         }
@@ -133,12 +145,13 @@ void main() {
 
     if (!hole) {
         float fc = 1.0 - sum_w;
+        float var_f = tap_variances ? (sum_var + fc * fc * tap_variance_term(aq.a, bq.rgb, cq.rgb)) / (auxq.w - 1.0) : -1.0;
         store(q, vec4(fc * aq.rgb + sum_mean, fc * fc * aq.a + sum_kappa), vec4(fc * bq.rgb + sum_m2, STATE_VALID),
-              fc * cq + sum_c, fc, auxq.w);
+              fc * cq + sum_c, fc, auxq.w, var_f);
     } else if (sum_w >= BNR_HOLE_FILL_MIN_WEIGHT) {
         store(q, vec4(sum_mean / sum_w, sum_kappa / (sum_w * sum_w)), vec4(sum_m2 / sum_w, STATE_FILLED), sum_c / sum_w, 1.0,
-              auxq.w);
+              auxq.w, -1.0);
     } else {
-        store(q, aq, bq, cq, 1.0, auxq.w);
+        store(q, aq, bq, cq, 1.0, auxq.w, -1.0);
     }
 }

@@ -282,6 +282,23 @@ BNR_FN real risk_pixel_variance(real v, real y) {
 BNR_FN real risk_variance_factor(real kappa, real w_self) {
     return real(1.0) + kappa - real(2.0) * w_self;
 }
+// Var(f) ~ kappa v holds where every tap has the pixel's own variance v. Where the taps' variances
+// differ (a firefly or a glint among quiet pixels) f carries its taps' own noise: with the levels'
+// results taken as independent, Var(f) = sum_j f_j^2 kappa_j vbar_j, vbar_j the tap's mean variance
+// of the pixel estimates (its filtered within-pixel variance, (sum f M2 - sum f M1^2) / (N - 1)),
+// which the trial run sums over its taps (var_f; < 0: not known). A deviation that this noise
+// explains is not a bias, so the entry's squared deviation is d^2 less the part of Var(f) beyond the
+// kappa v that risk_variance_factor counts. Without it a moderate firefly's spread showed as bias
+// in each of its neighbours, and its whole neighbourhood stayed as rendered.
+BNR_FN real risk_squared_deviation(real d, real var_f, real kappa, real v) {
+    if (!(var_f >= real(0.0))) return d * d;
+    return d * d - maxr(real(0.0), var_f - kappa * v);
+}
+// A tap's term of var_f without 1/(N - 1): kappa_j times the luminance of its filtered
+// within-pixel spread (channels taken as fully correlated, as for v).
+BNR_FN real tap_variance_term(real kappa, real3 filtered_m2, real3 filtered_m1_squared) {
+    return kappa * luminance_variance_correlated(max3(filtered_m2 - filtered_m1_squared, real3(real(0.0))));
+}
 
 // The window the squared bias is summed over: (2 BNR_RISK_RADIUS + 1)^2 pixels; the window's
 // typical variance is their mean without the BNR_RISK_TRIMMED largest.

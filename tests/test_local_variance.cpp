@@ -101,8 +101,12 @@ TEST_F(LocalVariance, LeavesStationaryNoiseAlmostEverywhereAsItWas) {
 }
 
 // The GPU and the CPU reference agree with the local variance on (the default settings, which
-// test_gpu_vs_reference.cpp compares, have it off): its remap variance within 2e-3, and its colour
-// as closely as without it (this frame's firefly of 400 puts float and double 0.3% apart already).
+// test_gpu_vs_reference.cpp compares, have it off): its remap variance and its colour as closely as
+// without it, and the variance within 2e-3 where that holds without it (with the fixed scale). This
+// frame's firefly of 400 puts float and double 0.3% apart in colour already, and with scale selection
+// by risk its neighbours' gates are partly open (the taps' own variance, bnr_math.h
+// risk_squared_deviation): the float rounding of a gate then moves the firefly's M2 in their
+// kernels' variance by percents, with or without the local variance.
 TEST_F(LocalVariance, MatchesTheCpuReference) {
     Reconstructor rec(ctx, kSize, kSize);
     const WallScene s = wall(400.0);
@@ -119,9 +123,14 @@ TEST_F(LocalVariance, MatchesTheCpuReference) {
         const HostResult gpu_off = rec.run(frame_of(s), off), cpu_off = reference::reconstruct(frame_of(s), off);
         const HostResult gpu = rec.run(frame_of(s), on), cpu = reference::reconstruct(frame_of(s), on);
         const double colour_off = apart(gpu_off.color, cpu_off.color, true), colour_on = apart(gpu.color, cpu.color, true);
-        std::printf("%s: GPU and CPU colours apart by %.2e without, %.2e with the local variance\n", name_of(selection),
-                    colour_off, colour_on);
-        EXPECT_LT(apart(gpu.variance, cpu.variance, true), 2e-3) << name_of(selection);
+        const double variance_off = apart(gpu_off.variance, cpu_off.variance, true);
+        const double variance_on = apart(gpu.variance, cpu.variance, true);
+        std::printf("%s: GPU and CPU colours apart by %.2e without, %.2e with the local variance; variances %.2e and %.2e\n",
+                    name_of(selection), colour_off, colour_on, variance_off, variance_on);
+        EXPECT_LT(variance_on, std::fmax(2e-3, 1.25 * variance_off)) << name_of(selection);
+        if (selection == ScaleSelection::Fixed) {
+            EXPECT_LT(variance_on, 2e-3);
+        }
         EXPECT_LT(colour_on, std::fmax(2e-3, colour_off + 5e-4)) << name_of(selection);
     }
 }

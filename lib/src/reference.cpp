@@ -229,9 +229,10 @@ double luminance_variance(const real4& a, const real4& b, double n) {
     return luminance(glm::max(real3(b) - real3(a) * real3(a), real3(0.0))) / std::max(n, 1.0);
 }
 
-// The level's result for (x, y), and with scale selection by risk its risk entry (atrous.comp, store).
+// The level's result for (x, y), and with scale selection by risk its risk entry (atrous.comp, store);
+// var_f: the variance of the filtered value from its taps' own (< 0: not known).
 void store(const Params& p, int level, bool trial, int x, int y, Level& dst, real4 a, real4 b, real4 c, double fc, double n,
-           RiskPlanes& risk) {
+           RiskPlanes& risk, double var_f = -1.0) {
     dst.a.at(x, y) = a;
     dst.b.at(x, y) = b;
     dst.c.at(x, y) = c;
@@ -244,7 +245,9 @@ void store(const Params& p, int level, bool trial, int x, int y, Level& dst, rea
     v = risk_pixel_variance(v, origin.x);
     const bool counted = b.w == kStateValid;
     const double d = luminance(real3(a)) - origin.x;
-    risk.risk.at(x, y) = real4(d * d, counted ? v : -1.0, risk_variance_factor(a.w, w_self), trial ? w_before : w_self);
+    if (!(origin.y >= 0.0)) var_f = -1.0;  // N < 2: v is the pooled variance, already the kernel's
+    risk.risk.at(x, y) = real4(risk_squared_deviation(d, var_f, a.w, v), counted ? v : -1.0, risk_variance_factor(a.w, w_self),
+                               trial ? w_before : w_self);
 }
 
 // Mirrors shaders/atrous.comp; `trial`: the trial run of the level (FLAG_TRIAL).
@@ -279,6 +282,12 @@ void atrous_level(const Params& p, const RefFrame& f, int level, bool trial, con
             real3 sum_mean(0.0), sum_m2(0.0);
             real4 sum_c(0.0);
             double sum_w = 0.0, sum_kappa = 0.0;
+            // The trial run's Var(f) from its taps' own variances, where the GPU has them: it filters
+            // the squared means only where something reads them (reconstructor.cpp).
+            const bool squared_means =
+                p.s.variance_estimate == VarianceEstimate::WithinPixel || p.s.channel_mode == ChannelMode::Matched;
+            const bool tap_variances = trial && gated && squared_means && auxq.w >= 2.0;
+            double sum_var = 0.0;
             for (int dy = -2; dy <= 2; ++dy)
                 for (int dx = -2; dx <= 2; ++dx) {
                     if (dx == 0 && dy == 0) continue;
@@ -302,13 +311,16 @@ void atrous_level(const Params& p, const RefFrame& f, int level, bool trial, con
                     sum_mean += fw * real3(ap);
                     sum_m2 += fw * real3(bp);
                     sum_c += fw * src.c.at(px, py);
+                    if (tap_variances) sum_var += fw * fw * tap_variance_term(ap.w, real3(bp), real3(src.c.at(px, py)));
                     sum_w += fw;
                     sum_kappa += fw * fw * ap.w;
                 }
             if (!hole) {
                 double fc = 1.0 - sum_w;
+                const double var_f =
+                    tap_variances ? (sum_var + fc * fc * tap_variance_term(aq.w, real3(bq), real3(src.c.at(x, y)))) / (auxq.w - 1.0) : -1.0;
                 store(p, level, trial, x, y, dst, real4(fc * real3(aq) + sum_mean, fc * fc * aq.w + sum_kappa),
-                      real4(fc * real3(bq) + sum_m2, kStateValid), fc * src.c.at(x, y) + sum_c, fc, auxq.w, risk);
+                      real4(fc * real3(bq) + sum_m2, kStateValid), fc * src.c.at(x, y) + sum_c, fc, auxq.w, risk, var_f);
             } else if (sum_w >= BNR_HOLE_FILL_MIN_WEIGHT) {
                 store(p, level, trial, x, y, dst, real4(sum_mean / sum_w, sum_kappa / (sum_w * sum_w)),
                       real4(sum_m2 / sum_w, kStateFilled), sum_c / sum_w, 1.0, auxq.w, risk);
