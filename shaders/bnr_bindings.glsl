@@ -59,6 +59,7 @@ const int FLAG_CONVERGED_EMISSION = 262144;    // a converged emission is given
 const int FLAG_WRITE_MEAN = 524288;            // the remap writes the mean image (Outputs::mean)
 const int FLAG_WRITE_VARIANCE = 1048576;       // ... the variance image
 const int FLAG_WRITE_DEBUG = 2097152;          // ... the debug layers (the fallback its share into them)
+const int FLAG_FIREFLY_ALWAYS = 4194304;       // the firefly test at every N, not only where N < 2 (FireflyScope)
 
 // Specialization constants (lib/src/pipelines.cpp, pipeline_for): every pipeline is built for one
 // combination of the flags (the same value as params.flags) and, where it is a power of two, of the

@@ -124,7 +124,8 @@ void main() {
 
     imageStore(level_a_out, q, vec4(m1, 1.0));
     float state = valid ? STATE_VALID : STATE_HOLE;
-    if (valid && has(FLAG_FIREFLY) && is_firefly(q, luminance(m1))) state = STATE_ISOLATED;
+    // FireflyScope::SingleSample: only where the pixel has no variance of its own (N < 2).
+    if (valid && has(FLAG_FIREFLY) && (has(FLAG_FIREFLY_ALWAYS) || n < 2.0) && is_firefly(q, luminance(m1))) state = STATE_ISOLATED;
     imageStore(level_b_out, q, vec4(m2, state));
     if (has(FLAG_SQUARED_MEANS)) imageStore(level_c_out, q, squared_means_entry(m1));
     imageStore(guide_out, q, vec4(normal, u));

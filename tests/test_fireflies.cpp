@@ -1,6 +1,7 @@
 // Fireflies: a few pixels 100x too bright (M1 x 100, M2 x 100^2, as if every sample had been
 // scaled) must do their damage locally. With Settings::firefly_ratio = 32 bnr isolates them: a
-// firefly keeps exactly its Monte Carlo value and its neighbours never see it. By default
+// firefly keeps exactly its Monte Carlo value and its neighbours never see it (here at every N:
+// FireflyScope::Always; by default the test runs only where N < 2). Without it
 // (firefly_ratio = 0) the filter spreads a firefly's M1 and M2 over its kernel
 // footprint (that is what a filter does, and it conserves the energy): within ~3 sigma the variance
 // estimate is inflated by the firefly's M2 and the remap noise there is louder (the firefly's error
@@ -67,6 +68,7 @@ TEST_P(Fireflies, DamageStaysWithinTheKernelAndEnergyIsKept) {
     dirty.second_moment = &m2;
     Settings settings;
     settings.firefly_ratio = isolate ? 32.0f : 0.0f;
+    settings.firefly_scope = FireflyScope::Always;  // the test runs at N = 4 and 16
     // The poster's exponent 1/2 (sigma = 5 px at N = 4, 2.5 at N = 16): its cascade reaches beyond
     // 4 sigma, so the band from 4 sigma to the support below is not empty. The default's kernel
     // (3.8 px at N = 4) ends at 3.7 sigma; what is checked holds for any sigma.
@@ -76,7 +78,7 @@ TEST_P(Fireflies, DamageStaysWithinTheKernelAndEnergyIsKept) {
     settings.noise_balance_levels = 0;
     // Likewise the fallback: its window and its scale of the whole image (tests/test_fallback.cpp).
     settings.fallback_window = 0;
-    ASSERT_EQ(Settings{}.firefly_ratio, 0.0f) << "spreading is the default";
+    ASSERT_EQ(Settings{}.firefly_scope, FireflyScope::SingleSample) << "from N = 2 on, spreading is the default";
     Reconstructor rec(ctx, kSize, kSize);
     const HostResult a = rec.run(clean, settings);
     const HostResult b = rec.run(dirty, settings);

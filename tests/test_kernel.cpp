@@ -292,7 +292,8 @@ TEST(SettingsEquality, EveryFieldCounts) {
         [](Settings& s) { s.mask_offset_x = 3; },
         [](Settings& s) { s.mask_offset_y = 3; },
         [](Settings& s) { s.marginal = Marginal::Lognormal; },
-        [](Settings& s) { s.firefly_ratio = 32.0f; },
+        [](Settings& s) { s.firefly_ratio = 8.0f; },
+        [](Settings& s) { s.firefly_scope = FireflyScope::Always; },
         [](Settings& s) { s.emission_balance_levels = 2; },
         [](Settings& s) { s.noise_balance_levels = 1; },
         [](Settings& s) { s.emission_semantics = EmissionSemantics::SquaredOnly; },
@@ -303,7 +304,7 @@ TEST(SettingsEquality, EveryFieldCounts) {
         [](Settings& s) { s.energy_tolerance = 0.0f; },
         [](Settings& s) { s.local_variance_ratio = 4.0f; },
     };
-    static_assert(sizeof(Settings) == 23 * 4, "a field was added to Settings: add its line above");
+    static_assert(sizeof(Settings) == 24 * 4, "a field was added to Settings: add its line above");
     EXPECT_EQ(Settings{}, Settings{});
     for (std::size_t i = 0; i < std::size(changes); ++i) {
         Settings changed;

@@ -57,9 +57,11 @@ TEST_F(NoiseBalance, OutputKeepsTheFilteredEnergy) {
         frame.second_moment = &f.m2;
         frame.normal_depth = &f.normal_depth;
         frame.spp = 1.0f;
-        // The balance alone: the fallback would send part of the output back to the input.
+        // The balance alone: the fallback would send part of the output back to the input, and the
+        // firefly test (on at N = 1 by default) would leave the heaviest pixels as rendered.
         Settings on;
         on.fallback_window = 0;
+        on.firefly_ratio = 0.0f;
         Settings off = on;
         off.noise_balance_levels = 0;
         const HostResult unbalanced = rec.run(frame, off);

@@ -141,6 +141,38 @@ TEST_F(Risk, KeepsTheImagesEnergy) {
     }
 }
 
+// The firefly test runs where a pixel has a single sample (FireflyScope::SingleSample, the
+// default): one sample of 400 on a wall of 0.5 is left exactly as rendered at N = 1 and spread at
+// N = 4 (the fixed scale here, so that only the firefly test decides); with FireflyScope::Always it
+// is kept at N = 4 too. The CPU reference agrees.
+TEST_F(Risk, FirefliesAreIsolatedWhereTheyHaveOneSample) {
+    constexpr int fx = 40, fy = 40;
+    for (int spp : {1, 4}) {
+        for (FireflyScope scope : {FireflyScope::SingleSample, FireflyScope::Always}) {
+            const Scene s = wall(spp, 300 + spp, [](int, int) { return 0.5; }, 400.0, fx, fy, 0.3);
+            Settings settings = with(ScaleSelection::Fixed);
+            settings.fallback_window = 0;
+            settings.firefly_scope = scope;
+            ASSERT_EQ(settings.firefly_ratio, 32.0f);
+            Reconstructor rec(ctx, kSize, kSize);
+            const HostResult gpu = rec.run(frame_of(s), settings);
+            const HostResult cpu = reference::reconstruct(frame_of(s), settings);
+            const double input = s.mean.at(fx, fy, 0);
+            const double kept = gpu.mean.at(fx, fy, 0) / input, kept_cpu = cpu.mean.at(fx, fy, 0) / input;
+            std::printf("N = %d, %s: the firefly's filtered mean is %.4f of its input (CPU %.4f), levels %.2f\n", spp,
+                        name_of(scope), kept, kept_cpu, gpu.debug.at(fx, fy, 1));
+            if (spp < 2 || scope == FireflyScope::Always) {
+                EXPECT_NEAR(kept, 1.0, 1e-6) << "isolated: N = " << spp << ", " << name_of(scope);
+                EXPECT_EQ(gpu.debug.at(fx, fy, 1), 0.0f) << "no level taken";
+                EXPECT_NEAR(gpu.color.at(fx, fy, 0), input, 1e-6 * input) << "no remap noise";
+            } else {
+                EXPECT_LT(kept, 0.9) << "spread: N = " << spp << ", " << name_of(scope);
+            }
+            EXPECT_NEAR(kept_cpu, kept, 1e-4);
+        }
+    }
+}
+
 // The same scenes on the GPU and in the double-precision reference, debug layers included. The
 // scene has fireflies of 500x the wall: where the taps' own variance (bnr_math.h,
 // risk_squared_deviation) leaves a firefly's neighbours' gates partly open, the firefly's weight

@@ -32,7 +32,8 @@ settings:
   --albedo-sigma S  --color-sigma S  --channel-mode shared|decorrelated|matched
   --variance-estimate pooled|within  --poster
   --no-variance-correction  --mask-size N  --mask-seed S  --mask-offset X,Y  --mask-offset-per-frame
-  --marginal uniform|power|lognormal (power)  --firefly-ratio R (0: off; 32 suggested)
+  --marginal uniform|power|lognormal (power)  --firefly-ratio R (0: off; 32)
+  --firefly-scope single-sample|always (single-sample: only pixels with N < 2)
   --emission-balance-levels L (0: the converged emission added back as it is)
   --scale-selection risk|fixed (risk)  --risk-tolerance T (1)  --noise-balance-levels L (3)
   --fallback-window W (33, odd; 0: off)  --fallback-confidence C (0.25; 0: the estimate as it is)
@@ -136,7 +137,11 @@ Options parse_options(int argc, char** argv) {
                 throw std::runtime_error("--marginal: uniform, power or lognormal, got '" + v + "'");
         } else if (a == "--firefly-ratio") o.settings.firefly_ratio = number(0, 1e6);
         else if (a == "--emission-balance-levels") o.settings.emission_balance_levels = static_cast<int>(integer(0, 12));
-        else if (a == "--scale-selection") {
+        else if (a == "--firefly-scope") {
+            const std::string v = value();
+            if (!bnr::parse_name(v, o.settings.firefly_scope))
+                throw std::runtime_error("--firefly-scope: single-sample or always, got '" + v + "'");
+        } else if (a == "--scale-selection") {
             const std::string v = value();
             if (!bnr::parse_name(v, o.settings.scale_selection))
                 throw std::runtime_error("--scale-selection: risk or fixed, got '" + v + "'");

@@ -189,6 +189,14 @@ void draw_control_panel(UiState& ui, FrameSource* source, const std::string& dev
         ImGui::SameLine();
         if (firefly) ImGui::SliderFloat("firefly ratio", &s.firefly_ratio, 2.0f, 1000.0f, "%.0f", ImGuiSliderFlags_Logarithmic);
         else ImGui::TextDisabled("firefly ratio: off");
+        if (firefly) {
+            bool always = s.firefly_scope == bnr::FireflyScope::Always;
+            if (ImGui::Checkbox("fireflies at every N", &always))
+                s.firefly_scope = always ? bnr::FireflyScope::Always : bnr::FireflyScope::SingleSample;
+            if (ImGui::IsItemHovered())
+                ImGui::SetTooltip("off (the default): the firefly test only where a pixel has one sample (N < 2);\n"
+                                  "from N = 2 on the risk estimate decides");
+        }
         ImGui::Checkbox("emission inputs", &ui.emission_inputs);
         if (ImGui::IsItemHovered())
             ImGui::SetTooltip("separate the directly visible emission (if the source has it): bnr filters the rest and adds\n"

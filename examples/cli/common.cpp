@@ -86,6 +86,11 @@ void add_settings_options(CLI::App& app, SettingsOptions& o) {
                                        "A pixel brighter than this many times at least 4 of its 8 neighbours is a firefly: "
                                        "it keeps its Monte Carlo value and is not spread, 0: off" +
                                            dflt(d.firefly_ratio, p.firefly_ratio));
+    app.add_option("--firefly-scope", o.firefly_scope,
+                   std::string("Which pixels the firefly test applies to: single-sample (those with N < 2, which have no "
+                               "variance of their own; from N = 2 on the risk estimate decides) or always") +
+                       " (default " + name_of(d.firefly_scope) + ")")
+        ->check(CLI::IsMember({"single-sample", "always"}));
     o.o_emission_balance_levels =
         app.add_option("--emission-balance-levels", o.emission_balance_levels,
                        "With the frame's and a converged emission: the converged one added back keeps the frame's "
@@ -173,6 +178,7 @@ Settings make_settings(const SettingsOptions& o) {
     parse_name(o.variance_estimate, s.variance_estimate);
     parse_name(o.marginal, s.marginal);
     parse_name(o.scale_selection, s.scale_selection);
+    parse_name(o.firefly_scope, s.firefly_scope);
     if (o.o_risk_tolerance && o.o_risk_tolerance->count()) s.risk_tolerance = o.risk_tolerance;
     if (o.o_noise_balance_levels && o.o_noise_balance_levels->count()) s.noise_balance_levels = o.noise_balance_levels;
     if (o.o_fallback_window && o.o_fallback_window->count()) s.fallback_window = o.fallback_window;

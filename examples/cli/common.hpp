@@ -36,7 +36,7 @@ struct SettingsOptions {
     float sigma0 = 0, sigma_exponent = 0, normal_power = 0, depth_sigma = 0, plane_sigma = 0, albedo_sigma = 0, color_sigma = 0, firefly_ratio = 0;
     int emission_balance_levels = 0, noise_balance_levels = 0, fallback_window = 0;
     float risk_tolerance = 0, energy_tolerance = 0, local_variance_ratio = 0, fallback_confidence = 0;
-    std::string channel_mode, mask_offset, marginal, variance_estimate, scale_selection;
+    std::string channel_mode, mask_offset, marginal, variance_estimate, scale_selection, firefly_scope;
     bool no_variance_correction = false;
     CLI::Option *o_sigma0 = nullptr, *o_sigma_exponent = nullptr, *o_normal_power = nullptr,
                 *o_depth_sigma = nullptr, *o_plane_sigma = nullptr, *o_albedo_sigma = nullptr, *o_color_sigma = nullptr, *o_firefly_ratio = nullptr,

@@ -93,6 +93,7 @@ enum PushFlag : std::int32_t {
     kFlagWriteMean = 524288,
     kFlagWriteVariance = 1048576,
     kFlagWriteDebug = 2097152,
+    kFlagFireflyAlways = 4194304,
 };
 // At most 128 bytes: the most push constant space Vulkan guarantees.
 static_assert(sizeof(PushParams) <= 128, "PushParams must fit the push constant space every device has");

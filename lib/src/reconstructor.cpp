@@ -477,7 +477,11 @@ FramePlan Reconstructor::State::plan_frame(const Inputs& in, const Outputs& out,
     p.plane_sigma = settings.edges.plane_sigma;
     p.firefly_ratio = settings.firefly_ratio;
     // Terms that are off are compiled out (specialization constants): llvmpipe would run them masked.
-    if (settings.firefly_ratio > 0.0f) p.flags |= kFlagFirefly;
+    // The firefly test: at every N, or (FireflyScope::SingleSample) only where a pixel's N < 2, so
+    // not at all for a uniform N >= 2.
+    const bool firefly_always = settings.firefly_scope == FireflyScope::Always;
+    if (settings.firefly_ratio > 0.0f && (firefly_always || per_pixel_spp || p.spp < 2.0f)) p.flags |= kFlagFirefly;
+    if (settings.firefly_ratio > 0.0f && firefly_always) p.flags |= kFlagFireflyAlways;
     if (settings.edges.color_sigma > 0.0f) p.flags |= kFlagColorWeight;
     p.marginal = settings.marginal == Marginal::Uniform ? BNR_MARGINAL_UNIFORM
                  : settings.marginal == Marginal::Power ? BNR_MARGINAL_POWER

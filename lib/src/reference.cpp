@@ -207,7 +207,8 @@ void prepare(const Params& p, const RefFrame& f, Level& out, Plane& guide, Plane
             if (u > 0.0) grad = real2(gradient_1d(p, *f.normal_depth, u, x, y, 1, 0), gradient_1d(p, *f.normal_depth, u, x, y, 0, 1));
             out.a.at(x, y) = real4(m1, 1.0);
             double state = valid ? kStateValid : kStateHole;
-            if (valid && p.s.firefly_ratio > 0.0f && is_firefly(p, f, x, y, luminance(m1))) state = kStateIsolated;
+            const bool firefly_test = p.s.firefly_ratio > 0.0f && (p.s.firefly_scope == FireflyScope::Always || n < 2.0);
+            if (valid && firefly_test && is_firefly(p, f, x, y, luminance(m1))) state = kStateIsolated;
             out.b.at(x, y) = real4(m2, state);
             out.c.at(x, y) = squared_means_entry(m1);
             guide.at(x, y) = real4(normal, u);

@@ -59,6 +59,8 @@ void Settings::validate() const {
             "marginal is not a Marginal");
     require(std::isfinite(firefly_ratio) && (firefly_ratio == 0.0f || (firefly_ratio >= 1.0f && firefly_ratio <= 1e6f)),
             "firefly_ratio must be 0 (off) or in [1, 1e6], got " + std::to_string(firefly_ratio));
+    require(firefly_scope == FireflyScope::SingleSample || firefly_scope == FireflyScope::Always,
+            "firefly_scope is not a FireflyScope");
     require(emission_balance_levels >= 0 && emission_balance_levels <= 12,
             "emission_balance_levels must be in [0, 12] (0: off), got " + std::to_string(emission_balance_levels));
     require(noise_balance_levels >= 0 && noise_balance_levels <= 12,
@@ -93,6 +95,7 @@ const char* name_of(EmissionSemantics semantics) {
     return semantics == EmissionSemantics::Exact ? "exact" : semantics == EmissionSemantics::SquaredOnly ? "squared" : "independent";
 }
 const char* name_of(ScaleSelection selection) { return selection == ScaleSelection::Fixed ? "fixed" : "risk"; }
+const char* name_of(FireflyScope scope) { return scope == FireflyScope::SingleSample ? "single-sample" : "always"; }
 
 namespace {
 template <typename Enum, std::size_t K>
@@ -120,6 +123,10 @@ bool parse_name(std::string_view name, EmissionSemantics& out) {
 }
 bool parse_name(std::string_view name, ScaleSelection& out) {
     const ScaleSelection all[] = {ScaleSelection::Fixed, ScaleSelection::Risk};
+    return parse_among(name, all, out);
+}
+bool parse_name(std::string_view name, FireflyScope& out) {
+    const FireflyScope all[] = {FireflyScope::SingleSample, FireflyScope::Always};
     return parse_among(name, all, out);
 }
 bool parse_name(std::string_view name, Marginal& out) {

@@ -28,6 +28,7 @@ from ._bnr import (  # noqa: F401  (re-exported)
     Edges,
     EmissionSemantics,
     Error,
+    FireflyScope,
     Marginal,
     ScaleSelection,
     Settings,
@@ -40,7 +41,7 @@ from ._bnr import (  # noqa: F401  (re-exported)
 from . import _bnr
 
 __all__ = [
-    "ChannelMode", "Context", "Edges", "EmissionSemantics", "Error", "Marginal", "Reconstructor", "Result",
+    "ChannelMode", "Context", "Edges", "EmissionSemantics", "Error", "FireflyScope", "Marginal", "Reconstructor", "Result",
     "ScaleSelection", "Settings", "VarianceEstimate", "builtin_mask", "generate_mask", "read_exr", "write_exr",
     "Frame", "read_frame", "analyze",
 ]

@@ -38,6 +38,12 @@ class EmissionSemantics:
     name: str
     value: int
 
+class FireflyScope:
+    SingleSample: "FireflyScope"
+    Always: "FireflyScope"
+    name: str
+    value: int
+
 class ScaleSelection:
     Fixed: "ScaleSelection"
     Risk: "ScaleSelection"
@@ -64,6 +70,7 @@ class Settings:
     mask_offset_y: int
     marginal: Marginal
     firefly_ratio: float
+    firefly_scope: FireflyScope
     emission_balance_levels: int
     noise_balance_levels: int
     emission_semantics: EmissionSemantics
@@ -78,6 +85,7 @@ class Settings:
                  channel_mode: Union[ChannelMode, str] = ..., variance_estimate: Union[VarianceEstimate, str] = ...,
                  residual_variance_correction: bool = ..., mask_offset_x: int = ..., mask_offset_y: int = ...,
                  marginal: Union[Marginal, str] = ..., firefly_ratio: float = ...,
+                 firefly_scope: Union[FireflyScope, str] = ...,
                  emission_balance_levels: int = ..., noise_balance_levels: int = ...,
                  emission_semantics: Union[EmissionSemantics, str] = ...,
                  scale_selection: Union[ScaleSelection, str] = ..., risk_tolerance: float = ...,

@@ -59,7 +59,7 @@ const std::vector<std::string> kEdgeMembers = {"normal_power", "depth_sigma", "p
 const std::vector<std::string> kSettingsMembers = {
     "sigma0",          "sigma_exponent",         "edges",          "channel_mode",         "variance_estimate",
     "residual_variance_correction", "mask_offset_x", "mask_offset_y", "marginal",          "firefly_ratio",
-    "emission_balance_levels", "noise_balance_levels", "emission_semantics", "scale_selection", "risk_tolerance",
+    "firefly_scope", "emission_balance_levels", "noise_balance_levels", "emission_semantics", "scale_selection", "risk_tolerance",
     "fallback_window", "fallback_confidence", "energy_tolerance", "local_variance_ratio"};
 
 std::string repr_of(const py::object& obj, const char* cls, const std::vector<std::string>& members) {
@@ -100,6 +100,9 @@ void bind_settings(py::module_& m) {
         .value("Exact", EmissionSemantics::Exact)
         .value("SquaredOnly", EmissionSemantics::SquaredOnly)
         .value("Independent", EmissionSemantics::Independent);
+    py::enum_<FireflyScope>(m, "FireflyScope", "Which pixels the firefly test applies to.")
+        .value("SingleSample", FireflyScope::SingleSample)
+        .value("Always", FireflyScope::Always);
     py::enum_<ScaleSelection>(m, "ScaleSelection", "How wide each pixel's kernel gets.")
         .value("Fixed", ScaleSelection::Fixed)
         .value("Risk", ScaleSelection::Risk);
@@ -170,6 +173,9 @@ validate() raises bnr.Error naming the first bad member (run() validates too).
         s, "emission_semantics", &Settings::emission_semantics,
         {EmissionSemantics::Exact, EmissionSemantics::SquaredOnly, EmissionSemantics::Independent},
         "bnr.EmissionSemantics (read_frame() picks it from the files, as the CLI does)");
+    def_enum_member<FireflyScope>(s, "firefly_scope", &Settings::firefly_scope,
+                                  {FireflyScope::SingleSample, FireflyScope::Always},
+                                  "bnr.FireflyScope: the firefly test where N < 2 only (SingleSample) or at every N");
     def_enum_member<ScaleSelection>(s, "scale_selection", &Settings::scale_selection,
                                     {ScaleSelection::Fixed, ScaleSelection::Risk}, "bnr.ScaleSelection");
     s.def("__repr__", [](const py::object& self) { return repr_of(self, "Settings", kSettingsMembers); });

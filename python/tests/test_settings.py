@@ -5,7 +5,7 @@ import bnr
 
 CPP_MEMBERS = ["sigma0", "sigma_exponent", "edges", "channel_mode", "variance_estimate",
                "residual_variance_correction", "mask_offset_x", "mask_offset_y", "marginal", "firefly_ratio",
-               "emission_balance_levels", "noise_balance_levels", "emission_semantics", "scale_selection",
+               "firefly_scope", "emission_balance_levels", "noise_balance_levels", "emission_semantics", "scale_selection",
                "risk_tolerance", "fallback_window", "fallback_confidence", "energy_tolerance", "local_variance_ratio"]
 
 
@@ -18,6 +18,7 @@ def test_every_member_is_there_with_the_library_default():
     assert s.emission_semantics == bnr.EmissionSemantics.Exact
     assert s.energy_tolerance == pytest.approx(0.0025) and s.local_variance_ratio == 0
     assert s.fallback_confidence == 0.25
+    assert s.firefly_ratio == 32 and s.firefly_scope == bnr.FireflyScope.SingleSample
     assert s.edges == bnr.Edges()
     assert s.edges.plane_sigma == pytest.approx(2e-4)
 

@@ -49,6 +49,15 @@ enum class EmissionSemantics {
                   // independent L and e; the non-negative marginal then applies to the whole radiance
 };
 
+// Which pixels the firefly test (Settings::firefly_ratio) applies to.
+enum class FireflyScope {
+    SingleSample,  // pixels with N < 2: with one sample a pixel has no variance of its own, and
+                   // nothing else tells a rare path (whose energy belongs to its neighbourhood)
+                   // from a sample of a small bright feature no G-buffer term sees (a glint, a
+                   // highlight); from N = 2 on the risk estimate decides (docs/method.md "Fireflies")
+    Always,        // every pixel (what firefly_ratio > 0 did before 2026-12-24)
+};
+
 // How wide each pixel's kernel gets (docs/method.md "Scale selection by risk").
 enum class ScaleSelection {
     Fixed,  // every pixel takes the full cascade for its sigma (the poster's and bnr 0.x's behaviour)
@@ -98,9 +107,11 @@ struct Settings {
     // firefly_ratio times that of at least 4 of its 8 neighbours (i.e. of their lower median) keeps
     // its own value, gives nothing to its neighbours and takes nothing from them (which keeps the
     // filter doubly stochastic), and gets no remap noise: it is left exactly as Monte Carlo rendered
-    // it instead of being spread into a blotch of loud remap noise. Off by default: spreading
-    // measured better on most renders (docs/method.md "Fireflies"); 32 is the suggested value.
-    float firefly_ratio = 0.0f;
+    // it instead of being spread into a blotch of loud remap noise. 0: off (the poster). Applied to
+    // the pixels firefly_scope says: by default only those with a single sample, where spreading a
+    // glint's sample measured worse than leaving it (docs/method.md "Fireflies").
+    float firefly_ratio = 32.0f;
+    FireflyScope firefly_scope = FireflyScope::SingleSample;
     // With both emission inputs (the frame's emission and a converged one), > 0: the converged
     // emission added back keeps the frame's own emission energy. The difference e_frame - e_conv,
     // summed per block of 4x4 pixels, is shared among the converged emission within
@@ -192,6 +203,8 @@ const char* name_of(VarianceEstimate estimate);
 const char* name_of(Marginal marginal);
 const char* name_of(EmissionSemantics semantics);  // "exact", "squared", "independent"
 const char* name_of(ScaleSelection selection);     // "fixed", "risk"
+const char* name_of(FireflyScope scope);           // "single-sample", "always"
+bool parse_name(std::string_view name, FireflyScope& out);
 bool parse_name(std::string_view name, EmissionSemantics& out);
 bool parse_name(std::string_view name, ScaleSelection& out);
 bool parse_name(std::string_view name, ChannelMode& out);
