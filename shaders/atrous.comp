@@ -37,8 +37,8 @@ float luminance_variance(vec4 a, vec4 b, float n) {
 
 // Writes the level's result for q, and with FLAG_RISK its risk entry; fc is the weight q kept,
 // var_f the variance of its filtered value from its taps' own (< 0: not known).
-// A trial run writes only the risk entry (which needs neither C nor the level's images): the
-// gated run rewrites every pixel's result.
+// A trial run writes only the risk entry (from the filtered A and B, and the taps' C for their own
+// variance where N >= 2): the gated run rewrites every pixel's result.
 void store(ivec2 q, vec4 a, vec4 b, vec4 c, float fc, float n, float var_f) {
     if (!has(FLAG_TRIAL)) {
         imageStore(level_a_out, q, a);
