@@ -457,6 +457,30 @@ BNR_FN real remap_variance(real v_int, real spp, real kappa, bool correct) {
     if (correct) v *= maxr(real(0.0), real(1.0) - kappa);
     return v;
 }
+// The bias correction (Settings::residual_bias_correction, scale selection by risk): the filtered
+// mean's expected squared error is its squared bias plus its residual noise, b^2 + kappa v, so the
+// remap leaves room for both: its variance is v (1 - kappa - beta), beta the estimated b^2 / v, and
+// the output's expected squared error is the input's, v, wherever beta + kappa <= 1 (less where the
+// bias alone exceeds it). beta is Stein's estimate over the risk window (risk.comp's ratio) of each
+// level the pixel took part in, weighted by how much it did: beta' = beta + t (clear - beta),
+// t = the level's allowance (0 where the pixel stopped or the level does nothing there).
+// Only the bias the window shows clearly counts: its sum of entries less BNR_BIAS_STANDARD_ERRORS
+// times their spread (sqrt of the sum of the squared entries, each entry being about as uncertain as
+// it is large), over the variances. The ratio's positive part alone would take noise out wherever
+// the estimate scatters above 0 without any bias (flat regions at N = 1: a tenth of the noise).
+#define BNR_BIAS_STANDARD_ERRORS 1.0
+BNR_FN real clear_bias_ratio(real bias2_sum, real entry_square_sum, real variance_sum) {
+    if (!(variance_sum > real(0.0))) return real(0.0);
+    real clear = bias2_sum - real(BNR_BIAS_STANDARD_ERRORS) * sqrt(maxr(entry_square_sum, real(0.0)));
+    return maxr(clear, real(0.0)) / variance_sum;
+}
+BNR_FN real applied_bias_ratio(real previous, real clear_ratio, real taken) {
+    return previous + taken * (clear_ratio - previous);
+}
+// The kappa that remap_variance subtracts with the bias counted.
+BNR_FN real kappa_with_bias(real kappa, real bias_ratio) {
+    return minr(real(1.0), kappa + maxr(bias_ratio, real(0.0)));
+}
 
 // ---- How correlated the three channels' noise is (ChannelMode::Matched). ----
 // From the spread of the pixel means inside the kernel, per channel B_c = sum f M1_c^2 - E_c^2 and

@@ -93,8 +93,10 @@ void main() {
         v_int = vec3(local_integrand_variance(v_int.r, local.r, ratio), local_integrand_variance(v_int.g, local.g, ratio),
                      local_integrand_variance(v_int.b, local.b, ratio));
     }
-    vec3 variance = vec3(remap_variance(v_int.r, n, a.a, correct), remap_variance(v_int.g, n, a.a, correct),
-                         remap_variance(v_int.b, n, a.a, correct));
+    // The residual noise, and with the bias correction the estimated squared bias, are left out.
+    float kappa = has(FLAG_BIAS_CORRECTION) ? kappa_with_bias(a.a, imageLoad(allowance_in, q).w) : a.a;
+    vec3 variance = vec3(remap_variance(v_int.r, n, kappa, correct), remap_variance(v_int.g, n, kappa, correct),
+                         remap_variance(v_int.b, n, kappa, correct));
     // The spread of the pixel means around E (sum f M1^2 - E^2), per channel and of the luminance.
     float y = luminance(a.rgb);
     float r = !has(FLAG_CHANNELS_SHARED) && !has(FLAG_CHANNELS_DECORRELATED) ? channel_correlation(sq.rgb - a.rgb * a.rgb, sq.a - y * y, sq.rgb) : 1.0;

@@ -6,8 +6,9 @@
 // estimates, each against the pixel's variance or the window's typical one if larger (bnr_math.h
 // risk_variance), and the variances are summed over the (2 BNR_RISK_RADIUS + 1)^2 window around the
 // pixel without the two of largest variance, and bnr_math.h risk_gate turns their ratio into a gate in [0, 1]:
-//   allowance = (a gate, levels taken + a gate [the level does anything here], ratio, 0),
-// a being the allowance so far. The level then runs again with the new allowances; a pixel whose
+//   allowance = (a gate, levels taken + a gate [the level does anything here], ratio, beta),
+// a being the allowance so far and beta the squared bias over variance of the pixel's output so far
+// (bnr_math.h applied_bias_ratio; the remap's bias correction reads it). The level then runs again with the new allowances; a pixel whose
 // first level would be biased stays as rendered. Each invocation reads and writes only its own
 // allowance texel.
 #include "bnr_bindings.glsl"
@@ -54,6 +55,7 @@ void main() {
     bool trim = count > BNR_RISK_TRIMMED;
     float sum_b = 0.0;
     float sum_wv = 0.0;
+    float sum_e2 = 0.0;
     for (int dy = -BNR_RISK_RADIUS; dy <= BNR_RISK_RADIUS; ++dy) {
         for (int dx = -BNR_RISK_RADIUS; dx <= BNR_RISK_RADIUS; ++dx) {
             ivec2 p = q + ivec2(dx, dy);
@@ -61,7 +63,9 @@ void main() {
             vec4 r = imageLoad(risk_pixel, p);
             if (r.y < 0.0 || (trim && (p == at1 || p == at2))) continue;
             float v = risk_variance(r.y, typical);
-            sum_b += r.x - r.z * v;
+            float entry = r.x - r.z * v;
+            sum_b += entry;
+            sum_e2 += entry * entry;
             sum_wv += v;
         }
     }
@@ -70,5 +74,6 @@ void main() {
     vec4 a = imageLoad(allowance, q);
     float allow = a.x * gate;
     float level_active = level_is_active(imageLoad(aux_in, q).z, params.level) ? 1.0 : 0.0;
-    imageStore(allowance, q, vec4(allow, a.y + allow * level_active, ratio, 0.0));
+    float taken = allow * level_active;
+    imageStore(allowance, q, vec4(allow, a.y + taken, ratio, applied_bias_ratio(a.w, clear_bias_ratio(sum_b, sum_e2, sum_wv), taken)));
 }

@@ -289,6 +289,7 @@ TEST(SettingsEquality, EveryFieldCounts) {
         [](Settings& s) { s.channel_mode = ChannelMode::Shared; },
         [](Settings& s) { s.variance_estimate = VarianceEstimate::Pooled; },
         [](Settings& s) { s.residual_variance_correction = false; },
+        [](Settings& s) { s.residual_bias_correction = true; },
         [](Settings& s) { s.mask_offset_x = 3; },
         [](Settings& s) { s.mask_offset_y = 3; },
         [](Settings& s) { s.marginal = Marginal::Lognormal; },

@@ -92,6 +92,7 @@ TEST_F(LevelReuse, OnlySettingsAfterTheCascadeKeepTheLevels) {
         {"energy tolerance", [](bnr::Settings& s) { s.energy_tolerance = 0.0f; }, true},
         {"local variance", [](bnr::Settings& s) { s.local_variance_ratio = 4.0f; }, true},
         {"variance correction", [](bnr::Settings& s) { s.residual_variance_correction = false; }, false},
+        {"bias correction", [](bnr::Settings& s) { s.residual_bias_correction = true; }, true},
         {"normal power", [](bnr::Settings& s) { s.edges.normal_power = 64.0f; }, false},
         {"depth sigma", [](bnr::Settings& s) { s.edges.depth_sigma = 0.01f; }, false},
         {"colour sigma", [](bnr::Settings& s) { s.edges.color_sigma = 2.0f; }, false},
@@ -99,6 +100,7 @@ TEST_F(LevelReuse, OnlySettingsAfterTheCascadeKeepTheLevels) {
         {"scale selection", [](bnr::Settings& s) { s.scale_selection = bnr::ScaleSelection::Fixed; }, false},
         {"variance estimate", [](bnr::Settings& s) { s.variance_estimate = bnr::VarianceEstimate::Pooled; }, false},
         {"firefly ratio", [](bnr::Settings& s) { s.firefly_ratio = 4.0f; }, false},
+        {"firefly scope", [](bnr::Settings& s) { s.firefly_scope = bnr::FireflyScope::Always; }, false},
     };
     bnr::Reconstructor rec(ctx, kW, kH);
     rec.set_level_reuse(true);

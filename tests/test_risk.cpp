@@ -178,6 +178,41 @@ TEST_F(Risk, FirefliesAreIsolatedWhereTheyHaveOneSample) {
 // risk_squared_deviation) leaves a firefly's neighbours' gates partly open, the firefly's weight
 // turns the float rounding of a gate (about 1e-3) into its neighbour's mean 500 times over, so the
 // mean is held to 5e-3 and the gates themselves to 2e-2.
+// The bias correction (Settings::residual_bias_correction, off by default): where the window's
+// estimate clearly shows a bias (a step in the radiance that no G-buffer term sees, at N = 4), the
+// remap adds less noise than the residual-variance correction alone would; away from it the
+// variance is that of the correction alone. The GPU's variance matches the reference's with it.
+TEST_F(Risk, BiasCorrectionLeavesTheBiasOutOfTheNoise) {
+    auto truth = [](int x, int) { return x > 40 ? 3.0 : 0.4; };
+    const Scene s = wall(4, 31, truth);
+    Reconstructor rec(ctx, kSize, kSize);
+    Settings with_it;
+    with_it.residual_bias_correction = true;
+    const HostResult on = rec.run(frame_of(s), with_it);
+    const HostResult off = rec.run(frame_of(s), Settings{});
+    const HostResult cpu = reference::reconstruct(frame_of(s), with_it);
+    double near_on = 0.0, near_off = 0.0, far_on = 0.0, far_off = 0.0, worst = 0.0;
+    for (int y = 0; y < kSize; ++y)
+        for (int x = 0; x < kSize; ++x) {
+            const double a = on.variance.at(x, y, 0), b = off.variance.at(x, y, 0);
+            if (std::abs(x - 40) <= 2) {
+                near_on += a;
+                near_off += b;
+            } else if (x < 30) {
+                far_on += a;
+                far_off += b;
+            }
+            const double c = cpu.variance.at(x, y, 0);
+            worst = std::fmax(worst, std::abs(a - c) / (std::abs(c) + 1e-3));
+        }
+    std::printf("step, N = 4: remap variance near the step with / without the bias correction %.4g / %.4g (%.3f), "
+                "away from it %.4g / %.4g (%.3f); GPU against the reference: worst relative difference %.2g\n",
+                near_on, near_off, near_on / near_off, far_on, far_off, far_on / far_off, worst);
+    EXPECT_LT(near_on, 0.96 * near_off) << "the step's bias must take noise out of the remap";
+    EXPECT_NEAR(far_on / far_off, 1.0, 0.01);
+    EXPECT_LT(worst, 5e-3);
+}
+
 TEST_F(Risk, GpuMatchesTheReference) {
     auto truth = [](int x, int y) { return (x > 40 ? 3.0 : 0.4) + (std::abs(x - 20) <= 1 && std::abs(y - 20) <= 1 ? 30.0 : 0.0); };
     for (int spp : {1, 4, 64}) {

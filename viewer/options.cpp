@@ -31,7 +31,7 @@ settings:
   --sigma0 S  --sigma-exponent E  --normal-power P  --plane-sigma S  --depth-sigma S
   --albedo-sigma S  --color-sigma S  --channel-mode shared|decorrelated|matched
   --variance-estimate pooled|within  --poster
-  --no-variance-correction  --mask-size N  --mask-seed S  --mask-offset X,Y  --mask-offset-per-frame
+  --no-variance-correction  --bias-correction  --mask-size N  --mask-seed S  --mask-offset X,Y  --mask-offset-per-frame
   --marginal uniform|power|lognormal (power)  --firefly-ratio R (0: off; 32)
   --firefly-scope single-sample|always (single-sample: only pixels with N < 2)
   --emission-balance-levels L (0: the converged emission added back as it is)
@@ -131,6 +131,7 @@ Options parse_options(int argc, char** argv) {
             o.settings = bnr::Settings::poster();
             o.settings.channel_mode = mode;
         } else if (a == "--no-variance-correction") o.settings.residual_variance_correction = false;
+        else if (a == "--bias-correction") o.settings.residual_bias_correction = true;
         else if (a == "--marginal") {
             const std::string v = value();
             if (!bnr::parse_name(v, o.settings.marginal))

@@ -130,6 +130,7 @@ void draw_control_panel(UiState& ui, FrameSource* source, const std::string& dev
         if (ImGui::Combo("variance estimate", &estimate, estimates, 2))
             s.variance_estimate = static_cast<bnr::VarianceEstimate>(estimate);
         ImGui::Checkbox("residual variance correction", &s.residual_variance_correction);
+        ImGui::Checkbox("bias correction (with risk)", &s.residual_bias_correction);
         int marginal = static_cast<int>(s.marginal);
         const char* marginals[] = {"uniform (poster)", "power (never negative)", "lognormal (never negative)"};
         if (ImGui::Combo("marginal", &marginal, marginals, 3)) s.marginal = static_cast<bnr::Marginal>(marginal);

@@ -158,6 +158,9 @@ void add_settings_options(CLI::App& app, SettingsOptions& o) {
                            dflt(d.local_variance_ratio, p.local_variance_ratio));
     app.add_flag("--no-variance-correction", o.no_variance_correction,
                  "Do not subtract the residual noise of the filtered mean from the remap variance");
+    app.add_flag("--bias-correction", o.bias_correction,
+                 "With scale selection by risk, subtract the filtered mean's estimated squared bias from the "
+                 "remap variance too (off by default)");
     app.add_option("--mask-offset", o.mask_offset, "Toroidal offset of the mask in texels, X,Y (default 0,0)");
 }
 
@@ -186,6 +189,7 @@ Settings make_settings(const SettingsOptions& o) {
     if (o.o_energy_tolerance && o.o_energy_tolerance->count()) s.energy_tolerance = o.energy_tolerance;
     if (o.o_local_variance_ratio && o.o_local_variance_ratio->count()) s.local_variance_ratio = o.local_variance_ratio;
     if (o.no_variance_correction) s.residual_variance_correction = false;
+    if (o.bias_correction) s.residual_bias_correction = true;
     if (!o.mask_offset.empty()) {
         long x = 0, y = 0;
         char extra = 0;

@@ -38,6 +38,7 @@ struct SettingsOptions {
     float risk_tolerance = 0, energy_tolerance = 0, local_variance_ratio = 0, fallback_confidence = 0;
     std::string channel_mode, mask_offset, marginal, variance_estimate, scale_selection, firefly_scope;
     bool no_variance_correction = false;
+    bool bias_correction = false;
     CLI::Option *o_sigma0 = nullptr, *o_sigma_exponent = nullptr, *o_normal_power = nullptr,
                 *o_depth_sigma = nullptr, *o_plane_sigma = nullptr, *o_albedo_sigma = nullptr, *o_color_sigma = nullptr, *o_firefly_ratio = nullptr,
                 *o_emission_balance_levels = nullptr, *o_risk_tolerance = nullptr, *o_noise_balance_levels = nullptr,

@@ -27,7 +27,7 @@ PushParams cascade_key(const PushParams& p) {
     k.color_sigma = p.color_sigma;
     constexpr std::int32_t after_cascade = kFlagTrial | kFlagNoiseBalance | kFlagFallback | kFlagLocalVariance |
                                            kFlagChannelsShared | kFlagChannelsDecorrelated | kFlagWriteMean |
-                                           kFlagWriteVariance | kFlagWriteDebug;
+                                           kFlagWriteVariance | kFlagWriteDebug | kFlagBiasCorrection;
     k.flags = p.flags & ~after_cascade;
     k.plane_sigma = p.plane_sigma;
     k.firefly_ratio = p.firefly_ratio;

@@ -94,6 +94,7 @@ enum PushFlag : std::int32_t {
     kFlagWriteVariance = 1048576,
     kFlagWriteDebug = 2097152,
     kFlagFireflyAlways = 4194304,
+    kFlagBiasCorrection = 8388608,
 };
 // At most 128 bytes: the most push constant space Vulkan guarantees.
 static_assert(sizeof(PushParams) <= 128, "PushParams must fit the push constant space every device has");

@@ -461,7 +461,8 @@ FramePlan Reconstructor::State::plan_frame(const Inputs& in, const Outputs& out,
               (within ? kFlagVarianceWithin : 0) |
               // The third level image costs a load per tap: filter it only where something reads it.
               ((within || settings.channel_mode == ChannelMode::Matched) ? kFlagSquaredMeans : 0) |
-              (f.balance_levels > 0 ? kFlagEmissionBalance : 0) | (f.risk ? kFlagRisk : 0);
+              (f.balance_levels > 0 ? kFlagEmissionBalance : 0) | (f.risk ? kFlagRisk : 0) |
+              (f.risk && settings.residual_variance_correction && settings.residual_bias_correction ? kFlagBiasCorrection : 0);
     // The noise balance needs non-negative values to scale: not with the uniform marginal.
     f.noise_levels = settings.marginal == Marginal::Uniform ? 0 : settings.noise_balance_levels;
     p.mask_width = mask_w;

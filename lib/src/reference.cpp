@@ -118,7 +118,7 @@ struct Level {
 
 // Scale selection by risk: origin = (Y of the pixel's own rest mean, its own variance or -1),
 // risk = per pixel after a level (squared bias estimate, variance, self weight, counted),
-// allowance = (gate for the next level, levels taken, last ratio, 0); and the perceptual
+// allowance = (gate for the next level, levels taken, last ratio, the bias ratio beta); and the perceptual
 // fallback's base (prepare.comp, remap.comp).
 struct RiskPlanes {
     Plane origin, risk, allowance, fallback_base;
@@ -359,7 +359,7 @@ void risk_pass(const Params& p, int level, const Plane& aux, RiskPlanes& risk) {
                     }
                 }
             const double typical = count > BNR_RISK_TRIMMED ? (sum_v - top1 - top2) / (count - BNR_RISK_TRIMMED) : 0.0;
-            double sum_b = 0.0, sum_wv = 0.0;
+            double sum_b = 0.0, sum_wv = 0.0, sum_e2 = 0.0;
             for (int dy = -BNR_RISK_RADIUS; dy <= BNR_RISK_RADIUS; ++dy)
                 for (int dx = -BNR_RISK_RADIUS; dx <= BNR_RISK_RADIUS; ++dx) {
                     const int px = x + dx, py = y + dy;
@@ -368,7 +368,9 @@ void risk_pass(const Params& p, int level, const Plane& aux, RiskPlanes& risk) {
                     const int at = py * p.width + px;
                     if (r.y < 0.0 || (count > BNR_RISK_TRIMMED && (at == at1 || at == at2))) continue;
                     const double v = risk_variance(r.y, typical);
-                    sum_b += r.x - r.z * v;
+                    const double entry = r.x - r.z * v;
+                    sum_b += entry;
+                    sum_e2 += entry * entry;
                     sum_wv += v;
                 }
             const double gate = risk_gate(sum_b, sum_wv, tolerance);
@@ -376,7 +378,8 @@ void risk_pass(const Params& p, int level, const Plane& aux, RiskPlanes& risk) {
             const real4 a = risk.allowance.at(x, y);
             const double allow = a.x * gate;
             const double active = level_is_active(aux.at(x, y).z, level) ? 1.0 : 0.0;
-            risk.allowance.at(x, y) = real4(allow, a.y + allow * active, ratio, 0.0);
+            const double taken = allow * active;
+            risk.allowance.at(x, y) = real4(allow, a.y + taken, ratio, applied_bias_ratio(a.w, clear_bias_ratio(sum_b, sum_e2, sum_wv), taken));
         }
 }
 
@@ -518,6 +521,7 @@ void remap(const Params& p, const RefFrame& f, const Mask& m, const Level& src, 
             real4 a = src.a.at(x, y), b = src.b.at(x, y), sq = src.c.at(x, y);
             double n = aux.at(x, y).w;
             bool correct = p.s.residual_variance_correction;
+            const bool bias_correction = correct && p.s.residual_bias_correction && p.s.scale_selection == ScaleSelection::Risk;
             bool within = p.s.variance_estimate == VarianceEstimate::WithinPixel;
             const int marginal = p.s.marginal == Marginal::Uniform ? BNR_MARGINAL_UNIFORM
                                  : p.s.marginal == Marginal::Power ? BNR_MARGINAL_POWER
@@ -526,7 +530,7 @@ void remap(const Params& p, const RefFrame& f, const Mask& m, const Level& src, 
             for (int c = 0; c < 3; ++c) {
                 double v_int = integrand_variance(b[c], sq[c], a[c], n, within);
                 if (local) v_int = local_integrand_variance(v_int, local->at(x, y)[c], static_cast<double>(p.s.local_variance_ratio));
-                variance[c] = remap_variance(v_int, n, a.w, correct);
+                variance[c] = remap_variance(v_int, n, bias_correction ? kappa_with_bias(a.w, risk.allowance.at(x, y).w) : a.w, correct);
             }
             const double ya = luminance(real3(a));
             const double r = p.s.channel_mode == ChannelMode::Matched

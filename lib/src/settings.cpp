@@ -28,6 +28,7 @@ Settings Settings::poster() {
     s.edges.color_sigma = 0.0f;
     s.channel_mode = ChannelMode::Shared;
     s.residual_variance_correction = false;
+    s.residual_bias_correction = false;
     s.variance_estimate = VarianceEstimate::Pooled;
     s.marginal = Marginal::Uniform;
     s.firefly_ratio = 0.0f;

@@ -66,6 +66,7 @@ class Settings:
     channel_mode: ChannelMode
     variance_estimate: VarianceEstimate
     residual_variance_correction: bool
+    residual_bias_correction: bool
     mask_offset_x: int
     mask_offset_y: int
     marginal: Marginal
@@ -83,7 +84,8 @@ class Settings:
     members: Sequence[str]
     def __init__(self, *, sigma0: float = ..., sigma_exponent: float = ..., edges: Edges = ...,
                  channel_mode: Union[ChannelMode, str] = ..., variance_estimate: Union[VarianceEstimate, str] = ...,
-                 residual_variance_correction: bool = ..., mask_offset_x: int = ..., mask_offset_y: int = ...,
+                 residual_variance_correction: bool = ..., residual_bias_correction: bool = ...,
+                 mask_offset_x: int = ..., mask_offset_y: int = ...,
                  marginal: Union[Marginal, str] = ..., firefly_ratio: float = ...,
                  firefly_scope: Union[FireflyScope, str] = ...,
                  emission_balance_levels: int = ..., noise_balance_levels: int = ...,

@@ -58,7 +58,7 @@ void apply_kwargs(py::object& obj, const py::kwargs& kwargs, const std::vector<s
 const std::vector<std::string> kEdgeMembers = {"normal_power", "depth_sigma", "plane_sigma", "albedo_sigma", "color_sigma"};
 const std::vector<std::string> kSettingsMembers = {
     "sigma0",          "sigma_exponent",         "edges",          "channel_mode",         "variance_estimate",
-    "residual_variance_correction", "mask_offset_x", "mask_offset_y", "marginal",          "firefly_ratio",
+    "residual_variance_correction", "residual_bias_correction", "mask_offset_x", "mask_offset_y", "marginal",          "firefly_ratio",
     "firefly_scope", "emission_balance_levels", "noise_balance_levels", "emission_semantics", "scale_selection", "risk_tolerance",
     "fallback_window", "fallback_confidence", "energy_tolerance", "local_variance_ratio"};
 
@@ -150,6 +150,8 @@ validate() raises bnr.Error naming the first bad member (run() validates too).
         .def_readwrite("sigma_exponent", &Settings::sigma_exponent)
         .def_readwrite("edges", &Settings::edges, "bnr.Edges: the edge-stopping terms")
         .def_readwrite("residual_variance_correction", &Settings::residual_variance_correction)
+        .def_readwrite("residual_bias_correction", &Settings::residual_bias_correction,
+                       "with scale selection by risk: the remap leaves out the estimated squared bias too")
         .def_readwrite("mask_offset_x", &Settings::mask_offset_x)
         .def_readwrite("mask_offset_y", &Settings::mask_offset_y)
         .def_readwrite("firefly_ratio", &Settings::firefly_ratio)

@@ -4,7 +4,7 @@ import pytest
 import bnr
 
 CPP_MEMBERS = ["sigma0", "sigma_exponent", "edges", "channel_mode", "variance_estimate",
-               "residual_variance_correction", "mask_offset_x", "mask_offset_y", "marginal", "firefly_ratio",
+               "residual_variance_correction", "residual_bias_correction", "mask_offset_x", "mask_offset_y", "marginal", "firefly_ratio",
                "firefly_scope", "emission_balance_levels", "noise_balance_levels", "emission_semantics", "scale_selection",
                "risk_tolerance", "fallback_window", "fallback_confidence", "energy_tolerance", "local_variance_ratio"]
 

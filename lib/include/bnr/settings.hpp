@@ -97,6 +97,12 @@ struct Settings {
     // Subtract from the remap variance the residual noise that the filtered mean already carries
     // (METHOD.md "honest variance"), so the output's error variance matches the MC error's.
     bool residual_variance_correction = true;
+    // With it and scale selection by risk: leave out of the remap variance the filtered mean's
+    // estimated squared bias too (Stein's estimate over the risk window, the ratio that gated the
+    // levels), so the output's expected squared error is the input's rather than the input's plus
+    // the bias (docs/method.md "The bias correction"). Off by default: on the suite it lowers the MSE
+    // a little and raises the whitened LF about as much (docs/results.md "The bias correction").
+    bool residual_bias_correction = false;
     // Toroidal offset of the mask in texels (change it per frame for animation; keep it fixed for
     // progressive rendering of a still frame).
     std::int32_t mask_offset_x = 0;
