@@ -99,7 +99,12 @@ TEST_F(LevelReuse, OnlySettingsAfterTheCascadeKeepTheLevels) {
         {"risk tolerance", [](bnr::Settings& s) { s.risk_tolerance = 0.25f; }, false},
         {"scale selection", [](bnr::Settings& s) { s.scale_selection = bnr::ScaleSelection::Fixed; }, false},
         {"variance estimate", [](bnr::Settings& s) { s.variance_estimate = bnr::VarianceEstimate::Pooled; }, false},
-        {"firefly ratio", [](bnr::Settings& s) { s.firefly_ratio = 4.0f; }, false},
+        // At N = 4 the firefly test runs only with FireflyScope::Always: the ratio alone changes nothing.
+        {"firefly ratio", [](bnr::Settings& s) { s.firefly_ratio = 4.0f; }, true},
+        {"firefly ratio, every N", [](bnr::Settings& s) {
+             s.firefly_ratio = 4.0f;
+             s.firefly_scope = bnr::FireflyScope::Always;
+         }, false},
         {"firefly scope", [](bnr::Settings& s) { s.firefly_scope = bnr::FireflyScope::Always; }, false},
     };
     bnr::Reconstructor rec(ctx, kW, kH);

@@ -30,7 +30,9 @@ PushParams cascade_key(const PushParams& p) {
                                            kFlagWriteVariance | kFlagWriteDebug | kFlagBiasCorrection;
     k.flags = p.flags & ~after_cascade;
     k.plane_sigma = p.plane_sigma;
-    k.firefly_ratio = p.firefly_ratio;
+    // The ratio matters only where prepare runs the firefly test (at a uniform N >= 2 with the
+    // default scope it does not, and a change of the ratio keeps the levels).
+    k.firefly_ratio = (p.flags & kFlagFirefly) != 0 ? p.firefly_ratio : 0.0f;
     k.emission_semantics = p.emission_semantics;
     k.risk_tolerance = p.risk_tolerance;
     return k;
