@@ -31,6 +31,7 @@ bnr_embed_shaders(bnr
   ${PROJECT_SOURCE_DIR}/shaders/remap.comp
   ${PROJECT_SOURCE_DIR}/shaders/emission_balance.comp
   ${PROJECT_SOURCE_DIR}/shaders/risk.comp
+  ${PROJECT_SOURCE_DIR}/shaders/gate_tiles.comp
   ${PROJECT_SOURCE_DIR}/shaders/fallback.comp
   ${PROJECT_SOURCE_DIR}/shaders/local_variance.comp)
 include(BuiltinMask OPTIONAL RESULT_VARIABLE bnr_have_builtin_mask)

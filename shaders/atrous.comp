@@ -7,15 +7,18 @@
 // M2 are preserved exactly. kappa tracks the sum of squared weights (the residual noise of E).
 // With scale selection by risk (FLAG_RISK) each off-centre weight is scaled by
 // min(allowance(q), allowance(p)), which keeps the level symmetric, so a pixel that stopped widening
-// neither gives nor takes; and every level runs twice: a trial run (FLAG_TRIAL) writes each pixel's
-// risk entry: ((f - y)^2 less the part of Var(f) that the taps' own variances add beyond kappa v
-// [bnr_math.h, risk_squared_deviation], its variance v or -1 where it does not count,
-// c = 1 + kappa - 2 w_self, w_self of the levels so far) (bnr_math.h, "Stein's unbiased
-// estimate"), risk.comp turns the
-// entries into new allowances, and the second run, with those, is the level's result (it updates
-// the self weight).
+// neither gives nor takes; and every level runs twice: a trial run (FLAG_TRIAL) writes each
+// pixel's risk entry: ((f - y)^2 less the part of Var(f) that the taps' own variances add beyond
+// kappa v [bnr_math.h, risk_squared_deviation], its variance v or -1 where it does not count,
+// c = 1 + kappa - 2 w_self, the self weight of the levels so far times this one's) (bnr_math.h,
+// "Stein's unbiased estimate"), risk.comp turns the entries into new allowances, and the gated run
+// computes, with those, the level's result and the self weight in the entry (from the levels
+// before, which the trial left in origin.w). With tile gating (FLAG_TILE_GATING) the trial also
+// writes the level's result and the gated run recomputes only the tiles where an allowance that
+// its taps read changed (gate_tiles.glsl); the output is the same either way.
 #include "bnr_bindings.glsl"
 #include "bnr_math.h"
+#include "gate_tiles.glsl"
 
 layout(set = 0, binding = 3, rgba32f) uniform readonly image2D albedo_in;
 layout(set = 0, binding = 5, rgba32f) uniform readonly image2D guide_in;
@@ -27,7 +30,7 @@ layout(set = 0, binding = 10, rgba32f) uniform writeonly image2D level_b_out;
 layout(set = 0, binding = 16, rgba32f) uniform readonly image2D position_guide_in;
 layout(set = 0, binding = 21, rgba32f) uniform readonly image2D level_c_in;
 layout(set = 0, binding = 22, rgba32f) uniform writeonly image2D level_c_out;
-layout(set = 0, binding = 25, rgba32f) uniform readonly image2D origin_in;
+layout(set = 0, binding = 25, rgba32f) uniform image2D origin_io;  // each invocation reads and writes its own texel
 layout(set = 0, binding = 26, rgba32f) uniform image2D risk_pixel;  // each invocation reads and writes its own texel
 layout(set = 0, binding = 27, rgba32f) uniform readonly image2D allowance_in;
 
@@ -35,38 +38,70 @@ float luminance_variance(vec4 a, vec4 b, float n) {
     return luminance(max(b.rgb - a.rgb * a.rgb, vec3(0.0))) / max(n, 1.0);
 }
 
+// Whether this run writes the level's result: every run but a trial, and a trial with tile gating
+// (then the gated run recomputes only the tiles where an allowance changed, gate_tiles.glsl).
+bool writes_result() {
+    return !has(FLAG_TRIAL) || has(FLAG_TILE_GATING);
+}
+
 // Writes the level's result for q, and with FLAG_RISK its risk entry; fc is the weight q kept,
 // var_f the variance of its filtered value from its taps' own (< 0: not known).
-// A trial run writes only the risk entry (from the filtered A and B, and the taps' C for their own
-// variance where N >= 2): the gated run rewrites every pixel's result.
+// A trial run without tile gating writes only the risk entry (from the filtered A and B, and the
+// taps' C for their own variance where N >= 2): the gated run rewrites every pixel's result.
 void store(ivec2 q, vec4 a, vec4 b, vec4 c, float fc, float n, float var_f) {
-    if (!has(FLAG_TRIAL)) {
+    if (writes_result()) {
         imageStore(level_a_out, q, a);
         imageStore(level_b_out, q, b);
         if (has(FLAG_SQUARED_MEANS)) imageStore(level_c_out, q, c);
     }
     if (!has(FLAG_RISK)) return;
-    float w_before = params.level == 0 ? 1.0 : imageLoad(risk_pixel, q).w;  // the levels before this one
-    float w_self = fc * w_before;
     if (!has(FLAG_TRIAL)) {
-        // The gated run's entry: only the self weight, which the next level's trial reads (risk.comp
-        // reads the entries of trial runs alone).
-        imageStore(risk_pixel, q, vec4(0.0, -1.0, 0.0, w_self));
+        // The gated run's entry: the trial's with this run's self weight, which the next level's
+        // trial reads (risk.comp reads the entries of trial runs alone).
+        float w_before = imageLoad(origin_io, q).w;
+        imageStore(risk_pixel, q, vec4(imageLoad(risk_pixel, q).xyz, fc * w_before));
         return;
     }
-    vec4 origin = imageLoad(origin_in, q);
+    float w_before = params.level == 0 ? 1.0 : imageLoad(risk_pixel, q).w;  // the levels before this one
+    float w_self = fc * w_before;
+    vec4 origin = imageLoad(origin_io, q);
+    imageStore(origin_io, q, vec4(origin.xyz, w_before));  // for the gated run
     float v = origin.y >= 0.0 ? origin.y : luminance_variance_correlated(max(b.rgb - a.rgb * a.rgb, vec3(0.0))) / max(n, 1.0);
     v = risk_pixel_variance(v, origin.x);
     bool counted = b.a == STATE_VALID;
     float d = luminance(a.rgb) - origin.x;
     if (!(origin.y >= 0.0)) var_f = -1.0;  // N < 2: v is the pooled variance, already the kernel's
     imageStore(risk_pixel, q, vec4(risk_squared_deviation(d, var_f, a.a, v), counted ? v : -1.0,
-                                   risk_variance_factor(a.a, w_self), w_before));
+                                   risk_variance_factor(a.a, w_self), w_self));
+}
+
+// The pixel of this invocation: with tile gating the gated run's from its list of tiles, the
+// others' from the grid. The trial run clears the list and the marks that risk.comp sets
+// (gate_tiles.glsl; with or without tile gating, which the next frame chooses by their count).
+bool pixel_of_invocation(out ivec2 q) {
+    q = ivec2(gl_GlobalInvocationID.xy);
+    if (has(FLAG_RISK) && !has(FLAG_TRIAL) && has(FLAG_TILE_GATING)) {
+        uint i = gl_WorkGroupID.x * uint(GATE_TILES_PER_GROUP) + (gl_LocalInvocationID.x >> GATE_TILE_SHIFT);
+        if (i >= gate_tiles[3]) return false;
+        uint t = gate_tiles[gate_list_index(i)];
+        q = ivec2(int(t & 0xffffu), int(t >> 16)) * GATE_TILE +
+            ivec2(gl_LocalInvocationID.xy & uvec2(GATE_TILE - 1));
+    } else if (has(FLAG_TRIAL)) {
+        if (q == ivec2(0)) {
+            gate_tiles[0] = 0u;  // the gated run's dispatch: (listed tiles / 4, 1, 1)
+            gate_tiles[1] = 1u;
+            gate_tiles[2] = 1u;
+            gate_tiles[3] = 0u;
+            gate_tiles[gate_level_count_index(params.level)] = 0u;
+        }
+        if (inside(q) && ((q.x | q.y) & (GATE_TILE - 1)) == 0) gate_tiles[gate_mark_index(q >> GATE_TILE_SHIFT)] = 0u;
+    }
+    return inside(q);
 }
 
 void main() {
-    ivec2 q = ivec2(gl_GlobalInvocationID.xy);
-    if (!inside(q)) return;
+    ivec2 q;
+    if (!pixel_of_invocation(q)) return;
 
     vec4 aq = imageLoad(level_a_in, q);
     vec4 bq = imageLoad(level_b_in, q);
@@ -133,7 +168,7 @@ void main() {
             float f = h[abs(dx)] * h[abs(dy)] * w * gate;
             sum_mean += f * ap.rgb;
             sum_m2 += f * bp.rgb;
-            if (has(FLAG_SQUARED_MEANS) && (tap_variances || !has(FLAG_TRIAL))) {
+            if (has(FLAG_SQUARED_MEANS) && (tap_variances || writes_result())) {
                 vec4 cp = imageLoad(level_c_in, p);
                 sum_c += f * cp;
                 if (tap_variances) sum_var += f * f * tap_variance_term(ap.a, bp.rgb, cp.rgb);

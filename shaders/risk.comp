@@ -10,9 +10,10 @@
 // a being the allowance so far and beta the squared bias over variance of the pixel's output so far
 // (bnr_math.h applied_bias_ratio; the remap's bias correction reads it). The level then runs again with the new allowances; a pixel whose
 // first level would be biased stays as rendered. Each invocation reads and writes only its own
-// allowance texel.
+// allowance texel, and marks its 8 x 8 tile where it changed the allowance (gate_tiles.glsl).
 #include "bnr_bindings.glsl"
 #include "bnr_math.h"
+#include "gate_tiles.glsl"
 
 layout(set = 0, binding = 6, rgba32f) uniform readonly image2D aux_in;
 layout(set = 0, binding = 26, rgba32f) uniform readonly image2D risk_pixel;
@@ -75,5 +76,7 @@ void main() {
     float allow = a.x * gate;
     float level_active = level_is_active(imageLoad(aux_in, q).z, params.level) ? 1.0 : 0.0;
     float taken = allow * level_active;
+    // The gated run recomputes only around the allowances that changed (gate_tiles.glsl).
+    if (allow != a.x) atomicOr(gate_tiles[gate_mark_index(q >> GATE_TILE_SHIFT)], 1u);
     imageStore(allowance, q, vec4(allow, a.y + taken, ratio, applied_bias_ratio(a.w, clear_bias_ratio(sum_b, sum_e2, sum_wv), taken)));
 }

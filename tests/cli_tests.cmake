@@ -77,7 +77,7 @@ bnr_cli_test(reconstruct RC 0 SETUP cli_out REQUIRES cli_demo
 bnr_cli_test(reconstruct_pass_times RC 0 REQUIRES cli_demo
   ARGS reconstruct --input ${BNR_CLI_DEMO}/input_4.exr --gbuffer ${BNR_CLI_DEMO}/gbuffer.exr --spp 4
        -o ${BNR_CLI_DIR}/out_pass_times.exr --pass-times
-  REGEX "pass times \\(GPU ms\\): upload [0-9.]+. prepare [0-9.]+. level 0 trial [0-9.]+. level 0 risk [0-9.]+. level 0 [0-9.]+..* remap [0-9.]+. noise balance [0-9.]+. fallback [0-9.]+. energy [0-9.]+. download [0-9.]+. total [0-9.]+")
+  REGEX "pass times \\(GPU ms\\): upload [0-9.]+. prepare [0-9.]+. level 0 trial [0-9.]+. level 0 risk [0-9.]+. level 0 tiles [0-9.]+. level 0 [0-9.]+..* remap [0-9.]+. noise balance [0-9.]+. fallback [0-9.]+. energy [0-9.]+. download [0-9.]+. total [0-9.]+")
 
 # --fallback-window: the perceptual fallback runs after the noise balance, as one pass (then the
 # energy pass: its sums and scale).

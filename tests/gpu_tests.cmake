@@ -12,6 +12,7 @@ add_executable(bnr_gpu_tests
   ${CMAKE_CURRENT_LIST_DIR}/test_channel_noise.cpp
   ${CMAKE_CURRENT_LIST_DIR}/test_statistics.cpp
   ${CMAKE_CURRENT_LIST_DIR}/test_risk.cpp
+  ${CMAKE_CURRENT_LIST_DIR}/test_tile_gating.cpp
   ${CMAKE_CURRENT_LIST_DIR}/test_noise_balance.cpp
   ${CMAKE_CURRENT_LIST_DIR}/test_fallback.cpp
   ${CMAKE_CURRENT_LIST_DIR}/test_energy_limit.cpp

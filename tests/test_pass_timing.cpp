@@ -60,7 +60,7 @@ TEST_F(PassTiming, NamesEveryPassOfRunInOrder) {
     ASSERT_GE(levels, 2);
     for (int l = 0; l < levels; ++l) {
         const std::string level = "level " + std::to_string(l);
-        for (const std::string& n : {level + " trial", level + " risk", level}) expected.push_back(n);
+        for (const std::string& n : {level + " trial", level + " risk", level + " tiles", level}) expected.push_back(n);
     }
     for (const char* n : {"remap", "noise balance", "fallback", "energy", "download"}) expected.push_back(n);
     EXPECT_EQ(names(t), expected);

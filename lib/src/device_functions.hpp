@@ -55,6 +55,8 @@
     X(vkCmdBindDescriptorSets)         \
     X(vkCmdPushConstants)              \
     X(vkCmdDispatch)                   \
+    X(vkCmdDispatchIndirect)           \
+    X(vkCmdCopyBuffer)                 \
     X(vkCmdCopyBufferToImage)          \
     X(vkCmdCopyImage)                  \
     X(vkCmdCopyImageToBuffer)          \

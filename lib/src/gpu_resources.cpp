@@ -171,7 +171,9 @@ void destroy_image(const Context& ctx, GpuImage& img) {
     img = GpuImage{};
 }
 
-GpuBuffer create_host_buffer(const Context& ctx, VkDeviceSize size, VkBufferUsageFlags usage) {
+namespace {
+
+GpuBuffer create_buffer(const Context& ctx, VkDeviceSize size, VkBufferUsageFlags usage, VkMemoryPropertyFlags properties) {
     const DeviceFunctions& fn = ctx.functions();
     VkDevice dev = ctx.device();
     GpuBuffer buf;
@@ -186,16 +188,26 @@ GpuBuffer create_host_buffer(const Context& ctx, VkDeviceSize size, VkBufferUsag
         fn.vkGetBufferMemoryRequirements(dev, buf.buffer, &req);
         VkMemoryAllocateInfo mai{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
         mai.allocationSize = req.size;
-        mai.memoryTypeIndex = find_memory_type(ctx, req.memoryTypeBits,
-                                               VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | VK_MEMORY_PROPERTY_HOST_COHERENT_BIT);
+        mai.memoryTypeIndex = find_memory_type(ctx, req.memoryTypeBits, properties);
         allocate(ctx, mai, buf.memory, "buffer");
         check_vk(fn.vkBindBufferMemory(dev, buf.buffer, buf.memory, 0), "vkBindBufferMemory");
-        check_vk(fn.vkMapMemory(dev, buf.memory, 0, VK_WHOLE_SIZE, 0, &buf.mapped), "vkMapMemory");
+        if (properties & VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT)
+            check_vk(fn.vkMapMemory(dev, buf.memory, 0, VK_WHOLE_SIZE, 0, &buf.mapped), "vkMapMemory");
     } catch (...) {
         destroy_buffer(ctx, buf);
         throw;
     }
     return buf;
+}
+
+}  // namespace
+
+GpuBuffer create_host_buffer(const Context& ctx, VkDeviceSize size, VkBufferUsageFlags usage) {
+    return create_buffer(ctx, size, usage, VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | VK_MEMORY_PROPERTY_HOST_COHERENT_BIT);
+}
+
+GpuBuffer create_device_buffer(const Context& ctx, VkDeviceSize size, VkBufferUsageFlags usage) {
+    return create_buffer(ctx, size, usage, VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT);
 }
 
 void destroy_buffer(const Context& ctx, GpuBuffer& buf) {

@@ -51,6 +51,8 @@ GpuImage create_mapped_storage_image(const Context& ctx, std::uint32_t width, st
 
 // A host-visible, host-coherent buffer, persistently mapped.
 GpuBuffer create_host_buffer(const Context& ctx, VkDeviceSize size, VkBufferUsageFlags usage);
+// A device-local buffer, not mapped (written and read by the device only).
+GpuBuffer create_device_buffer(const Context& ctx, VkDeviceSize size, VkBufferUsageFlags usage);
 void destroy_buffer(const Context& ctx, GpuBuffer& buffer);
 
 }  // namespace bnr

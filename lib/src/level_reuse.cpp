@@ -27,7 +27,7 @@ PushParams cascade_key(const PushParams& p) {
     k.color_sigma = p.color_sigma;
     constexpr std::int32_t after_cascade = kFlagTrial | kFlagNoiseBalance | kFlagFallback | kFlagLocalVariance |
                                            kFlagChannelsShared | kFlagChannelsDecorrelated | kFlagWriteMean |
-                                           kFlagWriteVariance | kFlagWriteDebug | kFlagBiasCorrection;
+                                           kFlagWriteVariance | kFlagWriteDebug | kFlagBiasCorrection | kFlagTileGating;
     k.flags = p.flags & ~after_cascade;
     k.plane_sigma = p.plane_sigma;
     // The ratio matters only where prepare runs the firefly test (at a uniform N >= 2 with the

@@ -11,6 +11,7 @@
 #include "spirv/atrous.h"
 #include "spirv/emission_balance.h"
 #include "spirv/fallback.h"
+#include "spirv/gate_tiles.h"
 #include "spirv/local_variance.h"
 #include "spirv/risk.h"
 #include "spirv/prepare.h"
@@ -38,6 +39,7 @@ const char* pass_name(Pass pass) {
         case Pass::EmissionBalance: return "emission balance";
         case Pass::Fallback: return "fallback";
         case Pass::LocalVariance: return "local variance";
+        case Pass::GateTiles: return "gate tiles";
     }
     return "?";
 }
@@ -51,7 +53,7 @@ Pipelines create_pipelines(const Context& ctx) {
         VkDescriptorSetLayoutBinding bindings[kBindingCount] = {};
         for (std::uint32_t i = 0; i < kBindingCount; ++i) {
             bindings[i].binding = i;
-            bindings[i].descriptorType = i == kMask ? VK_DESCRIPTOR_TYPE_STORAGE_BUFFER : VK_DESCRIPTOR_TYPE_STORAGE_IMAGE;
+            bindings[i].descriptorType = binding_type(i);
             bindings[i].descriptorCount = 1;
             bindings[i].stageFlags = VK_SHADER_STAGE_COMPUTE_BIT;
         }
@@ -81,6 +83,8 @@ Pipelines create_pipelines(const Context& ctx) {
             create_module(ctx, bnr_spirv_fallback, sizeof(bnr_spirv_fallback), "creating the fallback shader");
         p.modules[static_cast<int>(Pass::LocalVariance)] = create_module(
             ctx, bnr_spirv_local_variance, sizeof(bnr_spirv_local_variance), "creating the local variance shader");
+        p.modules[static_cast<int>(Pass::GateTiles)] =
+            create_module(ctx, bnr_spirv_gate_tiles, sizeof(bnr_spirv_gate_tiles), "creating the gate tiles shader");
     } catch (...) {
         destroy_pipelines(ctx, p);
         throw;
@@ -111,6 +115,8 @@ VkPipeline pipeline_for(const Context& ctx, Pipelines& p, Pass pass, std::int32_
     if (pass != Pass::Remap && pass != Pass::Fallback) flags &= ~(kFlagWriteMean | kFlagWriteVariance | kFlagWriteDebug);
     if (pass != Pass::Remap) flags &= ~(kFlagChannelsShared | kFlagChannelsDecorrelated);
     if (pass != Pass::Remap && pass != Pass::Prepare) flags &= ~(kFlagFrameEmission | kFlagConvergedEmission);
+    if (pass != Pass::Atrous) flags &= ~kFlagTileGating;
+    if (pass == Pass::GateTiles) flags = 0;  // reads no flag
     const auto key = std::make_tuple(static_cast<int>(pass), flags, normal_power, stage);
     auto it = p.specialized.find(key);
     if (it != p.specialized.end()) return it->second;

@@ -1,5 +1,5 @@
 #pragma once
-// The compute pipelines (prepare, a-trous level, risk, remap, emission balance, fallback) with their embedded SPIR-V, one
+// The compute pipelines (prepare, a-trous level, risk, gate tiles, remap, emission balance, fallback) with their embedded SPIR-V, one
 // descriptor set layout shared by all of them, and the push constants of shaders/bnr_bindings.glsl.
 #include <cstdint>
 #include <map>
@@ -46,7 +46,8 @@ enum Binding : std::uint32_t {
     kRemapExpected = 30,  // its expected value (the filtered mean it was drawn around)
                           // (29 and 30 are then the fallback's scratch images, fallback.comp)
     kFallbackBase = 31,   // the Monte Carlo input with the emission added back, and the gain density
-    kBindingCount = 32,
+    kGateTiles = 32,      // storage buffer: the tiles each gated run recomputes (shaders/gate_tiles.glsl)
+    kBindingCount = 33,
 };
 
 // Must match `Params` in shaders/bnr_bindings.glsl, member for member.
@@ -95,12 +96,20 @@ enum PushFlag : std::int32_t {
     kFlagWriteDebug = 2097152,
     kFlagFireflyAlways = 4194304,
     kFlagBiasCorrection = 8388608,
+    kFlagTileGating = 16777216,
 };
 // At most 128 bytes: the most push constant space Vulkan guarantees.
 static_assert(sizeof(PushParams) <= 128, "PushParams must fit the push constant space every device has");
 
-enum class Pass { Prepare, Atrous, Risk, Remap, EmissionBalance, Fallback, LocalVariance };
-constexpr int kPassKinds = 7;
+enum class Pass { Prepare, Atrous, Risk, Remap, EmissionBalance, Fallback, LocalVariance, GateTiles };
+constexpr int kPassKinds = 8;
+
+// The descriptor type of each binding: the mask and the gate tiles are storage buffers, the rest
+// storage images.
+constexpr VkDescriptorType binding_type(std::uint32_t binding) {
+    return binding == kMask || binding == kGateTiles ? VK_DESCRIPTOR_TYPE_STORAGE_BUFFER : VK_DESCRIPTOR_TYPE_STORAGE_IMAGE;
+}
+constexpr std::uint32_t kBufferBindings = 2;
 
 struct Pipelines {
     VkDescriptorSetLayout set_layout = VK_NULL_HANDLE;

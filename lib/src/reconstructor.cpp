@@ -99,6 +99,20 @@ struct FramePlan;
 
 namespace {
 
+// The gate tiles' buffer (shaders/gate_tiles.glsl): a header of 4 words, a mark and a list entry
+// per 8 x 8 tile, then each level's count of listed tiles.
+constexpr std::uint32_t kGateTile = 8;
+constexpr std::uint32_t kGateTilesPerGroup = 4;
+constexpr std::uint32_t kGateCountLevels = 16;  // levels whose tile counts are kept (deeper ones share the last)
+constexpr std::uint32_t kGateCountUnknown = 0xffffffffu;
+constexpr float kTileGatingFirstSpp = 4.0f;  // TileGating::Auto on a level not run yet: on from this N
+VkDeviceSize gate_tiles_bytes(std::uint32_t w, std::uint32_t h) {
+    const VkDeviceSize tiles = static_cast<VkDeviceSize>((w + kGateTile - 1) / kGateTile) * ((h + kGateTile - 1) / kGateTile);
+    return (4 + 2 * tiles + kGateCountLevels) * sizeof(std::uint32_t);
+}
+VkDeviceSize gate_level_counts_offset(std::uint32_t w, std::uint32_t h) {
+    return gate_tiles_bytes(w, h) - kGateCountLevels * sizeof(std::uint32_t);
+}
 // Device memory of the images a Reconstructor allocates (Reconstructor::Reconstructor and
 // State::prepare_convenience allocate exactly these).
 constexpr VkDeviceSize kRecordImages = 15;       // guide, aux, positions, 3 ping-pong pairs, risk (3), remap (2), fallback
@@ -107,7 +121,7 @@ VkDeviceSize record_path_bytes(std::uint32_t w, std::uint32_t h) {
     const VkDeviceSize px = static_cast<VkDeviceSize>(w) * h;
     const VkDeviceSize blocks = static_cast<VkDeviceSize>((w + BNR_BALANCE_BLOCK - 1) / BNR_BALANCE_BLOCK) *
                                 ((h + BNR_BALANCE_BLOCK - 1) / BNR_BALANCE_BLOCK);
-    return (kRecordImages * px + 2 * blocks) * 16;
+    return (kRecordImages * px + 2 * blocks) * 16 + gate_tiles_bytes(w, h);
 }
 VkDeviceSize convenience_bytes(std::uint32_t w, std::uint32_t h) {
     const VkDeviceSize px = static_cast<VkDeviceSize>(w) * h;
@@ -140,6 +154,12 @@ struct Reconstructor::State {
     } checkpoint;
     GpuBuffer mask;
     int mask_w = 0, mask_h = 0, mask_c = 0;
+    GpuBuffer gate_tiles;  // the tiles each gated run recomputes (shaders/gate_tiles.glsl)
+    // How many tiles each level listed in the last frame that ran it (kGateCountUnknown before),
+    // copied from gate_tiles by the device; it chooses each level's tile gating (dispatch_passes).
+    GpuBuffer gate_counts;
+    TileGating tile_gating_mode = TileGating::Auto;
+    int tile_gated_levels = 0;  // in the last record()
     std::vector<VkDescriptorPool> pools;
     std::uint32_t sets_left_in_pool = 0;
     std::map<ViewKey, DescriptorPair> descriptors;
@@ -194,6 +214,8 @@ void Reconstructor::State::destroy(const Context& c) {
                           &checkpoint.risk, &checkpoint.allowance})
         destroy_image(c, *img);
     destroy_buffer(c, mask);
+    destroy_buffer(c, gate_tiles);
+    destroy_buffer(c, gate_counts);
     timer.destroy(c);
     destroy_pipelines(c, pipes);
 }
@@ -240,6 +262,11 @@ Reconstructor::Reconstructor(std::shared_ptr<Context> context, std::uint32_t wid
         const auto& values = mask.values();
         s.mask = create_host_buffer(*s.ctx, values.size() * sizeof(float), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
         std::memcpy(s.mask.mapped, values.data(), values.size() * sizeof(float));
+        s.gate_tiles = create_device_buffer(*s.ctx, gate_tiles_bytes(width, height),
+                                            VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_INDIRECT_BUFFER_BIT |
+                                                VK_BUFFER_USAGE_TRANSFER_SRC_BIT);
+        s.gate_counts = create_host_buffer(*s.ctx, kGateCountLevels * sizeof(std::uint32_t), VK_BUFFER_USAGE_TRANSFER_DST_BIT);
+        std::fill_n(static_cast<std::uint32_t*>(s.gate_counts.mapped), kGateCountLevels, kGateCountUnknown);
         s.mask_w = mask.width();
         s.mask_h = mask.height();
         s.mask_c = mask.channels();
@@ -281,8 +308,8 @@ DescriptorPair& Reconstructor::State::descriptor_pair(const Inputs& in, const Ou
 
     VkDevice dev = ctx->device();
     if (sets_left_in_pool < 2) {
-        VkDescriptorPoolSize sizes[2] = {{VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, kSetsPerPool * (kBindingCount - 1)},
-                                         {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, kSetsPerPool}};
+        VkDescriptorPoolSize sizes[2] = {{VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, kSetsPerPool * (kBindingCount - kBufferBindings)},
+                                         {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, kSetsPerPool * kBufferBindings}};
         VkDescriptorPoolCreateInfo dpci{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
         dpci.maxSets = kSetsPerPool;
         dpci.poolSizeCount = 2;
@@ -340,18 +367,18 @@ DescriptorPair& Reconstructor::State::descriptor_pair(const Inputs& in, const Ou
 
         VkDescriptorImageInfo image_infos[kBindingCount] = {};
         VkWriteDescriptorSet writes[kBindingCount] = {};
-        VkDescriptorBufferInfo mask_info{mask.buffer, 0, VK_WHOLE_SIZE};
+        const VkDescriptorBufferInfo mask_info{mask.buffer, 0, VK_WHOLE_SIZE};
+        const VkDescriptorBufferInfo gate_tiles_info{gate_tiles.buffer, 0, VK_WHOLE_SIZE};
         for (std::uint32_t b = 0; b < kBindingCount; ++b) {
             writes[b].sType = VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET;
             writes[b].dstSet = pair.sets[variant];
             writes[b].dstBinding = b;
             writes[b].descriptorCount = 1;
-            if (b == kMask) {
-                writes[b].descriptorType = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
-                writes[b].pBufferInfo = &mask_info;
+            writes[b].descriptorType = binding_type(b);
+            if (b == kMask || b == kGateTiles) {
+                writes[b].pBufferInfo = b == kMask ? &mask_info : &gate_tiles_info;
             } else {
                 image_infos[b] = {VK_NULL_HANDLE, views[b], VK_IMAGE_LAYOUT_GENERAL};
-                writes[b].descriptorType = VK_DESCRIPTOR_TYPE_STORAGE_IMAGE;
                 writes[b].pImageInfo = &image_infos[b];
             }
         }
@@ -632,15 +659,20 @@ void Reconstructor::State::dispatch_passes(VkCommandBuffer cmd, const Descriptor
     between.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT;
     between.dstAccessMask = VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT;
     const char* pass_name = "";  // what the next dispatches are timed as
-    auto dispatch_grid = [&](Pass pass, VkDescriptorSet set, std::uint32_t x, std::uint32_t y) {
+    auto bind = [&](Pass pass, VkDescriptorSet set) {
         const std::int32_t stage = pass == Pass::Fallback ? p.fallback_stage : pass == Pass::EmissionBalance ? p.balance_stage : -1;
         fn.vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline_for(*s.ctx, s.pipes, pass, p.flags, p.normal_power, stage));
         fn.vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, s.pipes.layout, 0, 1, &set, 0, nullptr);
         fn.vkCmdPushConstants(cmd, s.pipes.layout, VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof(PushParams), &p);
-        fn.vkCmdDispatch(cmd, x, y, 1);
-        fn.vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, 0, 1, &between,
-                                0, nullptr, 0, nullptr);
+    };
+    auto barrier_after = [&](VkPipelineStageFlags src, VkPipelineStageFlags dst, const VkMemoryBarrier& b) {
+        fn.vkCmdPipelineBarrier(cmd, src, dst, 0, 1, &b, 0, nullptr, 0, nullptr);
         if (s.timing) s.timer.mark(*s.ctx, cmd, pass_name);
+    };
+    auto dispatch_grid = [&](Pass pass, VkDescriptorSet set, std::uint32_t x, std::uint32_t y) {
+        bind(pass, set);
+        fn.vkCmdDispatch(cmd, x, y, 1);
+        barrier_after(VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, between);
     };
     auto dispatch = [&](Pass pass, VkDescriptorSet set) { dispatch_grid(pass, set, gx, gy); };
 
@@ -676,20 +708,86 @@ void Reconstructor::State::dispatch_passes(VkCommandBuffer cmd, const Descriptor
         pass_name = "local variance";
         dispatch(Pass::LocalVariance, sets.sets[0]);  // variant 0 reads ping 0
     }
-    static const char* const kLevelNames[16][3] = {
-#define BNR_LEVEL_NAMES(i) {"level " #i, "level " #i " trial", "level " #i " risk"}
+    static const char* const kLevelNames[16][4] = {
+#define BNR_LEVEL_NAMES(i) {"level " #i, "level " #i " trial", "level " #i " risk", "level " #i " tiles"}
         BNR_LEVEL_NAMES(0),  BNR_LEVEL_NAMES(1),  BNR_LEVEL_NAMES(2),  BNR_LEVEL_NAMES(3),
         BNR_LEVEL_NAMES(4),  BNR_LEVEL_NAMES(5),  BNR_LEVEL_NAMES(6),  BNR_LEVEL_NAMES(7),
         BNR_LEVEL_NAMES(8),  BNR_LEVEL_NAMES(9),  BNR_LEVEL_NAMES(10), BNR_LEVEL_NAMES(11),
         BNR_LEVEL_NAMES(12), BNR_LEVEL_NAMES(13), BNR_LEVEL_NAMES(14), BNR_LEVEL_NAMES(15)};
 #undef BNR_LEVEL_NAMES
-    auto level_pass = [&](int level, bool trial) {
+    auto level_pass = [&](int level, bool trial, bool tile_gating) {
         pass_name = kLevelNames[std::min(level, 15)][trial ? 1 : 0];
         p.level = level;
         p.step_px = 1 << level;
         p.flags = trial ? (p.flags | kFlagTrial) : (p.flags & ~kFlagTrial);
+        p.flags = tile_gating ? (p.flags | kFlagTileGating) : (p.flags & ~kFlagTileGating);
         dispatch(Pass::Atrous, sets.sets[level % 2]);
     };
+    // With scale selection by risk, gate_tiles.comp lists the tiles where an allowance that the
+    // level's taps read changed (shaders/gate_tiles.glsl) and writes an indirect dispatch's size;
+    // their count goes to gate_counts for the next frame. With tile gating the trial run wrote the
+    // level's result and the gated run recomputes only those tiles, else every pixel. Tile gating
+    // pays where at most half the tiles are listed; each level takes it when the last frame's run
+    // of that level listed no more (and, before any, from N = 4).
+    const std::uint32_t tiles_x = (s.width + kGateTile - 1) / kGateTile;
+    const std::uint32_t tiles_y = (s.height + kGateTile - 1) / kGateTile;
+    const std::uint64_t tiles = static_cast<std::uint64_t>(tiles_x) * tiles_y;
+    auto tile_gating_for = [&](int level) {
+        if (s.tile_gating_mode != TileGating::Auto) return s.tile_gating_mode == TileGating::On;
+        // A hint only (the output is the same either way): a frame still in flight may be writing it.
+        const volatile std::uint32_t* counts = static_cast<const volatile std::uint32_t*>(s.gate_counts.mapped);
+        const std::uint32_t listed = counts[std::min<std::uint32_t>(static_cast<std::uint32_t>(level), kGateCountLevels - 1)];
+        // Not run yet: on from N = 4 (below, noise changes some allowance nearly everywhere).
+        if (listed == kGateCountUnknown) return p.spp >= kTileGatingFirstSpp;
+        return 2 * static_cast<std::uint64_t>(listed) <= tiles;
+    };
+    VkMemoryBarrier to_indirect = between;
+    to_indirect.dstAccessMask |= VK_ACCESS_INDIRECT_COMMAND_READ_BIT;
+    auto gated_level_pass = [&](int level, bool tile_gating) {
+        pass_name = kLevelNames[std::min(level, 15)][3];
+        bind(Pass::GateTiles, sets.sets[0]);
+        fn.vkCmdDispatch(cmd, (tiles_x + kGroupX - 1) / kGroupX, (tiles_y + kGroupY - 1) / kGroupY, 1);
+        barrier_after(VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_DRAW_INDIRECT_BIT,
+                      to_indirect);
+        pass_name = kLevelNames[std::min(level, 15)][0];
+        p.flags &= ~kFlagTrial;
+        if (tile_gating) {
+            p.flags |= kFlagTileGating;
+            bind(Pass::Atrous, sets.sets[level % 2]);
+            static_assert(kGroupX == kGateTile * kGateTilesPerGroup && kGroupY == kGateTile, "four gate tiles per workgroup");
+            fn.vkCmdDispatchIndirect(cmd, s.gate_tiles.buffer, 0);
+        } else {
+            p.flags &= ~kFlagTileGating;
+            bind(Pass::Atrous, sets.sets[level % 2]);
+            fn.vkCmdDispatch(cmd, gx, gy, 1);
+        }
+        // (The next trial run rewrites the dispatch's size: the barrier waits for its read too.)
+        barrier_after(VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_DRAW_INDIRECT_BIT, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
+                      between);
+        p.flags &= ~kFlagTileGating;
+    };
+    // After the levels: each level's count of listed tiles to gate_counts, for the next frame.
+    auto copy_gate_counts = [&]() {
+        VkMemoryBarrier to_copy{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
+        to_copy.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT;
+        to_copy.dstAccessMask = VK_ACCESS_TRANSFER_READ_BIT;
+        fn.vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_TRANSFER_BIT, 0, 1, &to_copy, 0, nullptr, 0,
+                                nullptr);
+        // Only the levels this frame ran: the others' slots keep the last frame's that ran them.
+        const VkDeviceSize first = std::min<std::uint32_t>(static_cast<std::uint32_t>(frame.reused_levels), kGateCountLevels - 1);
+        const VkDeviceSize last = std::min<std::uint32_t>(static_cast<std::uint32_t>(plan.dispatched_levels - 1), kGateCountLevels - 1);
+        const VkDeviceSize word = sizeof(std::uint32_t);
+        const VkBufferCopy counts{gate_level_counts_offset(s.width, s.height) + first * word, first * word, (last - first + 1) * word};
+        fn.vkCmdCopyBuffer(cmd, s.gate_tiles.buffer, s.gate_counts.buffer, 1, &counts);
+        // The host reads them at a later record(); the next frame's passes write gate_tiles again.
+        VkMemoryBarrier after_copy{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
+        after_copy.srcAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT;
+        after_copy.dstAccessMask = VK_ACCESS_HOST_READ_BIT | VK_ACCESS_TRANSFER_WRITE_BIT;
+        fn.vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_TRANSFER_BIT,
+                                VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT | VK_PIPELINE_STAGE_HOST_BIT, 0, 1,
+                                &after_copy, 0, nullptr, 0, nullptr);
+    };
+    s.tile_gated_levels = 0;
     if (frame.reused_levels > 0) {
         pass_name = "level reuse";
         copy_checkpoint(cmd, frame, false);
@@ -699,17 +797,23 @@ void Reconstructor::State::dispatch_passes(VkCommandBuffer cmd, const Descriptor
         if (risk) {
             // Every level checks itself: a trial run for its risk, the allowances that risk gives
             // (risk.comp), then the level again with them.
-            level_pass(level, true);
+            const bool tile_gating = tile_gating_for(level);
+            s.tile_gated_levels += tile_gating ? 1 : 0;
+            level_pass(level, true, tile_gating);
             pass_name = kLevelNames[std::min(level, 15)][2];
+            p.flags &= ~kFlagTileGating;
             dispatch(Pass::Risk, sets.sets[0]);
+            gated_level_pass(level, tile_gating);
+        } else {
+            level_pass(level, false, false);
         }
-        level_pass(level, false);
         if (level + 1 == frame.saved_levels) {
             pass_name = "level checkpoint";
             copy_checkpoint(cmd, frame, true);
             if (s.timing) s.timer.mark(*s.ctx, cmd, pass_name);
         }
     }
+    if (risk && plan.dispatched_levels > frame.reused_levels) copy_gate_counts();
     p.level = plan.dispatched_levels;
     p.step_px = 0;
     if (noise_levels > 0) p.flags |= kFlagNoiseBalance;
@@ -841,6 +945,17 @@ void Reconstructor::set_level_reuse(bool enabled) {
 
 bool Reconstructor::level_reuse() const { return state_->checkpoint.enabled; }
 int Reconstructor::reused_levels() const { return state_->checkpoint.reused; }
+
+void Reconstructor::set_tile_gating(TileGating mode) {
+    State& s = *state_;
+    const ExclusiveUse exclusive(s.user);
+    if (mode != TileGating::Auto && mode != TileGating::On && mode != TileGating::Off)
+        throw Error(ErrorCode::InvalidArgument, "set_tile_gating: not a TileGating value: " + std::to_string(static_cast<int>(mode)));
+    s.tile_gating_mode = mode;
+}
+
+TileGating Reconstructor::tile_gating() const { return state_->tile_gating_mode; }
+int Reconstructor::tile_gated_levels() const { return state_->tile_gated_levels; }
 
 void Reconstructor::set_pass_timing(bool enabled) {
     State& s = *state_;

@@ -7,7 +7,7 @@
 namespace bnr {
 
 struct PassTime {
-    std::string name;     // "upload", "prepare", "level 0 trial", "level 0 risk", "level 0", ...,
+    std::string name;     // "upload", "prepare", "level 0 trial", "level 0 risk", "level 0 tiles", "level 0", ...,
                           // "level reuse", "level checkpoint" (Reconstructor::set_level_reuse),
                           // "remap", "noise balance", "emission balance", "download"
     double ms = 0.0;      // GPU time from the end of the previous pass to the end of this one

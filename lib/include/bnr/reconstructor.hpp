@@ -127,6 +127,19 @@ struct HostResult {
     ImageF debug;     // 4 channels: the debug layers, as Outputs::debug
 };
 
+// With scale selection by risk every a-trous level runs twice, a trial run for the risk estimate
+// and the gated run with the allowances it gives, which differs from the trial only near the
+// allowances that changed. With tile gating the trial also writes the level's result and the
+// gated run recomputes only the 8 x 8 tiles within reach of a changed allowance (dispatched
+// indirectly): that pays where few change (smooth or well-sampled frames) and costs where most do
+// (the trial's full result is dearer; low N on real renders). The output is the same either way.
+enum class TileGating {
+    Auto,  // each level takes it where that level's run in the last record() that ran it listed at
+           // most half the tiles; a level not run before, from N = 4 (the default)
+    On,    // every level
+    Off,   // none: the trial writes only the risk entries and the gated run computes every pixel
+};
+
 // Threads: one thread at a time may be inside a Reconstructor's record() or run() (a second one
 // gets Error(InvalidArgument) rather than a data race). Reconstructors are independent of each
 // other: several may share one Context and run() from different threads at once (Context::submit
@@ -198,6 +211,13 @@ public:
     bool level_reuse() const;
     // The a-trous levels the last record() took from the previous one (0: it ran all of them).
     int reused_levels() const;
+
+    // Tile gating, with scale selection by risk (TileGating; the output is the same, bit for bit,
+    // in every mode). Call it while no command buffer recorded by this reconstructor is pending.
+    void set_tile_gating(TileGating mode);
+    TileGating tile_gating() const;
+    // How many of the last record()'s a-trous levels ran with tile gating.
+    int tile_gated_levels() const;
 
     // Pass timing (off by default): every later record() (and run(), with its upload and download)
     // also writes GPU timestamps between its passes into a query pool of this reconstructor. Throws
