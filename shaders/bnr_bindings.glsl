@@ -62,6 +62,7 @@ const int FLAG_WRITE_DEBUG = 2097152;          // ... the debug layers (the fall
 const int FLAG_FIREFLY_ALWAYS = 4194304;       // the firefly test at every N, not only where N < 2 (FireflyScope)
 const int FLAG_BIAS_CORRECTION = 8388608;      // the remap leaves out the estimated squared bias (Settings::residual_bias_correction)
 const int FLAG_TILE_GATING = 16777216;         // the trial run writes the level's result, the gated run recomputes the listed tiles only (gate_tiles.glsl)
+const int FLAG_NOISE_MATCH = 33554432;         // the remap scales its variance by the noise match's gain (Settings::noise_match_blocks)
 
 // Specialization constants (lib/src/pipelines.cpp, pipeline_for): every pipeline is built for one
 // combination of the flags (the same value as params.flags) and, where it is a power of two, of the

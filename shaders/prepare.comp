@@ -106,7 +106,7 @@ void main() {
         m2 = rest_second_moment(m1, m2, e, e2, sub, params.emission_semantics, converged_subtracted);
         m1 = non_emitted_mean(m1, sub);
     }
-    if (has(FLAG_FALLBACK))
+    if (has(FLAG_FALLBACK) || has(FLAG_NOISE_MATCH))  // the input as rendered (the noise match's y too)
         imageStore(fallback_base_out, q, valid ? vec4(m1, own_estimate_variance(m1, m2, n)) : vec4(0.0, 0.0, 0.0, -2.0));
     if (!valid) {
         m1 = vec3(0.0);

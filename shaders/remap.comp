@@ -41,6 +41,11 @@ layout(set = 0, binding = 28, rgba32f) uniform writeonly image2D debug_out;
 layout(set = 0, binding = 29, rgba32f) uniform writeonly image2D remap_value_out;
 layout(set = 0, binding = 30, rgba32f) uniform image2D remap_expected_io;  // first the local variance (own texel)
 layout(set = 0, binding = 31, rgba32f) uniform image2D fallback_base_io;  // each invocation its own texel
+// The noise match's block grids (Settings::noise_match_blocks; bnr_math.h): the stages
+// BNR_NOISE_MATCH_BLOCKS and _WINDOW of this shader write them, the remap reads the gain.
+layout(set = 0, binding = 33, rgba32f) uniform image2D noise_match_residual;
+layout(set = 0, binding = 34, rgba32f) uniform image2D noise_match_expected;
+layout(set = 0, binding = 35, rgba32f) uniform image2D noise_match_gain_grid;
 
 // t mod m in [0, m) for |t| < 2^24, without an integer division: CPUs have no vector one, and
 // llvmpipe's eight scalar divisions per use took 40% of the remap. The float quotient is off by at
@@ -74,7 +79,96 @@ float mask_for_channel(ivec2 q, int c, float r) {
     return correlated_mask_value(mask_copy(q, 3), mask_copy(q, c), r, float(params.mask_width * params.mask_height));
 }
 
+// The integrand's variance per channel at q, as the remap takes it (with the local variance's cap).
+vec3 integrand_variances(ivec2 q, vec4 a, vec4 b, vec4 sq, float n) {
+    bool within = has(FLAG_VARIANCE_WITHIN);
+    vec3 v_int = vec3(integrand_variance(b.r, sq.r, a.r, n, within), integrand_variance(b.g, sq.g, a.g, n, within),
+                      integrand_variance(b.b, sq.b, a.b, n, within));
+    if (has(FLAG_LOCAL_VARIANCE)) {  // local_variance.comp: no outlier raises the noise beyond its 5x5 window
+        vec4 local = imageLoad(remap_expected_io, q);
+        float ratio = params.local_variance_ratio;
+        v_int = vec3(local_integrand_variance(v_int.r, local.r, ratio), local_integrand_variance(v_int.g, local.g, ratio),
+                     local_integrand_variance(v_int.b, local.b, ratio));
+    }
+    return v_int;
+}
+
+ivec2 block_grid_size() {
+    return (ivec2(params.width, params.height) + BNR_BALANCE_BLOCK - 1) / BNR_BALANCE_BLOCK;
+}
+
+// BNR_NOISE_MATCH_BLOCKS, one invocation per block: its pixels' sums of the realised residual
+// (y - f)^2 and of its expected value v c, per channel, over the pixels that count (the filter
+// widened them enough; not holes, filled holes or isolated fireflies; a usable input). The flat
+// kernel's terms of c are those of the sigma of the block's first pixel.
+void noise_match_block_sums(ivec2 blk) {
+    vec3 residual = vec3(0.0), expected = vec3(0.0);
+    vec2 flat_kernel = flat_residual(imageLoad(aux_in, blk * BNR_BALANCE_BLOCK).z);
+    for (int y = 0; y < BNR_BALANCE_BLOCK; ++y) {
+        for (int x = 0; x < BNR_BALANCE_BLOCK; ++x) {
+            ivec2 q = blk * BNR_BALANCE_BLOCK + ivec2(x, y);
+            if (!inside(q)) continue;
+            vec4 a = imageLoad(level_a_in, q);
+            vec4 b = imageLoad(level_b_in, q);
+            vec4 base = imageLoad(fallback_base_io, q);  // the input as rendered (prepare.comp)
+            if (b.a != STATE_VALID || base.w < -1.5 || !noise_match_counts(a.a, flat_kernel)) continue;
+            vec4 sq = has(FLAG_SQUARED_MEANS) ? imageLoad(level_c_in, q) : vec4(0.0);
+            float n = imageLoad(aux_in, q).w;
+            vec3 v = integrand_variances(q, a, b, sq, n) / n;
+            vec3 d = base.rgb - a.rgb;
+            vec3 r = d * d;
+            vec3 e = v * noise_match_residual_factor(a.a, flat_kernel);
+            if (!usable3(r) || !usable3(e)) continue;
+            residual += r;
+            expected += e;
+        }
+    }
+    imageStore(noise_match_residual, blk, vec4(residual, 0.0));
+    imageStore(noise_match_expected, blk, vec4(expected, 0.0));
+}
+
+// BNR_NOISE_MATCH_WINDOW, one invocation per block: the sums over the (2 R + 1)^2 blocks around
+// it (R = params.step_px; blocks inside the grid), and their ratio per channel.
+void noise_match_window(ivec2 blk) {
+    ivec2 g = block_grid_size();
+    int radius = params.step_px;
+    vec3 residual = vec3(0.0), expected = vec3(0.0);
+    for (int dy = -radius; dy <= radius; ++dy) {
+        for (int dx = -radius; dx <= radius; ++dx) {
+            ivec2 o = blk + ivec2(dx, dy);
+            if (o.x < 0 || o.y < 0 || o.x >= g.x || o.y >= g.y) continue;
+            residual += imageLoad(noise_match_residual, o).rgb;
+            expected += imageLoad(noise_match_expected, o).rgb;
+        }
+    }
+    imageStore(noise_match_gain_grid, blk, vec4(noise_match_gain(residual.r, expected.r), noise_match_gain(residual.g, expected.g),
+                                           noise_match_gain(residual.b, expected.b), 1.0));
+}
+
+// The gain at pixel q: bilinear between the centres of the blocks around it (clamped to the grid).
+vec3 noise_match_gain_at(ivec2 q) {
+    ivec2 g = block_grid_size();
+    vec2 t = (vec2(q) + 0.5) / float(BNR_BALANCE_BLOCK) - 0.5;
+    ivec2 b0 = ivec2(floor(t));
+    vec2 f = t - vec2(b0);
+    ivec2 lo = clamp(b0, ivec2(0), g - 1), hi = clamp(b0 + 1, ivec2(0), g - 1);
+    vec3 top = mix(imageLoad(noise_match_gain_grid, ivec2(lo.x, lo.y)).rgb, imageLoad(noise_match_gain_grid, ivec2(hi.x, lo.y)).rgb, f.x);
+    vec3 bottom = mix(imageLoad(noise_match_gain_grid, ivec2(lo.x, hi.y)).rgb, imageLoad(noise_match_gain_grid, ivec2(hi.x, hi.y)).rgb, f.x);
+    return mix(top, bottom, f.y);
+}
+
 void main() {
+    int stage = stage_or(params.balance_stage);
+    if (stage == BNR_NOISE_MATCH_BLOCKS || stage == BNR_NOISE_MATCH_WINDOW) {
+        ivec2 blk = ivec2(gl_GlobalInvocationID.xy);
+        ivec2 g = block_grid_size();
+        if (blk.x >= g.x || blk.y >= g.y) return;
+        if (stage == BNR_NOISE_MATCH_BLOCKS)
+            noise_match_block_sums(blk);
+        else
+            noise_match_window(blk);
+        return;
+    }
     ivec2 q = ivec2(gl_GlobalInvocationID.xy);
     if (!inside(q)) return;
 
@@ -85,18 +179,12 @@ void main() {
     bool correct = has(FLAG_VARIANCE_CORRECTION);
     bool within = has(FLAG_VARIANCE_WITHIN);
 
-    vec3 v_int = vec3(integrand_variance(b.r, sq.r, a.r, n, within), integrand_variance(b.g, sq.g, a.g, n, within),
-                      integrand_variance(b.b, sq.b, a.b, n, within));
-    if (has(FLAG_LOCAL_VARIANCE)) {  // local_variance.comp: no outlier raises the noise beyond its 5x5 window
-        vec4 local = imageLoad(remap_expected_io, q);
-        float ratio = params.local_variance_ratio;
-        v_int = vec3(local_integrand_variance(v_int.r, local.r, ratio), local_integrand_variance(v_int.g, local.g, ratio),
-                     local_integrand_variance(v_int.b, local.b, ratio));
-    }
+    vec3 v_int = integrand_variances(q, a, b, sq, n);
     // The residual noise, and with the bias correction the estimated squared bias, are left out.
     float kappa = has(FLAG_BIAS_CORRECTION) ? kappa_with_bias(a.a, imageLoad(allowance_in, q).w) : a.a;
     vec3 variance = vec3(remap_variance(v_int.r, n, kappa, correct), remap_variance(v_int.g, n, kappa, correct),
                          remap_variance(v_int.b, n, kappa, correct));
+    if (has(FLAG_NOISE_MATCH)) variance *= noise_match_gain_at(q);  // the input's realised noise level
     // The spread of the pixel means around E (sum f M1^2 - E^2), per channel and of the luminance.
     float y = luminance(a.rgb);
     float r = !has(FLAG_CHANNELS_SHARED) && !has(FLAG_CHANNELS_DECORRELATED) ? channel_correlation(sq.rgb - a.rgb * a.rgb, sq.a - y * y, sq.rgb) : 1.0;

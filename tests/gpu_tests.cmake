@@ -17,6 +17,7 @@ add_executable(bnr_gpu_tests
   ${CMAKE_CURRENT_LIST_DIR}/test_fallback.cpp
   ${CMAKE_CURRENT_LIST_DIR}/test_energy_limit.cpp
   ${CMAKE_CURRENT_LIST_DIR}/test_local_variance.cpp
+  ${CMAKE_CURRENT_LIST_DIR}/test_noise_match.cpp
   ${CMAKE_CURRENT_LIST_DIR}/test_pass_timing.cpp
   ${CMAKE_CURRENT_LIST_DIR}/test_host_outputs.cpp
   ${CMAKE_CURRENT_LIST_DIR}/test_level_reuse.cpp

@@ -191,6 +191,7 @@ TEST_F(ChannelNoise, WithinPixelVarianceIgnoresAnEdgeNoGBufferShows) {
         s.sigma0 = 16.0f;  // sigma 4 px at N = 16
         s.variance_estimate = e;
         s.scale_selection = ScaleSelection::Fixed;  // risk selection stops at the step: no kernel crosses it
+        s.noise_match_blocks = 0;  // it would count the blurred step as noise too (test_noise_match.cpp)
         HostResult r = rec.run(frame, s);
         const double near_edge = band(r, size / 2 - 3, size / 2), far = band(r, 8, size / 2 - 16);
         std::printf("%s: remap variance next to the edge / far from it: %.3f\n",

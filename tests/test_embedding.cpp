@@ -125,9 +125,9 @@ TEST(Embedding, HostCommandBufferIsCleanUnderSynchronizationValidation) {
         ASSERT_FALSE(timings.passes.empty());
         EXPECT_EQ(timings.passes.front().name, "prepare");
         const bnr::PassPlan plan = bnr::plan_passes(settings, in.spp);
-        // + the levels' copy, the levels not taken, remap, noise balance, fallback, energy
+        // + the levels' copy, the levels not taken, noise match, remap, noise balance, fallback, energy
         ASSERT_EQ(plan.dispatched_levels, 4);
-        EXPECT_EQ(timings.passes.size(), 1 + 1 + 4 * static_cast<std::size_t>(plan.dispatched_levels - 3) + 4);
+        EXPECT_EQ(timings.passes.size(), 1 + 1 + 4 * static_cast<std::size_t>(plan.dispatched_levels - 3) + 5);
         EXPECT_EQ(timings.passes[1].name, "level reuse");
         EXPECT_EQ(timings.passes.back().name, "energy");
         for (const bnr::PassTime& p : timings.passes) EXPECT_GE(p.ms, 0.0) << p.name;

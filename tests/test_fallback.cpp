@@ -239,6 +239,9 @@ TEST_F(Fallback, OnePixelsGainNeedsMoreThanTheLoss) {
     Settings margin = with_fallback();
     margin.scale_selection = ScaleSelection::Fixed;
     margin.fallback_confidence = 1.0f;  // one standard error: the margin is the firefly's whole gain
+    // The noise match raises the remap's noise around the firefly (its residual fills the window),
+    // and the fallback then sends the window back either way: this tests the margin alone.
+    margin.noise_match_blocks = 0;
     Settings none = margin;
     none.fallback_confidence = 0.0f;
     const HostResult with_margin = rec.run(frame_of(s), margin);

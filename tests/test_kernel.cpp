@@ -304,8 +304,9 @@ TEST(SettingsEquality, EveryFieldCounts) {
         [](Settings& s) { s.fallback_confidence = 1.0f; },
         [](Settings& s) { s.energy_tolerance = 0.0f; },
         [](Settings& s) { s.local_variance_ratio = 4.0f; },
+        [](Settings& s) { s.noise_match_blocks = s.noise_match_blocks == 5 ? 3 : 5; },
     };
-    static_assert(sizeof(Settings) == 24 * 4, "a field was added to Settings: add its line above");
+    static_assert(sizeof(Settings) == 25 * 4, "a field was added to Settings: add its line above");
     EXPECT_EQ(Settings{}, Settings{});
     for (std::size_t i = 0; i < std::size(changes); ++i) {
         Settings changed;

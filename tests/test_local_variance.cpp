@@ -33,6 +33,9 @@ Settings plain(float ratio) {
     s.scale_selection = ScaleSelection::Fixed;
     s.fallback_window = 0;
     s.local_variance_ratio = ratio;
+    // The noise match would spread the firefly's residual over its 20-px window again (its gain
+    // there rises): this tests the local variance alone (docs/method.md "The noise match").
+    s.noise_match_blocks = 0;
     return s;
 }
 

@@ -62,7 +62,7 @@ TEST_F(PassTiming, NamesEveryPassOfRunInOrder) {
         const std::string level = "level " + std::to_string(l);
         for (const std::string& n : {level + " trial", level + " risk", level + " tiles", level}) expected.push_back(n);
     }
-    for (const char* n : {"remap", "noise balance", "fallback", "energy", "download"}) expected.push_back(n);
+    for (const char* n : {"noise match", "remap", "noise balance", "fallback", "energy", "download"}) expected.push_back(n);
     EXPECT_EQ(names(t), expected);
     double sum = 0.0;
     for (const bnr::PassTime& p : t.passes) {
@@ -72,12 +72,14 @@ TEST_F(PassTiming, NamesEveryPassOfRunInOrder) {
     }
     EXPECT_NEAR(t.total_ms, sum, 1e-9);
     EXPECT_GT(t.total_ms, 0.0);
-    // The noise balance's cascade, the fallback's stages and the energy pass's sums are several
-    // dispatches, counted as one pass each.
+    // The noise match's two stages, the noise balance's cascade, the fallback's stages and the
+    // energy pass's sums are several dispatches, counted as one pass each.
+    EXPECT_EQ(t.passes[t.passes.size() - 6].dispatches, 2);
     EXPECT_GT(t.passes[t.passes.size() - 4].dispatches, 1);
     EXPECT_EQ(t.passes[t.passes.size() - 3].dispatches, 5);
     EXPECT_GE(t.passes[t.passes.size() - 2].dispatches, 2);
-    EXPECT_NEAR(t.sum("level"), t.total_ms - t.sum("upload") - t.sum("prepare") - t.sum("local variance") - t.sum("remap") - t.sum("noise balance") -
+    EXPECT_NEAR(t.sum("level"), t.total_ms - t.sum("upload") - t.sum("prepare") - t.sum("local variance") - t.sum("noise match") -
+                                    t.sum("remap") - t.sum("noise balance") -
                                     t.sum("fallback") - t.sum("energy") - t.sum("download"),
                 1e-9);
 }
@@ -91,6 +93,7 @@ TEST_F(PassTiming, FollowsTheSettingsPasses) {
     s.noise_balance_levels = 0;
     s.fallback_window = 0;
     s.local_variance_ratio = 0.0f;
+    s.noise_match_blocks = 0;
     rec.run(f.host, s);
     const bnr::PassTimings t = rec.pass_timings();
     ASSERT_TRUE(t.available);
@@ -107,6 +110,10 @@ TEST_F(PassTiming, FollowsTheSettingsPasses) {
     s.local_variance_ratio = 4.0f;  // its own pass, right after prepare
     rec.run(f.host, s);
     expected.insert(expected.begin() + 2, "local variance");
+    EXPECT_EQ(names(rec.pass_timings()), expected);
+    s.noise_match_blocks = 5;  // its own pass, right before the remap
+    rec.run(f.host, s);
+    expected.insert(expected.end() - 2, "noise match");
     EXPECT_EQ(names(rec.pass_timings()), expected);
 }
 

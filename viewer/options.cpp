@@ -39,6 +39,7 @@ settings:
   --fallback-window W (33, odd; 0: off)  --fallback-confidence C (0.25; 0: the estimate as it is)
   --energy-tolerance T (0.0025; 0: off)
   --local-variance-ratio K (0: off; 4 suggested)
+  --noise-match-blocks B  (5; odd, 1-63 blocks of 4x4 px; 0: off)
   --no-emission           do not separate the directly visible emission (live: the emission pass;
                           EXR: emission.R/G/B + m2.emission.R/G/B, G-buffer emission.R/G/B)
   --view V | split:A,B    V in mc, ours, ref, err-mc, err-ours, mean, var  (split:mc,ours)
@@ -158,6 +159,10 @@ Options parse_options(int argc, char** argv) {
             const float k = number(0, 1e6);
             if (k != 0.0f && k <= 1.0f) throw std::runtime_error("--local-variance-ratio: 0 (off) or in (1, 1e6], got " + std::to_string(k));
             o.settings.local_variance_ratio = k;
+        } else if (a == "--noise-match-blocks") {
+            const long b = integer(0, 63);
+            if (b != 0 && b % 2 == 0) throw std::runtime_error("--noise-match-blocks: 0 (off) or odd in [1, 63], got " + std::to_string(b));
+            o.settings.noise_match_blocks = static_cast<int>(b);
         }
         else if (a == "--no-emission") o.emission_inputs = false;
         else if (a == "--mask-size") o.mask_size = static_cast<int>(integer(4, 1024));

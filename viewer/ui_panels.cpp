@@ -185,6 +185,18 @@ void draw_control_panel(UiState& ui, FrameSource* source, const std::string& dev
         if (ImGui::IsItemHovered())
             ImGui::SetTooltip("where the kernel's variance and the pixel's 5x5 window's differ by more than this factor,\n"
                               "the remap takes the window's: a firefly raises the noise only within 2 px of itself");
+        bool noise_match = s.noise_match_blocks > 0;
+        if (ImGui::Checkbox("##noise_match", &noise_match)) s.noise_match_blocks = noise_match ? 5 : 0;
+        ImGui::SameLine();
+        if (noise_match) {
+            int radius = s.noise_match_blocks / 2;
+            if (ImGui::SliderInt("noise match radius (blocks)", &radius, 0, 31)) s.noise_match_blocks = 2 * radius + 1;
+        } else {
+            ImGui::TextDisabled("noise match: off");
+        }
+        if (ImGui::IsItemHovered())
+            ImGui::SetTooltip("the remap variance follows the input's realised noise: over (2 r + 1)^2 blocks of 4x4 px,\n"
+                              "the input's residual from the filtered mean against what the variance expects of it");
         bool firefly = s.firefly_ratio > 0;
         if (ImGui::Checkbox("##firefly", &firefly)) s.firefly_ratio = firefly ? 32.0f : 0.0f;
         ImGui::SameLine();

@@ -256,8 +256,8 @@ void add_reconstruct(CLI::App& app, bool parse_only) {
                     "The host's own mean (e.g. a denoiser's output) as EXR channels R,G,B: it replaces the filtered "
                     "mean; the remap variance is still bnr's");
     sub->add_flag("--pass-times", o->pass_times,
-                  "Print the GPU time of each pass (upload, prepare, each level's trial, risk, tiles and gated run, remap, "
-                  "noise balance, fallback, download) from timestamp queries");
+                  "Print the GPU time of each pass (upload, prepare, each level's trial, risk, tiles and gated run, noise "
+                  "match, remap, noise balance, fallback, energy, download) from timestamp queries");
     sub->add_flag("--debug-layers", o->debug_layers,
                   "Also write mean.R/G/B (filtered mean), variance.R/G/B (and variance.kappa, the sum of the squared "
                   "filter weights) and what the method chose per pixel: "

@@ -156,6 +156,13 @@ void add_settings_options(CLI::App& app, SettingsOptions& o) {
                        "more than this factor (either way), the remap takes the window's (fully from its square), "
                        "so that one outlier (a firefly, a glint) raises the noise only within 2 px of itself; 0: off" +
                            dflt(d.local_variance_ratio, p.local_variance_ratio));
+    o.o_noise_match_blocks =
+        app.add_option("--noise-match-blocks", o.noise_match_blocks,
+                       "The noise match: over this many 4x4-pixel blocks around each pixel (odd, 1-63), the input's "
+                       "realised residual from the filtered mean is compared with what the remap variance expects "
+                       "of it, and their ratio (within [1/4, 4]) scales the remap variance, so the output's noise "
+                       "has the input's realised level; 0: off (default " +
+                           std::to_string(d.noise_match_blocks) + ", poster " + std::to_string(p.noise_match_blocks) + ")");
     app.add_flag("--no-variance-correction", o.no_variance_correction,
                  "Do not subtract the residual noise of the filtered mean from the remap variance");
     app.add_flag("--bias-correction", o.bias_correction,
@@ -188,6 +195,7 @@ Settings make_settings(const SettingsOptions& o) {
     if (o.o_fallback_confidence && o.o_fallback_confidence->count()) s.fallback_confidence = o.fallback_confidence;
     if (o.o_energy_tolerance && o.o_energy_tolerance->count()) s.energy_tolerance = o.energy_tolerance;
     if (o.o_local_variance_ratio && o.o_local_variance_ratio->count()) s.local_variance_ratio = o.local_variance_ratio;
+    if (o.o_noise_match_blocks && o.o_noise_match_blocks->count()) s.noise_match_blocks = o.noise_match_blocks;
     if (o.no_variance_correction) s.residual_variance_correction = false;
     if (o.bias_correction) s.residual_bias_correction = true;
     if (!o.mask_offset.empty()) {

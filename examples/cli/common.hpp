@@ -34,7 +34,7 @@ void check_outputs(const NamedPaths& outputs, const NamedPaths& inputs);
 struct SettingsOptions {
     std::string preset = "default";
     float sigma0 = 0, sigma_exponent = 0, normal_power = 0, depth_sigma = 0, plane_sigma = 0, albedo_sigma = 0, color_sigma = 0, firefly_ratio = 0;
-    int emission_balance_levels = 0, noise_balance_levels = 0, fallback_window = 0;
+    int emission_balance_levels = 0, noise_balance_levels = 0, fallback_window = 0, noise_match_blocks = 0;
     float risk_tolerance = 0, energy_tolerance = 0, local_variance_ratio = 0, fallback_confidence = 0;
     std::string channel_mode, mask_offset, marginal, variance_estimate, scale_selection, firefly_scope;
     bool no_variance_correction = false;
@@ -43,7 +43,7 @@ struct SettingsOptions {
                 *o_depth_sigma = nullptr, *o_plane_sigma = nullptr, *o_albedo_sigma = nullptr, *o_color_sigma = nullptr, *o_firefly_ratio = nullptr,
                 *o_emission_balance_levels = nullptr, *o_risk_tolerance = nullptr, *o_noise_balance_levels = nullptr,
                 *o_fallback_window = nullptr, *o_fallback_confidence = nullptr, *o_energy_tolerance = nullptr,
-                *o_local_variance_ratio = nullptr;
+                *o_local_variance_ratio = nullptr, *o_noise_match_blocks = nullptr;
 };
 void add_settings_options(CLI::App& app, SettingsOptions& o);
 // The preset with every option given applied, validated; a bad value is a UsageError.

@@ -110,11 +110,12 @@ VkPipeline pipeline_for(const Context& ctx, Pipelines& p, Pass pass, std::int32_
     const bool folds = normal_power >= 1.0f && normal_power <= 4096.0f && std::floor(normal_power) == normal_power &&
                        (static_cast<int>(normal_power) & (static_cast<int>(normal_power) - 1)) == 0;
     normal_power = pass != Pass::Atrous ? 0.0f : folds ? normal_power : -1.0f;
-    if (pass != Pass::Fallback && pass != Pass::EmissionBalance) stage = -1;
+    if (pass != Pass::Fallback && pass != Pass::EmissionBalance && pass != Pass::Remap) stage = -1;
     // Flags only some passes read do not make new pipelines of the others.
     if (pass != Pass::Remap && pass != Pass::Fallback) flags &= ~(kFlagWriteMean | kFlagWriteVariance | kFlagWriteDebug);
     if (pass != Pass::Remap) flags &= ~(kFlagChannelsShared | kFlagChannelsDecorrelated);
     if (pass != Pass::Remap && pass != Pass::Prepare) flags &= ~(kFlagFrameEmission | kFlagConvergedEmission);
+    if (pass != Pass::Remap && pass != Pass::Prepare) flags &= ~kFlagNoiseMatch;
     if (pass != Pass::Atrous) flags &= ~kFlagTileGating;
     if (pass == Pass::GateTiles) flags = 0;  // reads no flag
     const auto key = std::make_tuple(static_cast<int>(pass), flags, normal_power, stage);

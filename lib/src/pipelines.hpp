@@ -47,7 +47,10 @@ enum Binding : std::uint32_t {
                           // (29 and 30 are then the fallback's scratch images, fallback.comp)
     kFallbackBase = 31,   // the Monte Carlo input with the emission added back, and the gain density
     kGateTiles = 32,      // storage buffer: the tiles each gated run recomputes (shaders/gate_tiles.glsl)
-    kBindingCount = 33,
+    kNoiseMatchResidual = 33,  // the noise match's block grid (remap.comp): per block sum (y - f)^2 per channel
+    kNoiseMatchExpected = 34,  // ... sum v (1 - 3 kappa)
+    kNoiseMatchGain = 35,      // ... the window's ratio, which the remap reads
+    kBindingCount = 36,
 };
 
 // Must match `Params` in shaders/bnr_bindings.glsl, member for member.
@@ -97,6 +100,7 @@ enum PushFlag : std::int32_t {
     kFlagFireflyAlways = 4194304,
     kFlagBiasCorrection = 8388608,
     kFlagTileGating = 16777216,
+    kFlagNoiseMatch = 33554432,
 };
 // At most 128 bytes: the most push constant space Vulkan guarantees.
 static_assert(sizeof(PushParams) <= 128, "PushParams must fit the push constant space every device has");

@@ -121,7 +121,7 @@ VkDeviceSize record_path_bytes(std::uint32_t w, std::uint32_t h) {
     const VkDeviceSize px = static_cast<VkDeviceSize>(w) * h;
     const VkDeviceSize blocks = static_cast<VkDeviceSize>((w + BNR_BALANCE_BLOCK - 1) / BNR_BALANCE_BLOCK) *
                                 ((h + BNR_BALANCE_BLOCK - 1) / BNR_BALANCE_BLOCK);
-    return (kRecordImages * px + 2 * blocks) * 16 + gate_tiles_bytes(w, h);
+    return (kRecordImages * px + 5 * blocks) * 16 + gate_tiles_bytes(w, h);  // blocks: balance (2), noise match (3)
 }
 VkDeviceSize convenience_bytes(std::uint32_t w, std::uint32_t h) {
     const VkDeviceSize px = static_cast<VkDeviceSize>(w) * h;
@@ -140,6 +140,7 @@ struct Reconstructor::State {
     GpuImage origin, risk_pixel, allowance;  // scale selection by risk (risk.comp)
     GpuImage remap_value, remap_expected;    // the noise balance's inputs (remap.comp), then the fallback's scratch
     GpuImage fallback_base;                  // the input as rendered for the perceptual fallback (fallback.comp)
+    GpuImage noise_match[3];                 // the noise match's block grids: residual, expected, gain (remap.comp)
     GpuImage dummy_rgba, dummy_r32;  // bound where the host gives no optional image
     // Level reuse (set_level_reuse): the cascade's state after its first `levels` levels in the
     // previous record(), for the next one to start from when only sigma changed.
@@ -210,8 +211,8 @@ void Reconstructor::State::destroy(const Context& c) {
     pools.clear();
     for (GpuImage* img : {&guide, &aux, &position_guide, &level_a[0], &level_a[1], &level_b[0], &level_b[1], &level_c[0], &level_c[1],
                           &balance[0], &balance[1], &origin, &risk_pixel, &allowance, &remap_value, &remap_expected,
-                          &fallback_base, &dummy_rgba, &dummy_r32, &checkpoint.a, &checkpoint.b, &checkpoint.c,
-                          &checkpoint.risk, &checkpoint.allowance})
+                          &fallback_base, &noise_match[0], &noise_match[1], &noise_match[2], &dummy_rgba, &dummy_r32,
+                          &checkpoint.a, &checkpoint.b, &checkpoint.c, &checkpoint.risk, &checkpoint.allowance})
         destroy_image(c, *img);
     destroy_buffer(c, mask);
     destroy_buffer(c, gate_tiles);
@@ -249,6 +250,9 @@ Reconstructor::Reconstructor(std::shared_ptr<Context> context, std::uint32_t wid
             s.level_c[i] = create_storage_image(*s.ctx, width, height, kRgba32f);
         }
         for (GpuImage& img : s.balance)
+            img = create_storage_image(*s.ctx, (width + BNR_BALANCE_BLOCK - 1) / BNR_BALANCE_BLOCK,
+                                       (height + BNR_BALANCE_BLOCK - 1) / BNR_BALANCE_BLOCK, kRgba32f);
+        for (GpuImage& img : s.noise_match)
             img = create_storage_image(*s.ctx, (width + BNR_BALANCE_BLOCK - 1) / BNR_BALANCE_BLOCK,
                                        (height + BNR_BALANCE_BLOCK - 1) / BNR_BALANCE_BLOCK, kRgba32f);
         s.origin = create_storage_image(*s.ctx, width, height, kRgba32f);
@@ -364,6 +368,9 @@ DescriptorPair& Reconstructor::State::descriptor_pair(const Inputs& in, const Ou
         views[kRemapValue] = remap_value.view;
         views[kRemapExpected] = remap_expected.view;
         views[kFallbackBase] = fallback_base.view;
+        views[kNoiseMatchResidual] = noise_match[0].view;
+        views[kNoiseMatchExpected] = noise_match[1].view;
+        views[kNoiseMatchGain] = noise_match[2].view;
 
         VkDescriptorImageInfo image_infos[kBindingCount] = {};
         VkWriteDescriptorSet writes[kBindingCount] = {};
@@ -460,6 +467,7 @@ struct FramePlan {
     bool fallback_scale = false;  // and gives the image its total back (not with the uniform marginal)
     bool energy_limit = false;    // the output's total stays near the input's (Settings::energy_tolerance)
     bool local_variance = false;  // local_variance.comp runs; the remap takes its variance where the kernel's disagrees
+    int noise_match_radius = -1;  // the noise match's window radius in blocks (-1: off)
     int reused_levels = 0;  // level reuse: the first levels, taken from the checkpoint
     int saved_levels = 0;   // the checkpoint is taken after this many levels (0: not)
 };
@@ -532,6 +540,9 @@ FramePlan Reconstructor::State::plan_frame(const Inputs& in, const Outputs& out,
     f.local_variance = settings.local_variance_ratio > 0.0f;
     p.local_variance_ratio = f.local_variance ? settings.local_variance_ratio : 0.0f;
     if (f.local_variance) p.flags |= kFlagLocalVariance;
+    // The noise match compares the input with bnr's filtered mean; a host's own mean is not it.
+    f.noise_match_radius = settings.noise_match_blocks > 0 && !in.host_mean.present() ? settings.noise_match_blocks / 2 : -1;
+    if (f.noise_match_radius >= 0) p.flags |= kFlagNoiseMatch;
     // The channel mode, the emission inputs and the outputs as flags: what is off is compiled out.
     p.flags |= (settings.channel_mode == ChannelMode::Shared ? kFlagChannelsShared : 0) |
                (settings.channel_mode == ChannelMode::Decorrelated ? kFlagChannelsDecorrelated : 0) |
@@ -635,7 +646,8 @@ void Reconstructor::State::begin_frame(VkCommandBuffer cmd, const Inputs& in, co
     barriers.clear();
     for (const GpuImage* img : {&guide, &aux, &position_guide, &level_a[0], &level_a[1], &level_b[0], &level_b[1], &level_c[0],
                                 &level_c[1], &balance[0], &balance[1], &origin, &risk_pixel, &allowance, &remap_value,
-                                &remap_expected, &fallback_base, &dummy_rgba, &dummy_r32})
+                                &remap_expected, &fallback_base, &noise_match[0], &noise_match[1], &noise_match[2], &dummy_rgba,
+                                &dummy_r32})
         barriers.push_back(layout_barrier(img->image, VK_IMAGE_LAYOUT_UNDEFINED, VK_IMAGE_LAYOUT_GENERAL, VK_ACCESS_SHADER_WRITE_BIT,
                                           VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT));
     // (The previous frame's checkpoint copies, level reuse, read some of them on the transfer stage.)
@@ -660,7 +672,9 @@ void Reconstructor::State::dispatch_passes(VkCommandBuffer cmd, const Descriptor
     between.dstAccessMask = VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT;
     const char* pass_name = "";  // what the next dispatches are timed as
     auto bind = [&](Pass pass, VkDescriptorSet set) {
-        const std::int32_t stage = pass == Pass::Fallback ? p.fallback_stage : pass == Pass::EmissionBalance ? p.balance_stage : -1;
+        const std::int32_t stage = pass == Pass::Fallback ? p.fallback_stage
+                                   : pass == Pass::EmissionBalance || pass == Pass::Remap ? p.balance_stage
+                                                                                         : -1;
         fn.vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline_for(*s.ctx, s.pipes, pass, p.flags, p.normal_power, stage));
         fn.vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, s.pipes.layout, 0, 1, &set, 0, nullptr);
         fn.vkCmdPushConstants(cmd, s.pipes.layout, VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof(PushParams), &p);
@@ -817,6 +831,20 @@ void Reconstructor::State::dispatch_passes(VkCommandBuffer cmd, const Descriptor
     p.level = plan.dispatched_levels;
     p.step_px = 0;
     if (noise_levels > 0) p.flags |= kFlagNoiseBalance;
+    // The noise match (remap.comp's first stages, on the block grid): each block's residual and
+    // expected residual, then the window's ratio, which the remap reads.
+    if (frame.noise_match_radius >= 0) {
+        pass_name = "noise match";
+        const std::uint32_t bx = (s.noise_match[0].width + kGroupX - 1) / kGroupX;
+        const std::uint32_t by = (s.noise_match[0].height + kGroupY - 1) / kGroupY;
+        p.balance_stage = BNR_NOISE_MATCH_BLOCKS;
+        dispatch_grid(Pass::Remap, sets.sets[plan.dispatched_levels % 2], bx, by);
+        p.balance_stage = BNR_NOISE_MATCH_WINDOW;
+        p.step_px = frame.noise_match_radius;
+        dispatch_grid(Pass::Remap, sets.sets[plan.dispatched_levels % 2], bx, by);
+        p.step_px = 0;
+    }
+    p.balance_stage = BNR_NOISE_MATCH_REMAP;
     pass_name = "remap";
     dispatch(Pass::Remap, sets.sets[plan.dispatched_levels % 2]);
     // The noise balance (emission_balance.comp on the remap's values): the same block stages as the

@@ -504,6 +504,62 @@ Plane local_variance(const Params& p, const Level& prepared, const Plane& aux) {
     return out;
 }
 
+// Mirrors remap.comp's noise match stages: per block of BNR_BALANCE_BLOCK^2 pixels the sums of the
+// realised residual (y - f)^2 and of its expected value, then per block the ratio of the sums over
+// the (2 R + 1)^2 blocks around it (inside the grid). `local`: as in remap().
+Plane noise_match_gains(const Params& p, const Level& src, const Plane& aux, const Plane* local, const Plane& base_in, int radius) {
+    const int gw = (p.width + BNR_BALANCE_BLOCK - 1) / BNR_BALANCE_BLOCK, gh = (p.height + BNR_BALANCE_BLOCK - 1) / BNR_BALANCE_BLOCK;
+    const bool within = p.s.variance_estimate == VarianceEstimate::WithinPixel;
+    Plane residual(gw, gh), expected(gw, gh), gains(gw, gh);
+    for (int y = 0; y < p.height; ++y)
+        for (int x = 0; x < p.width; ++x) {
+            const real4 a = src.a.at(x, y), b = src.b.at(x, y), sq = src.c.at(x, y), base = base_in.at(x, y);
+            const real2 flat = flat_residual(
+                aux.at((x / BNR_BALANCE_BLOCK) * BNR_BALANCE_BLOCK, (y / BNR_BALANCE_BLOCK) * BNR_BALANCE_BLOCK).z);
+            if (b.w != kStateValid || base.w < -1.5 || !noise_match_counts(a.w, flat)) continue;
+            const double n = aux.at(x, y).w;
+            real3 r, e;
+            for (int c = 0; c < 3; ++c) {
+                double v_int = integrand_variance(b[c], sq[c], a[c], n, within);
+                if (local) v_int = local_integrand_variance(v_int, local->at(x, y)[c], static_cast<double>(p.s.local_variance_ratio));
+                // As the GPU computes them: in float.
+                const float d = static_cast<float>(base[c]) - static_cast<float>(a[c]);
+                r[c] = static_cast<double>(d) * d;
+                e[c] = v_int / n * noise_match_residual_factor(a.w, flat);
+            }
+            if (!usable3(r) || !usable3(e)) continue;
+            real4& rs = residual.at(x / BNR_BALANCE_BLOCK, y / BNR_BALANCE_BLOCK);
+            real4& es = expected.at(x / BNR_BALANCE_BLOCK, y / BNR_BALANCE_BLOCK);
+            rs = real4(real3(rs) + r, 0.0);
+            es = real4(real3(es) + e, 0.0);
+        }
+    for (int by = 0; by < gh; ++by)
+        for (int bx = 0; bx < gw; ++bx) {
+            real3 r(0.0), e(0.0);
+            for (int dy = -radius; dy <= radius; ++dy)
+                for (int dx = -radius; dx <= radius; ++dx) {
+                    const int ox = bx + dx, oy = by + dy;
+                    if (ox < 0 || oy < 0 || ox >= gw || oy >= gh) continue;
+                    r += real3(residual.at(ox, oy));
+                    e += real3(expected.at(ox, oy));
+                }
+            gains.at(bx, by) = real4(noise_match_gain(r.x, e.x), noise_match_gain(r.y, e.y), noise_match_gain(r.z, e.z), 1.0);
+        }
+    return gains;
+}
+
+// The noise match's gain at pixel (x, y): bilinear between the block centres (remap.comp).
+real3 noise_match_gain_at(const Plane& gains, int x, int y) {
+    const double tx = (x + 0.5) / BNR_BALANCE_BLOCK - 0.5, ty = (y + 0.5) / BNR_BALANCE_BLOCK - 0.5;
+    const int x0 = static_cast<int>(std::floor(tx)), y0 = static_cast<int>(std::floor(ty));
+    const double fx = tx - x0, fy = ty - y0;
+    const int lx = std::clamp(x0, 0, gains.w - 1), hx = std::clamp(x0 + 1, 0, gains.w - 1);
+    const int ly = std::clamp(y0, 0, gains.h - 1), hy = std::clamp(y0 + 1, 0, gains.h - 1);
+    const real3 top = glm::mix(real3(gains.at(lx, ly)), real3(gains.at(hx, ly)), fx);
+    const real3 bottom = glm::mix(real3(gains.at(lx, hy)), real3(gains.at(hx, hy)), fx);
+    return glm::mix(top, bottom, fy);
+}
+
 // Mirrors shaders/remap.comp; `local` is the local variance (null: not used).
 void remap(const Params& p, const RefFrame& f, const Mask& m, const Level& src, const Plane& aux, const Plane* local,
            RiskPlanes& risk, HostResult& out) {
@@ -516,6 +572,8 @@ void remap(const Params& p, const RefFrame& f, const Mask& m, const Level& src, 
                                 : Plane(1, 1);
     const bool noise_balance = p.s.marginal != Marginal::Uniform && p.s.noise_balance_levels > 0;
     Plane values(p.width, p.height), expected(p.width, p.height);  // the noise balance's inputs (remap.comp)
+    const bool noise_match = p.s.noise_match_blocks > 0 && !f.host_mean;
+    const Plane match_gains = noise_match ? noise_match_gains(p, src, aux, local, risk.fallback_base, p.s.noise_match_blocks / 2) : Plane(1, 1);
     for (int y = 0; y < p.height; ++y)
         for (int x = 0; x < p.width; ++x) {
             real4 a = src.a.at(x, y), b = src.b.at(x, y), sq = src.c.at(x, y);
@@ -532,6 +590,7 @@ void remap(const Params& p, const RefFrame& f, const Mask& m, const Level& src, 
                 if (local) v_int = local_integrand_variance(v_int, local->at(x, y)[c], static_cast<double>(p.s.local_variance_ratio));
                 variance[c] = remap_variance(v_int, n, bias_correction ? kappa_with_bias(a.w, risk.allowance.at(x, y).w) : a.w, correct);
             }
+            if (noise_match) variance *= noise_match_gain_at(match_gains, x, y);  // the input's realised noise level
             const double ya = luminance(real3(a));
             const double r = p.s.channel_mode == ChannelMode::Matched
                                  ? channel_correlation(real3(sq) - real3(a) * real3(a), sq.w - ya * ya, real3(sq))

@@ -38,6 +38,7 @@ Settings Settings::poster() {
     s.fallback_window = 0;
     s.energy_tolerance = 0.0f;
     s.local_variance_ratio = 0.0f;
+    s.noise_match_blocks = 0;
     return s;
 }
 
@@ -82,6 +83,8 @@ void Settings::validate() const {
                 std::to_string(energy_tolerance));
     require(std::isfinite(local_variance_ratio) && (local_variance_ratio == 0.0f || (local_variance_ratio > 1.0f && local_variance_ratio <= 1e6f)),
             "local_variance_ratio must be 0 (off) or in (1, 1e6], got " + std::to_string(local_variance_ratio));
+    require(noise_match_blocks == 0 || (noise_match_blocks >= 1 && noise_match_blocks <= 63 && noise_match_blocks % 2 == 1),
+            "noise_match_blocks must be 0 (off) or odd in [1, 63] blocks of 4x4 pixels, got " + std::to_string(noise_match_blocks));
 }
 
 const char* name_of(ChannelMode mode) {

@@ -81,6 +81,7 @@ class Settings:
     fallback_confidence: float
     energy_tolerance: float
     local_variance_ratio: float
+    noise_match_blocks: int
     members: Sequence[str]
     def __init__(self, *, sigma0: float = ..., sigma_exponent: float = ..., edges: Edges = ...,
                  channel_mode: Union[ChannelMode, str] = ..., variance_estimate: Union[VarianceEstimate, str] = ...,
@@ -92,7 +93,8 @@ class Settings:
                  emission_semantics: Union[EmissionSemantics, str] = ...,
                  scale_selection: Union[ScaleSelection, str] = ..., risk_tolerance: float = ...,
                  fallback_window: int = ..., fallback_confidence: float = ...,
-                 energy_tolerance: float = ..., local_variance_ratio: float = ...) -> None: ...
+                 energy_tolerance: float = ..., local_variance_ratio: float = ...,
+                 noise_match_blocks: int = ...) -> None: ...
     @staticmethod
     def poster() -> "Settings": ...
     def validate(self) -> None: ...

@@ -60,7 +60,7 @@ const std::vector<std::string> kSettingsMembers = {
     "sigma0",          "sigma_exponent",         "edges",          "channel_mode",         "variance_estimate",
     "residual_variance_correction", "residual_bias_correction", "mask_offset_x", "mask_offset_y", "marginal",          "firefly_ratio",
     "firefly_scope", "emission_balance_levels", "noise_balance_levels", "emission_semantics", "scale_selection", "risk_tolerance",
-    "fallback_window", "fallback_confidence", "energy_tolerance", "local_variance_ratio"};
+    "fallback_window", "fallback_confidence", "energy_tolerance", "local_variance_ratio", "noise_match_blocks"};
 
 std::string repr_of(const py::object& obj, const char* cls, const std::vector<std::string>& members) {
     std::ostringstream out;
@@ -164,7 +164,9 @@ validate() raises bnr.Error naming the first bad member (run() validates too).
         .def_readwrite("energy_tolerance", &Settings::energy_tolerance,
                        "the output's mean luminance stays within this fraction of the input's (0: off)")
         .def_readwrite("local_variance_ratio", &Settings::local_variance_ratio,
-                       "where the kernel's variance and the 5x5 window's differ by more than this factor, the window's (0: off)");
+                       "where the kernel's variance and the 5x5 window's differ by more than this factor, the window's (0: off)")
+        .def_readwrite("noise_match_blocks", &Settings::noise_match_blocks,
+                       "the noise match's window in 4x4 blocks (odd; 0: off): the remap variance follows the input's realised noise");
     def_enum_member<ChannelMode>(s, "channel_mode", &Settings::channel_mode,
                                  {ChannelMode::Shared, ChannelMode::Decorrelated, ChannelMode::Matched}, "bnr.ChannelMode");
     def_enum_member<VarianceEstimate>(s, "variance_estimate", &Settings::variance_estimate,

@@ -6,7 +6,8 @@ import bnr
 CPP_MEMBERS = ["sigma0", "sigma_exponent", "edges", "channel_mode", "variance_estimate",
                "residual_variance_correction", "residual_bias_correction", "mask_offset_x", "mask_offset_y", "marginal", "firefly_ratio",
                "firefly_scope", "emission_balance_levels", "noise_balance_levels", "emission_semantics", "scale_selection",
-               "risk_tolerance", "fallback_window", "fallback_confidence", "energy_tolerance", "local_variance_ratio"]
+               "risk_tolerance", "fallback_window", "fallback_confidence", "energy_tolerance", "local_variance_ratio",
+               "noise_match_blocks"]
 
 
 def test_every_member_is_there_with_the_library_default():
@@ -17,6 +18,7 @@ def test_every_member_is_there_with_the_library_default():
     assert s.variance_estimate == bnr.VarianceEstimate.WithinPixel and s.channel_mode == bnr.ChannelMode.Matched
     assert s.emission_semantics == bnr.EmissionSemantics.Exact
     assert s.energy_tolerance == pytest.approx(0.0025) and s.local_variance_ratio == 0
+    assert s.noise_match_blocks == 5
     assert s.fallback_confidence == 0.25
     assert s.firefly_ratio == 32 and s.firefly_scope == bnr.FireflyScope.SingleSample
     assert s.edges == bnr.Edges()
@@ -56,6 +58,9 @@ def test_validate_names_the_member_and_poster_is_the_poster():
     assert p.local_variance_ratio == 0
     with pytest.raises(bnr.Error, match="local_variance_ratio"):
         bnr.Settings(local_variance_ratio=1).validate()
+    assert p.noise_match_blocks == 0
+    with pytest.raises(bnr.Error, match="noise_match_blocks"):
+        bnr.Settings(noise_match_blocks=4).validate()
     with pytest.raises(bnr.Error, match="fallback_confidence"):
         bnr.Settings(fallback_confidence=-1).validate()
     with pytest.raises(bnr.Error, match="energy_tolerance"):

@@ -187,11 +187,25 @@ struct Settings {
     // it gains at N = 1 but lost on the suite's held-out half at N >= 4 (docs/results.md).
     // 0: off (the default and the poster); else in (1, 1e6].
     float local_variance_ratio = 0.0f;
+    // The noise match: the remap's variance follows the noise the input really has. Over a window
+    // of this many 4x4-pixel blocks (odd; 5: 20 px) around each pixel, the input's realised
+    // residual from the filtered mean, sum (y - f)^2, is compared per channel with what the
+    // remap's variance expects of it, sum v (1 - 2 w + K) (the flat kernel's self weight w and
+    // squared weights K at the pixel's sigma, bnr_math.h), over the pixels the filter widened
+    // enough (that factor >= 1/4), and their ratio (within [1/4, 4], blended bilinearly between blocks) scales
+    // the remap's variance. A few samples' variances say little of the noise where its
+    // distribution is heavy-tailed (at N = 1 the pooled estimate counts a firefly's neighbourhood
+    // far below the firefly) or where one frame's luck is large against a small region (a bright
+    // light's interior): the residual measures what the frame has. Not with Inputs::host_mean
+    // (its mean is not the filter's). docs/method.md "The noise match". Chosen on the suite's tuning
+    // half: 3, 5 and 9 blocks give the same pMSE means within 0.002 (docs/results.md).
+    // 0: off (the poster); else odd, in [1, 63].
+    std::int32_t noise_match_blocks = 5;
 
     // The poster's method as stated: sigma0 = 64, G-buffer terms only, pooled variance without the
     // residual correction, one shared mask value, the uniform marginal, no firefly isolation, and
     // (it has no emission inputs) the converged emission added back as it is; the fixed scale, no
-    // fallback, no energy limit, no local variance.
+    // fallback, no energy limit, no local variance, no noise match.
     static Settings poster();
 
     void validate() const;
