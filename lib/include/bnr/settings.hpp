@@ -190,9 +190,9 @@ struct Settings {
     // The noise match: the remap's variance follows the noise the input really has. Over a window
     // of this many 4x4-pixel blocks (odd; 5: 20 px) around each pixel, the input's realised
     // residual from the filtered mean, sum (y - f)^2, is compared per channel with what the
-    // remap's variance expects of it, sum v (1 - 2 w + K) (the flat kernel's self weight w and
-    // squared weights K at the pixel's sigma, bnr_math.h), over the pixels the filter widened
-    // enough (that factor >= 1/4), and their ratio (within [1/4, 4], blended bilinearly between blocks) scales
+    // remap's variance expects of it, sum v c, c = min(1 - 2 w + K, 1 - 3 kappa) (w, K: the flat
+    // kernel's self weight and squared weights at the pixel's sigma; kappa the pixel's own, where an
+    // edge or a stop narrowed its filter; bnr_math.h), over the pixels with c >= 1/4, and their ratio (within [1/4, 4], blended bilinearly between blocks) scales
     // the remap's variance. A few samples' variances say little of the noise where its
     // distribution is heavy-tailed (at N = 1 the pooled estimate counts a firefly's neighbourhood
     // far below the firefly) or where one frame's luck is large against a small region (a bright
