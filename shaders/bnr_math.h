@@ -685,34 +685,26 @@ BNR_FN real energy_limit_scale(real total, real input_total, real tolerance) {
 // really has, not only what its samples' variances say. Over a window of blocks around each pixel,
 // the realised residual of the input from the filtered mean, sum (y - f)^2, is compared with what
 // the remap's variance expects it to be, sum v c: E (y - f)^2 = v c, c = 1 - (2 w - K), for noise of
-// variance v and a filter of self weight w and squared weights K. Both are the flat kernel's for
-// the pixel's sigma (flat_residual), and near an edge the deficit 2 w - K grows as the pixel's
-// tracked kappa does: c = 1 - (2 w - K) kappa / kappa_flat, kappa_flat what the levels track on a
-// flat region (the product of the levels' own sums of squared weights; it is below K, as the
-// levels count each one's inputs as independent, 3-25x below for sigma of 1.2-4 px). Their ratio
-// scales the remap's variance, so that where a few samples' variances under- or overstate the
-// noise (heavy tails at low N, one frame's luck on a bright region) the output's noise has the
-// input's realised level. Only pixels with c >= BNR_NOISE_MATCH_MIN_FACTOR count (the filter
-// widened them enough for their residual to say something), and the ratio is kept within
-// [1/BNR_NOISE_MATCH_MAX_GAIN, BNR_NOISE_MATCH_MAX_GAIN].
+// variance v and a filter of self weight w and squared weights K. c is the flat kernel's for the
+// pixel's sigma (flat_residual_deficit gives 2 w - K), or 1 - 3 kappa (w ~ 2 kappa) where the
+// pixel's tracked kappa says an edge or a stop narrowed its filter and that is less. (The tracked
+// kappa itself is not K: the levels count each one's inputs as independent, so on a flat region it
+// is 3-25x below K for sigma of 1.2-4 px.) Their ratio scales the remap's variance, so that where a
+// few samples' variances under- or overstate the noise (heavy tails at low N, one frame's luck on a
+// bright region) the output's noise has the input's realised level. Only pixels with
+// c >= BNR_NOISE_MATCH_MIN_FACTOR count (the filter widened them enough for their residual to say
+// something), and the ratio is kept within [1/BNR_NOISE_MATCH_MAX_GAIN, BNR_NOISE_MATCH_MAX_GAIN].
 #define BNR_NOISE_MATCH_MIN_FACTOR 0.25
 #define BNR_NOISE_MATCH_MAX_GAIN 4.0
 #define BNR_NOISE_MATCH_REMAP 0    // the remap itself (remap.comp's stages)
 #define BNR_NOISE_MATCH_BLOCKS 1   // per BNR_BALANCE_BLOCK^2 block: sum (y - f)^2 and sum v c
 #define BNR_NOISE_MATCH_WINDOW 2   // per block: the window's sums, their ratio (the gain)
-// (2 w - K, kappa_flat) of the flat kernel of variance sigma2: exact from the 1D composite of its
-// levels up to three (29 taps; 2D w and K are the squares of the 1D ones); with more levels
-// (sigma > 4.58 px) the Gaussian's 3 / (4 pi sigma^2), within 10% of it there (c within 0.1%).
-BNR_FN real2 flat_residual(real sigma2) {
-    if (kernel_is_identity(sigma2)) return real2(real(1.0), real(1.0));  // no filter: y - f = 0
-    real tracked = real(1.0);
-    for (int level = 0; level < 16; ++level) {
-        real4 h = level_taps(sigma2, level);
-        if (h.w == real(0.0)) break;
-        real s1 = h.x * h.x + real(2.0) * h.y * h.y + real(2.0) * h.z * h.z;
-        tracked *= s1 * s1;
-    }
-    if (levels_for_variance(sigma2) > 3) return real2(real(3.0) / (real(4.0) * real(3.14159265358979) * sigma2), tracked);
+// 2 w - K of the flat kernel of variance sigma2: exact from the 1D composite of its levels up to
+// three (29 taps; 2D w and K are the squares of the 1D ones); with more levels (sigma > 4.58 px) the
+// Gaussian's 3 / (4 pi sigma^2), within 10% of it there (c within 0.1%). The identity: 1 (y - f = 0).
+BNR_FN real flat_residual_deficit(real sigma2) {
+    if (kernel_is_identity(sigma2)) return real(1.0);
+    if (levels_for_variance(sigma2) > 3) return real(3.0) / (real(4.0) * real(3.14159265358979) * sigma2);
     real k[29];
     real next[29];
     for (int i = 0; i < 29; ++i) k[i] = real(0.0);
@@ -733,18 +725,15 @@ BNR_FN real2 flat_residual(real sigma2) {
     }
     real kappa1 = real(0.0);
     for (int i = 0; i < 29; ++i) kappa1 += k[i] * k[i];
-    return real2(real(2.0) * k[14] * k[14] - kappa1 * kappa1, tracked);
+    return real(2.0) * k[14] * k[14] - kappa1 * kappa1;
 }
-// E (y - f)^2 / v for a pixel of tracked kappa, flat_kernel = flat_residual(its sigma^2): the flat
-// kernel's, or where the pixel's own kappa says its filter is narrower (an edge or a stop cut it),
-// 1 - 3 kappa if that is less (w ~ 2 kappa).
-BNR_FN real noise_match_residual_factor(real kappa, real2 flat_kernel) {
-    return minr(real(1.0) - flat_kernel.x, real(1.0) - real(3.0) * kappa);
+// E (y - f)^2 / v for a pixel of tracked kappa, deficit = flat_residual_deficit(its sigma^2).
+BNR_FN real noise_match_residual_factor(real kappa, real deficit) {
+    return minr(real(1.0) - deficit, real(1.0) - real(3.0) * kappa);
 }
-// Whether a pixel's residual counts: its factor is at least BNR_NOISE_MATCH_MIN_FACTOR (the filter
-// widened it enough for its residual to hold a good part of its noise).
-BNR_FN bool noise_match_counts(real kappa, real2 flat_kernel) {
-    return kappa >= real(0.0) && noise_match_residual_factor(kappa, flat_kernel) >= real(BNR_NOISE_MATCH_MIN_FACTOR);
+// Whether a pixel's residual counts: its factor is at least BNR_NOISE_MATCH_MIN_FACTOR.
+BNR_FN bool noise_match_counts(real kappa, real deficit) {
+    return kappa >= real(0.0) && noise_match_residual_factor(kappa, deficit) >= real(BNR_NOISE_MATCH_MIN_FACTOR);
 }
 BNR_FN real noise_match_gain(real residual_sum, real expected_sum) {
     if (!(expected_sum > real(0.0)) || !(residual_sum >= real(0.0))) return real(1.0);

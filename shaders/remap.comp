@@ -100,10 +100,10 @@ ivec2 block_grid_size() {
 // BNR_NOISE_MATCH_BLOCKS, one invocation per block: its pixels' sums of the realised residual
 // (y - f)^2 and of its expected value v c, per channel, over the pixels that count (the filter
 // widened them enough; not holes, filled holes or isolated fireflies; a usable input). The flat
-// kernel's terms of c are those of the sigma of the block's first pixel.
+// kernel's part of c is that of the sigma of the block's first pixel.
 void noise_match_block_sums(ivec2 blk) {
     vec3 residual = vec3(0.0), expected = vec3(0.0);
-    vec2 flat_kernel = flat_residual(imageLoad(aux_in, blk * BNR_BALANCE_BLOCK).z);
+    float deficit = flat_residual_deficit(imageLoad(aux_in, blk * BNR_BALANCE_BLOCK).z);
     for (int y = 0; y < BNR_BALANCE_BLOCK; ++y) {
         for (int x = 0; x < BNR_BALANCE_BLOCK; ++x) {
             ivec2 q = blk * BNR_BALANCE_BLOCK + ivec2(x, y);
@@ -111,13 +111,13 @@ void noise_match_block_sums(ivec2 blk) {
             vec4 a = imageLoad(level_a_in, q);
             vec4 b = imageLoad(level_b_in, q);
             vec4 base = imageLoad(fallback_base_io, q);  // the input as rendered (prepare.comp)
-            if (b.a != STATE_VALID || base.w < -1.5 || !noise_match_counts(a.a, flat_kernel)) continue;
+            if (b.a != STATE_VALID || base.w < -1.5 || !noise_match_counts(a.a, deficit)) continue;
             vec4 sq = has(FLAG_SQUARED_MEANS) ? imageLoad(level_c_in, q) : vec4(0.0);
             float n = imageLoad(aux_in, q).w;
             vec3 v = integrand_variances(q, a, b, sq, n) / n;
             vec3 d = base.rgb - a.rgb;
             vec3 r = d * d;
-            vec3 e = v * noise_match_residual_factor(a.a, flat_kernel);
+            vec3 e = v * noise_match_residual_factor(a.a, deficit);
             if (!usable3(r) || !usable3(e)) continue;
             residual += r;
             expected += e;

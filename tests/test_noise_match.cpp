@@ -192,18 +192,18 @@ TEST(NoiseMatchMath, GainIsTheClampedRatio) {
     EXPECT_DOUBLE_EQ(math::noise_match_gain(0.0, 1.0), 0.25);
     EXPECT_DOUBLE_EQ(math::noise_match_gain(5.0, 0.0), 1.0);
     EXPECT_DOUBLE_EQ(math::noise_match_gain(std::nan(""), 1.0), 1.0);
-    const math::real2 flat(0.3, 0.1);  // the flat kernel: 1 - 2 w + K = 0.7
+    const double flat = 0.3;  // the flat kernel's 2 w - K: 1 - 2 w + K = 0.7
     EXPECT_DOUBLE_EQ(math::noise_match_residual_factor(0.01, flat), 0.7);   // its own kernel
     EXPECT_DOUBLE_EQ(math::noise_match_residual_factor(0.2, flat), 1.0 - 0.6);  // cut by an edge: 1 - 3 kappa
     EXPECT_TRUE(math::noise_match_counts(0.25, flat));   // 1 - 0.75 = 0.25
     EXPECT_FALSE(math::noise_match_counts(0.26, flat));  // 0.22
     EXPECT_FALSE(math::noise_match_counts(-1.0, flat));
-    EXPECT_FALSE(math::noise_match_counts(0.01, math::real2(0.8, 0.1)));  // the residual holds a fifth of the noise
+    EXPECT_FALSE(math::noise_match_counts(0.01, 0.8));  // the residual holds a fifth of the noise
 }
 
-// The flat kernel's deficit 2 w - K of E (y - f)^2 / v and the kappa the levels track on a flat
-// region: exact (the 1D composite of every level) up to three levels, the deficit within 10% beyond
-// (where it is below 0.02).
+// The flat kernel's deficit 2 w - K of E (y - f)^2 / v: exact (the 1D composite of every level) up
+// to three levels, within 10% beyond (where it is below 0.02). The kappa the levels track on a flat
+// region (the product of each level's sum of squared weights) is at most K.
 TEST(NoiseMatchMath, FlatResidualIsTheCascades) {
     for (double sigma : {0.6, 0.9, 1.0, 1.2, 1.44, 2.0, 2.5, 3.79, 4.5, 6.0, 10.0, 20.0}) {
         const double sigma2 = sigma * sigma;
@@ -231,16 +231,15 @@ TEST(NoiseMatchMath, FlatResidualIsTheCascades) {
         double kappa1 = 0.0;
         for (double v : k) kappa1 += v * v;
         const double w = std::pow(k[static_cast<std::size_t>(reach)], 2.0), kappa = kappa1 * kappa1;
-        const math::real2 flat = math::flat_residual(sigma2);
-        EXPECT_NEAR(flat.y, tracked, 1e-12 + 1e-9 * tracked) << "sigma " << sigma;
-        EXPECT_LE(flat.y, kappa * (1.0 + 1e-9)) << "the levels' kappa is at most the composite's, sigma " << sigma;
+        const double deficit = math::flat_residual_deficit(sigma2);
+        EXPECT_LE(tracked, kappa * (1.0 + 1e-9)) << "the levels' kappa is at most the composite's, sigma " << sigma;
         if (levels <= 3)
-            EXPECT_NEAR(flat.x, 2.0 * w - kappa, 1e-9) << "sigma " << sigma;
+            EXPECT_NEAR(deficit, 2.0 * w - kappa, 1e-9) << "sigma " << sigma;
         else
-            EXPECT_NEAR(flat.x, 2.0 * w - kappa, 0.1 * (2.0 * w - kappa)) << "sigma " << sigma;
+            EXPECT_NEAR(deficit, 2.0 * w - kappa, 0.1 * (2.0 * w - kappa)) << "sigma " << sigma;
         // On a flat region (the tracked kappa) the factor is the composite's own 1 - 2 w + K, or
         // 1 - 3 kappa where that is less (a single narrow level).
-        EXPECT_NEAR(math::noise_match_residual_factor(tracked, flat), std::fmin(1.0 - 2.0 * w + kappa, 1.0 - 3.0 * tracked),
+        EXPECT_NEAR(math::noise_match_residual_factor(tracked, deficit), std::fmin(1.0 - 2.0 * w + kappa, 1.0 - 3.0 * tracked),
                     levels <= 3 ? 1e-9 : 2e-3) << sigma;
     }
 }

@@ -514,9 +514,9 @@ Plane noise_match_gains(const Params& p, const Level& src, const Plane& aux, con
     for (int y = 0; y < p.height; ++y)
         for (int x = 0; x < p.width; ++x) {
             const real4 a = src.a.at(x, y), b = src.b.at(x, y), sq = src.c.at(x, y), base = base_in.at(x, y);
-            const real2 flat = flat_residual(
+            const double deficit = flat_residual_deficit(
                 aux.at((x / BNR_BALANCE_BLOCK) * BNR_BALANCE_BLOCK, (y / BNR_BALANCE_BLOCK) * BNR_BALANCE_BLOCK).z);
-            if (b.w != kStateValid || base.w < -1.5 || !noise_match_counts(a.w, flat)) continue;
+            if (b.w != kStateValid || base.w < -1.5 || !noise_match_counts(a.w, deficit)) continue;
             const double n = aux.at(x, y).w;
             real3 r, e;
             for (int c = 0; c < 3; ++c) {
@@ -525,7 +525,7 @@ Plane noise_match_gains(const Params& p, const Level& src, const Plane& aux, con
                 // As the GPU computes them: in float.
                 const float d = static_cast<float>(base[c]) - static_cast<float>(a[c]);
                 r[c] = static_cast<double>(d) * d;
-                e[c] = v_int / n * noise_match_residual_factor(a.w, flat);
+                e[c] = v_int / n * noise_match_residual_factor(a.w, deficit);
             }
             if (!usable3(r) || !usable3(e)) continue;
             real4& rs = residual.at(x / BNR_BALANCE_BLOCK, y / BNR_BALANCE_BLOCK);
